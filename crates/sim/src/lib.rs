@@ -6,4 +6,8 @@
 //! ([`geometry`]), the ray-cast renderer ([`render`]), vehicle dynamics and
 //! sensors ([`vehicle`]), oracles, and the ground-truth scoring ([`scoring`]).
 
+pub mod flight;
 pub mod geometry;
+pub mod oracle;
+pub mod scoring;
+pub mod vehicle;

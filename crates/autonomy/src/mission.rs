@@ -1,0 +1,539 @@
+//! The delivery mission as a state machine.
+//!
+//! [`Mission::step`] is called at the control rate with the time and the
+//! sensors and returns the command for the next step. Each phase is a small,
+//! explicit piece of logic below; all state lives in [`Mission`], nothing is
+//! global, so a run is a pure function of its inputs.
+//!
+//! Heights: Eq. 7 needs the camera's height above the ground. The paper takes
+//! it from the range finder; over a roof or a tree the range finder measures to
+//! that instead. The mission uses the range reading when it agrees with the
+//! odometry altitude within [`MissionConfig::range_agreement_m`] and the
+//! odometry altitude otherwise (the ground is where the drone took its GPS fix
+//! above; altitude drifts far less than position).
+
+use crate::trace::{MissionTrace, Snapshot, TraceEvent};
+use doorstep_core::{Command, DeliveryTarget, Sensors, Transform, Vec3};
+use doorstep_perception::Segmenter;
+use doorstep_planning::descent::{
+    AerialView, DescentConfig, DescentError, DescentPlan, DescentPlanner, RoofTracker,
+};
+use serde::{Deserialize, Serialize};
+
+/// Mission parameters. `Default` gives the paper's values (2 m hover, 0.5 m/s).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MissionConfig {
+    /// The descent estimator's parameters (2.5 m clearance, ...).
+    pub descent: DescentConfig,
+    /// Height to descend to before the last phase (m). Paper: 2 m.
+    pub hover_height_m: f32,
+    /// Cruise speed in transit and to the spot (m/s). Paper: 0.5 m/s.
+    pub cruise_speed_mps: f32,
+    /// Re-segment this often while moving toward the descent region (s).
+    pub resegment_period_s: f64,
+    /// A position setpoint counts as reached within this distance (m).
+    pub position_tolerance_m: f32,
+    /// ... and below this speed (m/s).
+    pub settle_speed_mps: f32,
+    /// Give up reaching the descent region after this long (s).
+    pub max_transit_s: f64,
+    /// Consecutive perception failures tolerated before giving up.
+    pub max_perception_failures: u32,
+    /// Safe-spot re-checks from above the spot before descending.
+    pub max_spot_refinements: u32,
+    /// A re-check that moves the spot by more than this re-targets it (m).
+    pub spot_refinement_m: f32,
+    /// Range and odometry altitude agree within this (m); see the module docs.
+    pub range_agreement_m: f32,
+    /// Range below which the vehicle counts as landed (m).
+    pub landed_range_m: f32,
+}
+
+impl Default for MissionConfig {
+    fn default() -> Self {
+        Self {
+            descent: DescentConfig::default(),
+            hover_height_m: 2.0,
+            cruise_speed_mps: 0.5,
+            resegment_period_s: 1.0,
+            position_tolerance_m: 0.15,
+            settle_speed_mps: 0.08,
+            max_transit_s: 120.0,
+            max_perception_failures: 3,
+            max_spot_refinements: 2,
+            spot_refinement_m: 0.4,
+            range_agreement_m: 1.5,
+            landed_range_m: 0.2,
+        }
+    }
+}
+
+/// The mission could not be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MissionError {
+    /// A configuration field is out of range.
+    #[error("invalid mission configuration: {0}")]
+    InvalidConfig(String),
+}
+
+impl MissionConfig {
+    /// Checks every field; the message names the field.
+    pub fn validate(&self) -> Result<(), MissionError> {
+        self.descent
+            .validate()
+            .map_err(|e| MissionError::InvalidConfig(e.to_string()))?;
+        let pos = [
+            ("hover_height_m", self.hover_height_m),
+            ("cruise_speed_mps", self.cruise_speed_mps),
+            ("position_tolerance_m", self.position_tolerance_m),
+            ("settle_speed_mps", self.settle_speed_mps),
+            ("spot_refinement_m", self.spot_refinement_m),
+            ("range_agreement_m", self.range_agreement_m),
+            ("landed_range_m", self.landed_range_m),
+        ];
+        for (name, v) in pos {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(MissionError::InvalidConfig(format!(
+                    "mission.{name} = {v}: must be a positive number"
+                )));
+            }
+        }
+        for (name, v) in [
+            ("resegment_period_s", self.resegment_period_s),
+            ("max_transit_s", self.max_transit_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(MissionError::InvalidConfig(format!(
+                    "mission.{name} = {v}: must be a positive number of seconds"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Where the mission is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Phase {
+    /// First look at the house from the GPS point.
+    Arrive,
+    /// Flying at constant altitude toward the descent region (Eq. 6), re-segmenting.
+    Transit,
+    /// Braking to a hover over the region.
+    Settle,
+    /// Finding the safe spot (Eq. 7, clearance).
+    SafeSpot,
+    /// Flying to the spot at constant altitude.
+    MoveToSpot,
+    /// Descending to the hover height.
+    Descend,
+    /// Landing.
+    Land,
+    /// Releasing the package.
+    Release,
+    /// Delivered.
+    Done,
+    /// No safe spot: hovering, reported.
+    Hold,
+    /// Gave up.
+    Failed,
+}
+
+/// How the mission ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "outcome", rename_all = "kebab-case")]
+pub enum MissionOutcome {
+    /// The package was released.
+    Released {
+        /// Time (s).
+        time_s: f64,
+    },
+    /// No spot with the required clearance exists in the descent region.
+    NoSafeSpot {
+        /// Details in words.
+        detail: String,
+    },
+    /// Anything else.
+    Failed {
+        /// Why.
+        reason: String,
+    },
+}
+
+/// The delivery mission.
+pub struct Mission {
+    config: MissionConfig,
+    target: DeliveryTarget,
+    segmenter: Box<dyn Segmenter + Send>,
+    planner: DescentPlanner,
+    planner_with_map: DescentPlanner,
+    tracker: RoofTracker,
+    phase: Phase,
+    phase_since_s: f64,
+    last_perception_s: f64,
+    perception_failures: u32,
+    cruise_z: f32,
+    spot: Option<Vec3>,
+    spot_refinements: u32,
+    outcome: Option<MissionOutcome>,
+    trace: MissionTrace,
+    /// World direction of travel from the latest plan (Eq. 6).
+    pending_direction: Vec3,
+    /// The latest perception, for snapshots.
+    last: Option<Snapshot>,
+}
+
+impl Mission {
+    /// A mission to deliver to `target`, seeing through `segmenter`.
+    pub fn new(
+        target: DeliveryTarget,
+        config: MissionConfig,
+        segmenter: Box<dyn Segmenter + Send>,
+    ) -> Result<Self, MissionError> {
+        config.validate()?;
+        let planner = DescentPlanner::new(DescentConfig {
+            keep_clearance_map: false,
+            ..config.descent.clone()
+        })
+        .map_err(|e| MissionError::InvalidConfig(e.to_string()))?;
+        let planner_with_map = DescentPlanner::new(DescentConfig {
+            keep_clearance_map: true,
+            ..config.descent.clone()
+        })
+        .map_err(|e| MissionError::InvalidConfig(e.to_string()))?;
+        Ok(Self {
+            config,
+            target,
+            segmenter,
+            planner,
+            planner_with_map,
+            tracker: RoofTracker::new(),
+            phase: Phase::Arrive,
+            phase_since_s: 0.0,
+            last_perception_s: f64::NEG_INFINITY,
+            perception_failures: 0,
+            cruise_z: 0.0,
+            spot: None,
+            spot_refinements: 0,
+            outcome: None,
+            trace: MissionTrace::default(),
+            pending_direction: Vec3::ZERO,
+            last: None,
+        })
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// How it ended, once it has.
+    pub fn outcome(&self) -> Option<&MissionOutcome> {
+        self.outcome.as_ref()
+    }
+
+    /// What it saw and decided.
+    pub fn trace(&self) -> &MissionTrace {
+        &self.trace
+    }
+
+    /// The segmenter's name, for reports.
+    pub fn segmenter_name(&self) -> &str {
+        self.segmenter.name()
+    }
+
+    /// The delivery target.
+    pub fn target(&self) -> DeliveryTarget {
+        self.target
+    }
+
+    /// One control step: reads the sensors, returns the next command.
+    ///
+    /// Never panics: a panic inside a phase (a broken invariant in our own
+    /// code) is caught here, and the mission fails safe (hover, then abort).
+    pub fn step(&mut self, now_s: f64, sensors: &mut dyn Sensors) -> Command {
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            self.step_inner(now_s, sensors)
+        }));
+        match result {
+            Ok(cmd) => cmd,
+            Err(panic) => {
+                let what = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "unknown panic".into());
+                self.fail(now_s, format!("internal error (caught): {what}"));
+                Command::Hover
+            }
+        }
+    }
+
+    fn step_inner(&mut self, now: f64, sensors: &mut dyn Sensors) -> Command {
+        let odo = sensors.odometry();
+        let p = odo.pose.position;
+        let yaw = odo.pose.yaw;
+        match self.phase {
+            Phase::Arrive => {
+                self.cruise_z = p.z;
+                match self.perceive(now, sensors, false) {
+                    Some(plan) => {
+                        let next = if plan.over_region { Phase::Settle } else { Phase::Transit };
+                        self.pending_direction = self.latest_direction(&plan);
+                        self.trace.snapshots.extend(self.last_snapshot("arrival"));
+                        self.enter(now, next);
+                    }
+                    None => self.check_failures(now),
+                }
+                Command::Hover
+            }
+            Phase::Transit => {
+                if now - self.phase_since_s > self.config.max_transit_s {
+                    self.fail(now, format!(
+                        "did not reach the {} region within {:.0} s",
+                        self.target, self.config.max_transit_s
+                    ));
+                    return Command::Hover;
+                }
+                if now - self.last_perception_s >= self.config.resegment_period_s {
+                    match self.perceive(now, sensors, false) {
+                        Some(plan) if plan.over_region => {
+                            self.enter(now, Phase::Settle);
+                            return Command::Hover;
+                        }
+                        Some(plan) => self.pending_direction = self.latest_direction(&plan),
+                        None => {
+                            self.check_failures(now);
+                        }
+                    }
+                }
+                let dir = self.pending_direction;
+                let vz = (self.cruise_z - p.z).clamp(-0.3, 0.3);
+                let v = dir * self.config.cruise_speed_mps;
+                Command::Velocity { v_world: Vec3::new(v.x, v.y, vz), yaw_rate: 0.0 }
+            }
+            Phase::Settle => {
+                if odo.velocity.length() < self.config.settle_speed_mps {
+                    self.enter(now, Phase::SafeSpot);
+                }
+                Command::Hover
+            }
+            Phase::SafeSpot => {
+                if let Some(plan) = self.perceive(now, sensors, true) {
+                    match plan.safe_spot() {
+                        Ok(spot) => {
+                            let g = spot.ground_world_est;
+                            self.trace.snapshots.extend(self.last_snapshot("safe-spot"));
+                            self.choose_spot(now, g, spot.clearance_m);
+                            self.enter(now, Phase::MoveToSpot);
+                        }
+                        Err(e) => {
+                            self.trace.snapshots.extend(self.last_snapshot("no-safe-spot"));
+                            self.outcome = Some(MissionOutcome::NoSafeSpot { detail: e.to_string() });
+                            self.trace.events.push(TraceEvent::Failed { time_s: now, reason: e.to_string() });
+                            self.enter(now, Phase::Hold);
+                        }
+                    }
+                } else {
+                    self.check_failures(now);
+                }
+                Command::Hover
+            }
+            Phase::MoveToSpot => {
+                let Some(spot) = self.spot else {
+                    self.fail(now, "no spot to fly to (internal)".into());
+                    return Command::Hover;
+                };
+                let goal = Vec3::new(spot.x, spot.y, self.cruise_z);
+                let arrived = (goal - p).length() < self.config.position_tolerance_m
+                    && odo.velocity.length() < self.config.settle_speed_mps;
+                if arrived {
+                    if self.spot_refinements < self.config.max_spot_refinements {
+                        // Re-check from straight above: the spot is now near the image
+                        // centre, where back-projection errors are smallest.
+                        self.spot_refinements += 1;
+                        if let Some(plan) = self.perceive(now, sensors, true) {
+                            if let Ok(s) = plan.safe_spot() {
+                                let g = s.ground_world_est;
+                                if (Vec3::new(g.x, g.y, 0.0) - Vec3::new(spot.x, spot.y, 0.0)).length()
+                                    > self.config.spot_refinement_m
+                                {
+                                    self.choose_spot(now, g, s.clearance_m);
+                                    return Command::Position { p_world: Vec3::new(g.x, g.y, self.cruise_z), yaw };
+                                }
+                            }
+                        }
+                    }
+                    self.enter(now, Phase::Descend);
+                }
+                Command::Position { p_world: goal, yaw }
+            }
+            Phase::Descend => {
+                let Some(spot) = self.spot else {
+                    self.fail(now, "no spot to descend at (internal)".into());
+                    return Command::Hover;
+                };
+                let range = match sensors.range_down() {
+                    Ok(r) => r.distance_m,
+                    Err(e) => {
+                        self.fail(now, format!("range finder lost during descent: {e}"));
+                        return Command::Hover;
+                    }
+                };
+                let ground_z = p.z - range;
+                let goal = Vec3::new(spot.x, spot.y, ground_z + self.config.hover_height_m);
+                let at_height = (range - self.config.hover_height_m).abs() < 0.1
+                    && odo.velocity.length() < self.config.settle_speed_mps;
+                if at_height {
+                    match self.target {
+                        DeliveryTarget::FrontDoor => {
+                            self.fail(
+                                now,
+                                "descended to the front paved area; the door search, footprint route \
+                                 and approach (the front-door stage) are not built yet"
+                                    .into(),
+                            );
+                            return Command::Hover;
+                        }
+                        _ => self.enter(now, Phase::Land),
+                    }
+                }
+                Command::Position { p_world: goal, yaw }
+            }
+            Phase::Land => {
+                let landed = sensors
+                    .range_down()
+                    .map(|r| r.distance_m < self.config.landed_range_m)
+                    .unwrap_or(false)
+                    && odo.velocity.length() < self.config.settle_speed_mps;
+                if landed {
+                    self.enter(now, Phase::Release);
+                }
+                Command::Land
+            }
+            Phase::Release => {
+                self.trace.events.push(TraceEvent::Released { time_s: now, position_est: p });
+                self.outcome = Some(MissionOutcome::Released { time_s: now });
+                self.enter(now, Phase::Done);
+                Command::Release
+            }
+            Phase::Done => Command::Land,
+            Phase::Hold | Phase::Failed => Command::Hover,
+        }
+    }
+
+    fn enter(&mut self, now: f64, to: Phase) {
+        if to != self.phase {
+            self.trace.events.push(TraceEvent::Phase { time_s: now, from: self.phase, to });
+            self.phase = to;
+            self.phase_since_s = now;
+        }
+    }
+
+    fn fail(&mut self, now: f64, reason: String) {
+        self.trace.events.push(TraceEvent::Failed { time_s: now, reason: reason.clone() });
+        self.outcome = Some(MissionOutcome::Failed { reason });
+        self.enter(now, Phase::Failed);
+    }
+
+    fn check_failures(&mut self, now: f64) {
+        if self.perception_failures >= self.config.max_perception_failures {
+            let last = self
+                .trace
+                .events
+                .iter()
+                .rev()
+                .find_map(|e| match e {
+                    TraceEvent::PerceptionFailed { reason, .. } => Some(reason.clone()),
+                    _ => None,
+                })
+                .unwrap_or_default();
+            self.fail(now, format!(
+                "{} perception failures in a row; last: {last}",
+                self.perception_failures
+            ));
+        }
+    }
+
+    fn choose_spot(&mut self, now: f64, ground: Vec3, clearance_m: f32) {
+        self.spot = Some(ground);
+        self.trace.events.push(TraceEvent::SafeSpotChosen {
+            time_s: now,
+            ground_world_est: ground,
+            clearance_m,
+        });
+    }
+
+    /// Captures, segments and plans; records the result in the trace.
+    fn perceive(&mut self, now: f64, sensors: &mut dyn Sensors, with_map: bool) -> Option<DescentPlan> {
+        self.last_perception_s = now;
+        match self.try_perceive(sensors, with_map) {
+            Ok((plan, frame, labels, height_m)) => {
+                self.perception_failures = 0;
+                self.trace.events.push(TraceEvent::Perceived {
+                    time_s: frame.stamp_s,
+                    frame_id: frame.id,
+                    height_m,
+                    plan: Box::new(plan.summary()),
+                });
+                self.last = Some(Snapshot { name: "", frame, labels, plan: plan.clone() });
+                Some(plan)
+            }
+            Err(reason) => {
+                self.perception_failures += 1;
+                self.trace.events.push(TraceEvent::PerceptionFailed { time_s: now, reason });
+                None
+            }
+        }
+    }
+
+    fn try_perceive(
+        &mut self,
+        sensors: &mut dyn Sensors,
+        with_map: bool,
+    ) -> Result<(DescentPlan, doorstep_core::CameraFrame, doorstep_core::LabelMap, f32), String> {
+        let frame = sensors.capture_down().map_err(|e| e.to_string())?;
+        let altitude = frame.pose_est.position.z;
+        let height_m = match sensors.range_down() {
+            Ok(r) if (r.distance_m - altitude).abs() <= self.config.range_agreement_m => r.distance_m,
+            _ => altitude,
+        };
+        let labels = self.segmenter.segment(&frame).map_err(|e| e.to_string())?;
+        let view = AerialView {
+            labels: &labels,
+            intrinsics: frame.intrinsics,
+            height_m,
+            t_world_cam: frame.t_world_cam_est(),
+        };
+        let planner = if with_map { &self.planner_with_map } else { &self.planner };
+        let plan = planner
+            .plan(&view, self.target, &mut self.tracker)
+            .map_err(|e: DescentError| e.to_string())?;
+        Ok((plan, frame, labels, height_m))
+    }
+
+    /// Direction of the plan just made, with the pose of the image it came from.
+    fn latest_direction(&self, plan: &DescentPlan) -> Vec3 {
+        self.last
+            .as_ref()
+            .map(|s| plan_direction(plan, &s.frame.t_world_cam_est()))
+            .unwrap_or(Vec3::ZERO)
+    }
+
+    fn last_snapshot(&self, name: &'static str) -> Option<Snapshot> {
+        self.last.as_ref().map(|s| Snapshot { name, ..s.clone() })
+    }
+}
+
+/// The world-frame unit direction of a plan's motion (Eq. 6), horizontal.
+fn plan_direction(plan: &DescentPlan, t_world_cam: &Transform) -> Vec3 {
+    plan.motion
+        .map(|m| {
+            let d = t_world_cam.transform_vector(Vec3::new(m.direction_cam.x, m.direction_cam.y, 0.0));
+            let h = Vec3::new(d.x, d.y, 0.0);
+            if h.length() > 1e-6 { h.normalize() } else { Vec3::ZERO }
+        })
+        .unwrap_or(Vec3::ZERO)
+}

@@ -1,0 +1,107 @@
+//! What the mission saw and decided, in order, for reports and pictures.
+
+use crate::mission::Phase;
+use doorstep_core::{CameraFrame, LabelMap, Vec3};
+use doorstep_planning::descent::{DescentPlan, DescentSummary};
+use serde::{Deserialize, Serialize};
+
+/// One entry of the trace.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "kebab-case")]
+pub enum TraceEvent {
+    /// The mission moved to another phase.
+    Phase {
+        /// Time (s).
+        time_s: f64,
+        /// The phase left.
+        from: Phase,
+        /// The phase entered.
+        to: Phase,
+    },
+    /// A down image was segmented and planned on.
+    Perceived {
+        /// Time of the image (s).
+        time_s: f64,
+        /// Capture id.
+        frame_id: u64,
+        /// Height used for Eq. 7 (m).
+        height_m: f32,
+        /// What the descent estimator found.
+        plan: Box<DescentSummary>,
+    },
+    /// A perception or planning step failed (the mission may retry).
+    PerceptionFailed {
+        /// Time (s).
+        time_s: f64,
+        /// Why.
+        reason: String,
+    },
+    /// The safe spot the drone will descend at.
+    SafeSpotChosen {
+        /// Time (s).
+        time_s: f64,
+        /// Ground point, estimated world frame (m).
+        ground_world_est: Vec3,
+        /// Its clearance (m).
+        clearance_m: f32,
+    },
+    /// The package was released.
+    Released {
+        /// Time (s).
+        time_s: f64,
+        /// Estimated position (m).
+        position_est: Vec3,
+    },
+    /// The mission gave up.
+    Failed {
+        /// Time (s).
+        time_s: f64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// An image with what was made of it, kept for pictures.
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    /// Which moment (`arrival`, `safe-spot`).
+    pub name: &'static str,
+    /// The camera frame.
+    pub frame: CameraFrame,
+    /// The segmentation.
+    pub labels: LabelMap,
+    /// The plan.
+    pub plan: DescentPlan,
+}
+
+/// The whole trace of one mission.
+#[derive(Debug, Clone, Default)]
+pub struct MissionTrace {
+    /// Events in time order.
+    pub events: Vec<TraceEvent>,
+    /// Key images (arrival, safe spot), for pictures.
+    pub snapshots: Vec<Snapshot>,
+}
+
+impl MissionTrace {
+    /// Seconds spent in each phase, in the order first entered, given the end time.
+    pub fn phase_durations(&self, end_s: f64) -> Vec<(Phase, f64)> {
+        let mut out: Vec<(Phase, f64)> = Vec::new();
+        let mut current = (Phase::Arrive, 0.0);
+        let mut add = |p: Phase, d: f64, out: &mut Vec<(Phase, f64)>| {
+            if let Some(e) = out.iter_mut().find(|(q, _)| *q == p) {
+                e.1 += d;
+            } else {
+                out.push((p, d));
+            }
+        };
+        for e in &self.events {
+            if let TraceEvent::Phase { time_s, to, .. } = e {
+                add(current.0, time_s - current.1, &mut out);
+                current = (*to, *time_s);
+            }
+        }
+        add(current.0, (end_s - current.1).max(0.0), &mut out);
+        out
+    }
+}

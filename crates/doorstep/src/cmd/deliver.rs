@@ -1,0 +1,161 @@
+//! `doorstep deliver`: fly one delivery episode and show what happened.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use doorstep::episode::{EpisodeSpec, SegmenterKind, run_episode};
+use doorstep::pictures::{self, MapFrame, save_png};
+use doorstep::scenes::{SceneSource, parse_xy};
+use doorstep_autonomy::MissionConfig;
+use doorstep_core::{DeliveryTarget, Vec2};
+use doorstep_sim::flight::FlightConfig;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Arguments of `doorstep deliver`.
+#[derive(Args, Debug)]
+pub struct DeliverArgs {
+    /// Generator seed of the neighborhood. Default: the built-in default house.
+    #[arg(long, conflicts_with = "scene")]
+    pub seed: Option<u64>,
+    /// A scene file (JSON) instead of a seed.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Where the recipient wants the package: front-door, front-paved, front-yard, back-yard.
+    #[arg(long, default_value = "back-yard", value_parser = parse_target)]
+    pub target: DeliveryTarget,
+    /// Which segmenter the autonomy sees through.
+    #[arg(long, value_enum, default_value_t = SegmenterKind::Oracle)]
+    pub segmenter: SegmenterKind,
+    /// Start height above the ground (m); the paper uses 20-30 m.
+    #[arg(long, default_value_t = 25.0)]
+    pub height: f32,
+    /// GPS start relative to the recipient's house centre, `X,Y` (m, east, north).
+    #[arg(long, default_value = "0,0", allow_hyphen_values = true)]
+    pub start: String,
+    /// Start yaw (deg, counter-clockwise from east). 90 = north-up images.
+    #[arg(long, default_value_t = 90.0, allow_hyphen_values = true)]
+    pub yaw: f32,
+    /// Episode seed (sensor noise, wind). Default: the scene seed, or 0.
+    #[arg(long)]
+    pub episode_seed: Option<u64>,
+    /// Wind drift over a 20 m descent (m); the paper cites up to 2 m.
+    #[arg(long, default_value_t = 1.0)]
+    pub wind: f32,
+    /// No sensor noise, GPS error, drift or wind.
+    #[arg(long)]
+    pub noiseless: bool,
+    /// Mission configuration (JSON; missing fields take the paper's defaults).
+    #[arg(long)]
+    pub mission_config: Option<PathBuf>,
+    /// Output folder for pictures and the trace.
+    #[arg(long, default_value = "out/deliver")]
+    pub out: PathBuf,
+    /// Print the episode's result as one JSON object on stdout (and nothing else).
+    #[arg(long)]
+    pub json: bool,
+    /// Write no pictures (faster).
+    #[arg(long)]
+    pub no_pictures: bool,
+}
+
+fn parse_target(s: &str) -> Result<DeliveryTarget, String> {
+    s.parse().map_err(|e: doorstep_core::ParseTargetError| e.to_string())
+}
+
+/// Runs `doorstep deliver`.
+pub fn run(args: &DeliverArgs) -> Result<()> {
+    let source = SceneSource::from_args(args.seed, args.scene.as_deref())?;
+    let scene = source.load()?;
+    let (sx, sy) = parse_xy(&args.start).context("--start")?;
+    let mut flight = if args.noiseless { FlightConfig::noiseless() } else { FlightConfig::default() };
+    if !args.noiseless {
+        flight.wind_drift_m = args.wind;
+    }
+    let mission = match &args.mission_config {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("could not read {}", p.display()))?;
+            serde_json::from_str::<MissionConfig>(&text)
+                .with_context(|| format!("{}: not a valid mission configuration", p.display()))?
+        }
+        None => MissionConfig::default(),
+    };
+    let seed = args.episode_seed.unwrap_or(match source {
+        SceneSource::Seed(s) => s,
+        SceneSource::File(_) => 0,
+    });
+    let spec = EpisodeSpec {
+        scene: Arc::new(scene),
+        scene_label: source.label(),
+        seed,
+        target: args.target,
+        start_offset_m: Vec2::new(sx, sy),
+        start_height_m: args.height,
+        start_yaw_rad: args.yaw.to_radians(),
+        flight,
+        mission,
+        segmenter: args.segmenter,
+    };
+    let episode = run_episode(&spec)?;
+    let r = &episode.result;
+
+    let mut written = Vec::new();
+    if !args.no_pictures {
+        std::fs::create_dir_all(&args.out).with_context(|| format!("could not create {}", args.out.display()))?;
+        for (name, img) in pictures::plan_pictures(&episode.trace) {
+            let p = args.out.join(name);
+            save_png(&img, &p)?;
+            written.push(p);
+        }
+        let center = spec.scene.house_center(spec.scene.recipient()).unwrap_or(Vec2::ZERO);
+        let frame = MapFrame { center, metres_per_px: 0.1, size_px: 700 };
+        let map = pictures::trajectory_map(&spec.scene, &frame, &episode.trajectory, r.release_point.map(|p| (p.x, p.y)));
+        let p = args.out.join("trajectory.png");
+        save_png(&map, &p)?;
+        written.push(p);
+        let trace_path = args.out.join("trace.json");
+        let trace_json = serde_json::json!({
+            "result": r,
+            "events": episode.trace.events,
+            "trajectory": episode.trajectory.iter().step_by(10).collect::<Vec<_>>(),
+        });
+        std::fs::write(&trace_path, serde_json::to_string_pretty(&trace_json)?)
+            .with_context(|| format!("could not write {}", trace_path.display()))?;
+        written.push(trace_path);
+    }
+
+    if args.json {
+        println!("{}", serde_json::to_string(r)?);
+        return Ok(());
+    }
+    println!(
+        "{} to {} on {} (segmenter: {}{})",
+        if r.success { "DELIVERED" } else { "FAILED" },
+        r.target,
+        r.scene,
+        r.segmenter,
+        if r.oracle_used { ", an oracle" } else { "" }
+    );
+    println!("  time          {:.1} s (simulated)", r.time_s);
+    if let Some(p) = r.release_point {
+        println!("  released at   ({:.2}, {:.2}, {:.2}) m", p.x, p.y, p.z);
+    }
+    if let (Some(l), Some(g)) = (r.lot, r.region) {
+        println!("  lot / region  {l:?} / {g:?}");
+    }
+    if let Some(c) = r.release_clearance_m {
+        println!("  clearance     {c:.2} m at release, {:.2} m minimum on the way", r.min_clearance_m);
+    }
+    if let Some(d) = r.drop_error_m {
+        println!("  drop error    {d:.2} m from the front-door drop point");
+    }
+    println!("  path          {:.1} m", r.path_length_m);
+    let phases: Vec<String> = r.phase_times_s.iter().map(|(p, t)| format!("{p:?} {t:.1}s")).collect();
+    println!("  phases        {}", phases.join(", "));
+    if let Some(f) = &r.failure {
+        println!("  failure       {f}");
+    }
+    for p in &written {
+        println!("  wrote {}", p.display());
+    }
+    Ok(())
+}

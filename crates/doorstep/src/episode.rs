@@ -1,0 +1,256 @@
+//! One delivery episode: the autonomy flies the simulated drone, the simulator
+//! scores it. This is the only place the two meet (besides the benchmark).
+
+use anyhow::{Context, Result, bail};
+use doorstep_autonomy::{Mission, MissionConfig, MissionOutcome, MissionTrace, Phase};
+use doorstep_core::{CameraFrame, Command, DeliveryTarget, LabelMap, Pose, Vec2, Vec3, Vehicle};
+use doorstep_perception::{PerceptionError, Segmenter};
+use doorstep_sim::flight::{FlightConfig, SimDrone, TrajectorySample};
+use doorstep_sim::oracle::{ConfusionModel, OracleSegmenter};
+use doorstep_sim::render::Renderer;
+use doorstep_sim::scoring::{EPISODE_CAP_S, EpisodeRecord, EpisodeScore, LotRelation, score};
+use doorstep_sim::world::{Region, Scene};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Which segmenter the autonomy sees through.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum SegmenterKind {
+    /// Ground-truth labels from the simulator (an oracle: reports say so).
+    Oracle,
+    /// Ground truth corrupted by the paper's error modes (shadows, trees/grass).
+    OracleNoisy,
+}
+
+impl SegmenterKind {
+    /// Whether this reads ground truth.
+    pub fn is_oracle(self) -> bool {
+        matches!(self, SegmenterKind::Oracle | SegmenterKind::OracleNoisy)
+    }
+}
+
+/// The simulator's oracle, seen through the autonomy's `Segmenter` trait.
+struct OracleAdapter(OracleSegmenter);
+
+impl Segmenter for OracleAdapter {
+    fn segment(&mut self, frame: &CameraFrame) -> Result<LabelMap, PerceptionError> {
+        self.0
+            .segment(frame)
+            .map_err(|e| PerceptionError::Inference(e.to_string()))
+    }
+
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+}
+
+/// Everything that defines one episode: (scene, seed, config).
+#[derive(Debug, Clone)]
+pub struct EpisodeSpec {
+    /// The world.
+    pub scene: Arc<Scene>,
+    /// A name for the scene in reports (`seed-7`, a file stem).
+    pub scene_label: String,
+    /// Seed of every random stream in the episode.
+    pub seed: u64,
+    /// What the recipient asked for.
+    pub target: DeliveryTarget,
+    /// GPS start relative to the recipient's house centre, world xy (m).
+    pub start_offset_m: Vec2,
+    /// Start height (m).
+    pub start_height_m: f32,
+    /// Start yaw (rad).
+    pub start_yaw_rad: f32,
+    /// Sensors and vehicle.
+    pub flight: FlightConfig,
+    /// The mission's parameters.
+    pub mission: MissionConfig,
+    /// The segmenter.
+    pub segmenter: SegmenterKind,
+}
+
+/// A world point as JSON `{x, y, z}`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Point3 {
+    /// East (m).
+    pub x: f32,
+    /// North (m).
+    pub y: f32,
+    /// Up (m).
+    pub z: f32,
+}
+
+impl From<Vec3> for Point3 {
+    fn from(v: Vec3) -> Self {
+        Self { x: v.x, y: v.y, z: v.z }
+    }
+}
+
+/// The result of one episode: the schema of `deliver --json` and of every line
+/// of the benchmark's JSON lines.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeResult {
+    /// Delivered where asked, safely.
+    pub success: bool,
+    /// The target.
+    pub target: DeliveryTarget,
+    /// The method (`doorstep`, later `frontier`, `oracle`).
+    pub method: String,
+    /// The segmenter's name (`oracle`, `oracle-noisy`, `unet`).
+    pub segmenter: String,
+    /// Whether any oracle (ground truth) was used by the autonomy.
+    pub oracle_used: bool,
+    /// Scene name.
+    pub scene: String,
+    /// Episode seed.
+    pub seed: u64,
+    /// Simulated seconds from start to release; the cap (180 s) if none.
+    pub time_s: f64,
+    /// Where the package came to rest (world, m).
+    pub release_point: Option<Point3>,
+    /// Whose lot: `recipient`, `neighbor` or `public`.
+    pub lot: Option<LotRelation>,
+    /// The ground-truth region of the release point.
+    pub region: Option<Region>,
+    /// Smallest distance between the drone's 0.4 m sphere and anything, on the way (m).
+    pub min_clearance_m: f32,
+    /// Horizontal clearance of the release point from obstacles and the house (m).
+    pub release_clearance_m: Option<f32>,
+    /// Distance to the true front-door drop point (front-door target only, m).
+    pub drop_error_m: Option<f32>,
+    /// Whether the drone touched anything.
+    pub collision: bool,
+    /// Why it failed.
+    pub failure: Option<String>,
+    /// True path length (m).
+    pub path_length_m: f32,
+    /// The true start (m).
+    pub start: Point3,
+    /// Seconds per mission phase.
+    pub phase_times_s: Vec<(Phase, f64)>,
+    /// The mission's own verdict.
+    pub mission_outcome: Option<MissionOutcome>,
+}
+
+/// An episode with everything needed for pictures.
+pub struct Episode {
+    /// The scored result.
+    pub result: EpisodeResult,
+    /// The verdict details.
+    pub score: EpisodeScore,
+    /// True and estimated trajectory.
+    pub trajectory: Vec<TrajectorySample>,
+    /// The mission's trace.
+    pub trace: MissionTrace,
+    /// The renderer (reuse it for pictures).
+    pub renderer: Arc<Renderer>,
+}
+
+/// Runs one episode to its end (release, failure, collision or the cap).
+pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
+    spec.flight
+        .validate()
+        .map_err(anyhow::Error::msg)
+        .context("flight configuration")?;
+    if !(spec.start_height_m.is_finite() && (5.0..=60.0).contains(&spec.start_height_m)) {
+        bail!("start height {} m is out of range: use 5..60 m (the paper flies 20-30 m)", spec.start_height_m);
+    }
+    let scene = &spec.scene;
+    let recipient = scene.recipient();
+    let center = scene
+        .house_center(recipient)
+        .context("the recipient's lot has no house: check the scene's `recipient` field")?;
+    let renderer = Arc::new(Renderer::new(&scene.build_geometry()));
+    let start_est = Pose::new(
+        Vec3::new(
+            center.x + spec.start_offset_m.x,
+            center.y + spec.start_offset_m.y,
+            spec.start_height_m,
+        ),
+        spec.start_yaw_rad,
+    );
+    let mut drone = SimDrone::new(renderer.clone(), spec.flight, start_est, spec.seed);
+    let true_start = drone.true_pose().position;
+
+    let segmenter: Box<dyn Segmenter + Send> = match spec.segmenter {
+        SegmenterKind::Oracle => Box::new(OracleAdapter(OracleSegmenter::new(
+            drone.ground_truth(),
+            ConfusionModel::default(),
+            spec.seed,
+        ))),
+        SegmenterKind::OracleNoisy => Box::new(OracleAdapter(OracleSegmenter::new(
+            drone.ground_truth(),
+            ConfusionModel::paper_like(),
+            spec.seed,
+        ))),
+    };
+    let mut mission = Mission::new(spec.target, spec.mission.clone(), segmenter)
+        .context("mission configuration")?;
+    let segmenter_name = mission.segmenter_name().to_string();
+
+    let mut abort: Option<String> = None;
+    while drone.time_s() < EPISODE_CAP_S && drone.collision().is_none() {
+        let now = drone.time_s();
+        let cmd = mission.step(now, &mut drone);
+        if let Err(e) = drone.send(&cmd) {
+            abort = Some(format!("vehicle refused {cmd:?}: {e}"));
+            break;
+        }
+        match mission.outcome() {
+            Some(MissionOutcome::Released { .. }) => break,
+            Some(MissionOutcome::NoSafeSpot { detail }) => {
+                abort = Some(format!("no safe spot: {detail}"));
+                break;
+            }
+            Some(MissionOutcome::Failed { reason }) => {
+                abort = Some(reason.clone());
+                break;
+            }
+            None => {}
+        }
+        if matches!(cmd, Command::Release) {
+            break;
+        }
+        drone.step();
+    }
+    let end = drone.time_s();
+    let record = EpisodeRecord {
+        target: spec.target,
+        release: drone.release(),
+        collision: drone.collision(),
+        abort_reason: abort,
+        end_time_s: end,
+    };
+    let s = score(scene, &record);
+    let trace = mission.trace().clone();
+    let result = EpisodeResult {
+        success: s.success,
+        target: spec.target,
+        method: "doorstep".into(),
+        segmenter: segmenter_name,
+        oracle_used: spec.segmenter.is_oracle(),
+        scene: spec.scene_label.clone(),
+        seed: spec.seed,
+        time_s: s.time_s,
+        release_point: s.release_point.map(Point3::from),
+        lot: s.lot,
+        region: s.region,
+        min_clearance_m: drone.min_clearance_m(),
+        release_clearance_m: s.release_clearance_m,
+        drop_error_m: s.drop_error_m,
+        collision: s.collision,
+        failure: s.failure.clone(),
+        path_length_m: drone.path_length_m(),
+        start: true_start.into(),
+        phase_times_s: trace.phase_durations(end),
+        mission_outcome: mission.outcome().cloned(),
+    };
+    Ok(Episode {
+        result,
+        score: s,
+        trajectory: drone.trajectory().to_vec(),
+        trace,
+        renderer,
+    })
+}

@@ -1,0 +1,9 @@
+//! # doorstep (library half of the binary)
+//!
+//! Wires the autonomy to the simulator: scene selection, one delivery episode,
+//! the result schema shared by `deliver` and `bench`, and the pictures a person
+//! wants to look at. The command-line front end is `src/main.rs`.
+
+pub mod episode;
+pub mod pictures;
+pub mod scenes;

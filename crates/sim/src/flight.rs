@@ -1,0 +1,473 @@
+//! The simulated drone in its world: dynamics, clock, sensors and their errors,
+//! collisions, and the package.
+//!
+//! [`SimDrone`] implements the autonomy's two windows on the world,
+//! [`doorstep_core::Sensors`] and [`doorstep_core::Vehicle`], and keeps the truth
+//! to itself. Error sources, each seeded from the episode seed:
+//! * **GPS start noise**: the drone really starts `N(0, gps_sigma_m)` away (per
+//!   horizontal axis) from where its estimate says it is.
+//! * **Odometry drift**: the estimate drifts with a constant random velocity of
+//!   `odometry_drift_mps` (a visual-inertial estimate's slow walk).
+//! * **Wind during descent**: an unobserved push in a random direction that
+//!   builds up linearly with the height descended, reaching `wind_drift_m`
+//!   after [`WIND_REFERENCE_DESCENT_M`] of descent (the paper cites up to 2 m;
+//!   the default is 1 m). The controller holds its *estimate*, so the truth
+//!   moves by the accumulated push.
+//! * **Range noise**: `N(0, range_sigma_m)` on every range reading.
+
+use crate::geometry::ObjectKind;
+use crate::render::{CameraView, Renderer};
+use crate::vehicle::{Multirotor, VehicleConfig};
+use doorstep_core::rng::derive_seed;
+use doorstep_core::{
+    CameraFrame, Command, Intrinsics, LabelMap, Odometry, Pose, RangeReading, SensorError,
+    Sensors, StereoFrame, T_BODY_DOWNCAM, T_BODY_FRONTCAM, Vec3, Vehicle, VehicleError,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex};
+
+/// Height of descent over which the wind push reaches `wind_drift_m` (m).
+pub const WIND_REFERENCE_DESCENT_M: f32 = 20.0;
+/// Height of the body centre above the surface at which a landing drone is down (m).
+pub const TOUCHDOWN_HEIGHT_M: f32 = 0.1;
+/// Range finder maximum range (m).
+pub const RANGE_MAX_M: f32 = 100.0;
+/// How many recent frames' ground truth the simulator keeps for oracles.
+const GROUND_TRUTH_FRAMES_KEPT: usize = 8;
+/// Search radius for clearance queries (m): farther obstacles do not matter.
+const CLEARANCE_QUERY_M: f32 = 10.0;
+
+/// Sensor and error model of one flight.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FlightConfig {
+    /// Vehicle limits.
+    pub vehicle: VehicleConfig,
+    /// Simulation / control step (s).
+    pub dt_s: f32,
+    /// GPS error of the start, standard deviation per horizontal axis (m).
+    pub gps_sigma_m: f32,
+    /// Odometry drift speed (m/s).
+    pub odometry_drift_mps: f32,
+    /// Wind drift accumulated over a 20 m descent (m).
+    pub wind_drift_m: f32,
+    /// Range finder noise, standard deviation (m).
+    pub range_sigma_m: f32,
+    /// Downward camera.
+    pub down_camera: Intrinsics,
+    /// Front stereo camera (each view).
+    pub front_camera: Intrinsics,
+    /// Front stereo baseline (m).
+    pub stereo_baseline_m: f32,
+}
+
+impl Default for FlightConfig {
+    fn default() -> Self {
+        Self {
+            vehicle: VehicleConfig::default(),
+            dt_s: 0.05,
+            gps_sigma_m: 0.5,
+            odometry_drift_mps: 0.005,
+            wind_drift_m: 1.0,
+            range_sigma_m: 0.02,
+            down_camera: Intrinsics::default_down(),
+            front_camera: Intrinsics::from_hfov(320, 240, 90f32.to_radians()),
+            stereo_baseline_m: 0.12,
+        }
+    }
+}
+
+impl FlightConfig {
+    /// A flight with no noise at all (for tests with exact answers).
+    pub fn noiseless() -> Self {
+        Self {
+            gps_sigma_m: 0.0,
+            odometry_drift_mps: 0.0,
+            wind_drift_m: 0.0,
+            range_sigma_m: 0.0,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every number is usable; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        self.vehicle.validate()?;
+        if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s <= 0.5) {
+            return Err(format!("flight.dt_s = {}: must be in (0, 0.5] s", self.dt_s));
+        }
+        for (name, v) in [
+            ("gps_sigma_m", self.gps_sigma_m),
+            ("odometry_drift_mps", self.odometry_drift_mps),
+            ("wind_drift_m", self.wind_drift_m),
+            ("range_sigma_m", self.range_sigma_m),
+            ("stereo_baseline_m", self.stereo_baseline_m),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("flight.{name} = {v}: must be a finite number >= 0"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Ground-truth label maps of recent captures, for oracle segmenters. The
+/// autonomy never holds this; the binary hands it to an oracle it builds.
+#[derive(Debug, Clone, Default)]
+pub struct GroundTruthFrames {
+    inner: Arc<Mutex<VecDeque<(u64, LabelMap)>>>,
+}
+
+impl GroundTruthFrames {
+    fn push(&self, id: u64, labels: LabelMap) {
+        if let Ok(mut q) = self.inner.lock() {
+            q.push_back((id, labels));
+            while q.len() > GROUND_TRUTH_FRAMES_KEPT {
+                q.pop_front();
+            }
+        }
+    }
+
+    /// The true labels of capture `id`, if still kept.
+    pub fn labels(&self, id: u64) -> Option<LabelMap> {
+        let q = self.inner.lock().ok()?;
+        q.iter().find(|(i, _)| *i == id).map(|(_, l)| l.clone())
+    }
+}
+
+/// A collision: what was touched, where and when.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Collision {
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// True position of the drone's centre (m).
+    pub position: Vec3,
+    /// What it touched (`None`: the ground outside a landing).
+    pub object: Option<ObjectKind>,
+}
+
+/// One sample of the true and estimated trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrajectorySample {
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// True position.
+    pub p_true: Vec3,
+    /// Estimated position.
+    pub p_est: Vec3,
+    /// True yaw (rad).
+    pub yaw: f32,
+}
+
+/// The simulated drone: the truth, the errors and the sensors.
+pub struct SimDrone {
+    config: FlightConfig,
+    renderer: Arc<Renderer>,
+    vehicle: Multirotor,
+    time_s: f64,
+    estimate_error: Vec3,
+    drift_velocity: Vec3,
+    wind_dir: Vec3,
+    descended_m: f32,
+    range_rng: ChaCha8Rng,
+    next_frame_id: u64,
+    ground_truth: GroundTruthFrames,
+    collision: Option<Collision>,
+    release: Option<(f64, Vec3)>,
+    min_clearance_m: f32,
+    path_length_m: f32,
+    trajectory: Vec<TrajectorySample>,
+}
+
+impl SimDrone {
+    /// A drone whose *estimate* says it hovers at `start_est` (the GPS fix); its
+    /// true position is off by the seeded GPS error.
+    pub fn new(renderer: Arc<Renderer>, config: FlightConfig, start_est: Pose, seed: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, "flight-errors"));
+        let gps = Vec3::new(
+            gaussian(&mut rng) * config.gps_sigma_m,
+            gaussian(&mut rng) * config.gps_sigma_m,
+            0.0,
+        );
+        let drift_angle = rng.random_range(0.0..std::f32::consts::TAU);
+        let wind_angle = rng.random_range(0.0..std::f32::consts::TAU);
+        let true_pose = Pose::new(start_est.position - gps, start_est.yaw);
+        let mut drone = Self {
+            config,
+            renderer,
+            vehicle: Multirotor::new(config.vehicle, true_pose),
+            time_s: 0.0,
+            estimate_error: gps,
+            drift_velocity: Vec3::new(drift_angle.cos(), drift_angle.sin(), 0.0)
+                * config.odometry_drift_mps,
+            wind_dir: Vec3::new(wind_angle.cos(), wind_angle.sin(), 0.0),
+            descended_m: 0.0,
+            range_rng: ChaCha8Rng::seed_from_u64(derive_seed(seed, "range-noise")),
+            next_frame_id: 0,
+            ground_truth: GroundTruthFrames::default(),
+            collision: None,
+            release: None,
+            min_clearance_m: f32::INFINITY,
+            path_length_m: 0.0,
+            trajectory: Vec::new(),
+        };
+        drone.record_sample();
+        drone.check_clearance();
+        drone
+    }
+
+    /// Simulated time (s).
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// The true pose (for scoring and pictures only).
+    pub fn true_pose(&self) -> Pose {
+        self.vehicle.state().pose
+    }
+
+    /// Whether the drone has touched down.
+    pub fn landed(&self) -> bool {
+        self.vehicle.state().landed
+    }
+
+    /// The first collision, if any.
+    pub fn collision(&self) -> Option<Collision> {
+        self.collision
+    }
+
+    /// Where and when the package was released.
+    pub fn release(&self) -> Option<(f64, Vec3)> {
+        self.release
+    }
+
+    /// Smallest distance between the drone's sphere and any solid so far (m).
+    pub fn min_clearance_m(&self) -> f32 {
+        self.min_clearance_m
+    }
+
+    /// True distance flown (m).
+    pub fn path_length_m(&self) -> f32 {
+        self.path_length_m
+    }
+
+    /// The trajectory so far, one sample per step.
+    pub fn trajectory(&self) -> &[TrajectorySample] {
+        &self.trajectory
+    }
+
+    /// The ground truth of recent captures (hand it to an oracle, never to the autonomy).
+    pub fn ground_truth(&self) -> GroundTruthFrames {
+        self.ground_truth.clone()
+    }
+
+    /// The renderer of this world.
+    pub fn renderer(&self) -> &Arc<Renderer> {
+        &self.renderer
+    }
+
+    /// The configuration in force.
+    pub fn config(&self) -> &FlightConfig {
+        &self.config
+    }
+
+    /// Advances the world by one step (`config.dt_s`).
+    pub fn step(&mut self) {
+        if self.collision.is_some() {
+            return;
+        }
+        let dt = self.config.dt_s;
+        let before = self.vehicle.state().pose.position;
+        let agl = self.true_height_agl();
+        self.vehicle.step(dt, self.estimate_error, agl, Vec3::ZERO);
+        let after = self.vehicle.state().pose.position;
+        self.time_s += dt as f64;
+        self.path_length_m += (after - before).length();
+
+        // Errors evolve: odometry drift and the wind push during descent.
+        self.estimate_error += self.drift_velocity * dt;
+        let down = (before.z - after.z).max(0.0);
+        if self.config.wind_drift_m > 0.0 {
+            let cap = self.config.wind_drift_m;
+            let new_descended = self.descended_m + down;
+            let push_before = (self.descended_m / WIND_REFERENCE_DESCENT_M * cap).min(cap);
+            let push_after = (new_descended / WIND_REFERENCE_DESCENT_M * cap).min(cap);
+            self.estimate_error += self.wind_dir * (push_after - push_before);
+            self.descended_m = new_descended;
+        }
+        self.record_sample();
+        self.check_clearance();
+    }
+
+    fn record_sample(&mut self) {
+        let s = self.vehicle.state();
+        self.trajectory.push(TrajectorySample {
+            time_s: self.time_s,
+            p_true: s.pose.position,
+            p_est: s.pose.position + self.estimate_error,
+            yaw: s.pose.yaw,
+        });
+    }
+
+    /// True height of the body centre above the first surface below (m).
+    fn true_height_agl(&self) -> f32 {
+        let p = self.vehicle.state().pose.position;
+        self.renderer
+            .cast_ray(p, -Vec3::Z, RANGE_MAX_M)
+            .map(|h| h.distance)
+            .unwrap_or(p.z)
+    }
+
+    fn check_clearance(&mut self) {
+        let p = self.vehicle.state().pose.position;
+        let r = self.config.vehicle.radius_m;
+        let d = self.renderer.distance_to_nearest(p, CLEARANCE_QUERY_M);
+        self.min_clearance_m = self.min_clearance_m.min(d - r);
+        if d < r {
+            let object = self.nearest_object_kind(p);
+            self.collision = Some(Collision {
+                time_s: self.time_s,
+                position: p,
+                object,
+            });
+            return;
+        }
+        // The ground is only touched on purpose, under a landing command.
+        if p.z < TOUCHDOWN_HEIGHT_M * 0.5 && !matches!(self.vehicle.command(), Command::Land) && !self.landed() {
+            self.collision = Some(Collision {
+                time_s: self.time_s,
+                position: p,
+                object: None,
+            });
+        }
+    }
+
+    fn nearest_object_kind(&self, p: Vec3) -> Option<ObjectKind> {
+        // Probe the six axis directions for the touched surface's object.
+        let dirs = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
+        let geometry = self.renderer.geometry();
+        dirs.iter()
+            .filter_map(|d| self.renderer.cast_ray(p, *d, 1.0))
+            .min_by(|a, b| a.distance.total_cmp(&b.distance))
+            .and_then(|h| geometry.objects.get(h.surface.object as usize))
+            .map(|o| o.kind)
+    }
+
+    fn estimated_pose(&self) -> Pose {
+        let s = self.vehicle.state();
+        Pose::new(s.pose.position + self.estimate_error, s.pose.yaw)
+    }
+
+    fn new_frame_id(&mut self) -> u64 {
+        let id = self.next_frame_id;
+        self.next_frame_id += 1;
+        id
+    }
+}
+
+impl Sensors for SimDrone {
+    fn odometry(&self) -> Odometry {
+        Odometry {
+            stamp_s: self.time_s,
+            pose: self.estimated_pose(),
+            velocity: self.vehicle.state().velocity,
+        }
+    }
+
+    fn capture_down(&mut self) -> Result<CameraFrame, SensorError> {
+        let pose = self.vehicle.state().pose;
+        let view = CameraView {
+            intrinsics: self.config.down_camera,
+            t_world_cam: pose.to_transform().compose(&T_BODY_DOWNCAM),
+        };
+        let out = self.renderer.render(&view);
+        let id = self.new_frame_id();
+        self.ground_truth.push(id, out.labels);
+        Ok(CameraFrame {
+            id,
+            stamp_s: self.time_s,
+            intrinsics: self.config.down_camera,
+            t_body_cam: T_BODY_DOWNCAM,
+            pose_est: self.estimated_pose(),
+            image: out.rgb,
+        })
+    }
+
+    fn range_down(&mut self) -> Result<RangeReading, SensorError> {
+        let p = self.vehicle.state().pose.position;
+        let hit = self
+            .renderer
+            .cast_ray(p, -Vec3::Z, RANGE_MAX_M)
+            .ok_or(SensorError::NoReading("downward range finder"))?;
+        let noise = gaussian(&mut self.range_rng) * self.config.range_sigma_m;
+        Ok(RangeReading {
+            stamp_s: self.time_s,
+            distance_m: (hit.distance + noise).max(0.0),
+        })
+    }
+
+    fn capture_front_stereo(&mut self) -> Result<StereoFrame, SensorError> {
+        let pose = self.vehicle.state().pose;
+        let intr = self.config.front_camera;
+        let t_left = pose.to_transform().compose(&T_BODY_FRONTCAM);
+        let b = self.config.stereo_baseline_m;
+        let t_right = doorstep_core::Transform {
+            rotation: t_left.rotation,
+            translation: t_left.transform_point(Vec3::new(b, 0.0, 0.0)),
+        };
+        let outs = self.renderer.render_many(&[
+            CameraView { intrinsics: intr, t_world_cam: t_left },
+            CameraView { intrinsics: intr, t_world_cam: t_right },
+        ]);
+        let mut it = outs.into_iter();
+        let (Some(left), Some(right)) = (it.next(), it.next()) else {
+            return Err(SensorError::Failed {
+                sensor: "front stereo camera",
+                reason: "renderer returned fewer views than asked".into(),
+            });
+        };
+        let id = self.new_frame_id();
+        Ok(StereoFrame {
+            id,
+            stamp_s: self.time_s,
+            intrinsics: intr,
+            baseline_m: b,
+            t_body_left: T_BODY_FRONTCAM,
+            pose_est: self.estimated_pose(),
+            left: left.rgb,
+            right: right.rgb,
+        })
+    }
+}
+
+impl Vehicle for SimDrone {
+    fn send(&mut self, cmd: &Command) -> Result<(), VehicleError> {
+        if self.collision.is_some() {
+            return Err(VehicleError::Rejected("the vehicle has crashed".into()));
+        }
+        if let Command::Release = cmd {
+            if self.release.is_some() {
+                return Err(VehicleError::Rejected("the package was already released".into()));
+            }
+            // The package falls straight down onto whatever is below.
+            let p = self.vehicle.state().pose.position;
+            let ground = self
+                .renderer
+                .cast_ray(p, -Vec3::Z, RANGE_MAX_M)
+                .map(|h| h.point)
+                .unwrap_or(Vec3::new(p.x, p.y, 0.0));
+            self.release = Some((self.time_s, ground));
+        }
+        self.vehicle.set_command(*cmd);
+        Ok(())
+    }
+}
+
+/// A standard normal sample (Box-Muller; deterministic given the RNG).
+pub fn gaussian(rng: &mut ChaCha8Rng) -> f32 {
+    let u1: f32 = rng.random_range(f32::EPSILON..1.0);
+    let u2: f32 = rng.random_range(0.0..1.0);
+    (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
+}
