@@ -3,11 +3,13 @@
 
 use anyhow::{Context, Result, bail};
 use doorstep_autonomy::{Mission, MissionConfig, MissionOutcome, MissionTrace, Phase};
-use doorstep_core::{CameraFrame, Command, DeliveryTarget, LabelMap, Pose, Vec2, Vec3, Vehicle};
+use doorstep_core::{
+    CameraFrame, Command, DeliveryTarget, LabelMap, Pose, T_BODY_DOWNCAM, Vec2, Vec3, Vehicle,
+};
 use doorstep_perception::{PerceptionError, Segmenter};
 use doorstep_sim::flight::{FlightConfig, SimDrone, TrajectorySample};
 use doorstep_sim::oracle::{ConfusionModel, OracleSegmenter};
-use doorstep_sim::render::Renderer;
+use doorstep_sim::render::{CameraView, Renderer};
 use doorstep_sim::scoring::{EPISODE_CAP_S, EpisodeRecord, EpisodeScore, LotRelation, score};
 use doorstep_sim::world::{Region, Scene};
 use serde::{Deserialize, Serialize};
@@ -131,6 +133,9 @@ pub struct EpisodeResult {
     pub phase_times_s: Vec<(Phase, f64)>,
     /// The mission's own verdict.
     pub mission_outcome: Option<MissionOutcome>,
+    /// Whose roof the mission picked on arrival (ground truth: the lot the
+    /// majority of the chosen roof's pixels really show).
+    pub roof_lot: Option<LotRelation>,
 }
 
 /// An episode with everything needed for pictures.
@@ -245,6 +250,7 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         start: true_start.into(),
         phase_times_s: trace.phase_durations(end),
         mission_outcome: mission.outcome().cloned(),
+        roof_lot: chosen_roof_lot(scene, &renderer, &trace, drone.trajectory(), &spec.flight),
     };
     Ok(Episode {
         result,
@@ -252,5 +258,45 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         trajectory: drone.trajectory().to_vec(),
         trace,
         renderer,
+    })
+}
+
+/// Scores the roof choice of the arrival image against the truth: renders the
+/// lot-id image at the true pose of that capture and takes the majority lot
+/// under the chosen roof's pixels.
+fn chosen_roof_lot(
+    scene: &Scene,
+    renderer: &Renderer,
+    trace: &MissionTrace,
+    trajectory: &[TrajectorySample],
+    flight: &FlightConfig,
+) -> Option<LotRelation> {
+    let snap = trace.snapshots.iter().find(|s| s.name == "arrival")?;
+    let sample = trajectory
+        .iter()
+        .min_by(|a, b| (a.time_s - snap.frame.stamp_s).abs().total_cmp(&(b.time_s - snap.frame.stamp_s).abs()))?;
+    let pose = Pose::new(sample.p_true, sample.yaw);
+    let view = CameraView {
+        intrinsics: flight.down_camera,
+        t_world_cam: pose.to_transform().compose(&T_BODY_DOWNCAM),
+    };
+    let truth = renderer.render(&view);
+    let (lw, lh) = (snap.labels.width().max(1), snap.labels.height().max(1));
+    let (iw, ih) = (flight.down_camera.width as usize, flight.down_camera.height as usize);
+    let mut votes: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    for p in &snap.plan.roof.pixels {
+        let u = (p.u as usize * iw / lw).min(iw.saturating_sub(1));
+        let v = (p.v as usize * ih / lh).min(ih.saturating_sub(1));
+        if let Some(&lot) = truth.lot.get(v * iw + u) {
+            *votes.entry(lot).or_default() += 1;
+        }
+    }
+    let (lot, _) = votes.into_iter().max_by_key(|(l, n)| (*n, std::cmp::Reverse(*l)))?;
+    Some(if lot == scene.recipient() {
+        LotRelation::Recipient
+    } else if lot == u32::MAX {
+        LotRelation::Public
+    } else {
+        LotRelation::Neighbor
     })
 }

@@ -7,3 +7,4 @@
 pub mod episode;
 pub mod pictures;
 pub mod scenes;
+pub mod suites;

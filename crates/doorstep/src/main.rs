@@ -20,6 +20,8 @@ enum Commands {
     Scene(cmd::scene::SceneArgs),
     /// Fly one delivery: descend to the front paved area, the front yard or the back yard.
     Deliver(cmd::deliver::DeliverArgs),
+    /// Run a benchmark suite of deliveries and report success rates and times.
+    Bench(cmd::bench::BenchArgs),
 }
 
 fn main() {
@@ -27,6 +29,7 @@ fn main() {
     let result = match &cli.command {
         Commands::Scene(a) => cmd::scene::run(a),
         Commands::Deliver(a) => cmd::deliver::run(a),
+        Commands::Bench(a) => cmd::bench::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

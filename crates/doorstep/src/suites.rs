@@ -1,0 +1,140 @@
+//! The benchmark suites of `EVALUATION.md`, defined once, in code.
+//!
+//! * `paper-20`: the houses of seeds 1..=20 with the generator's defaults.
+//! * `empirical`: paper-20 x targets x three GPS starts per house: over the
+//!   house centre, and two offsets of up to 40% of the footprint's half-size
+//!   (drawn per house and start from the suite seed), heights drawn in 20-30 m.
+//! * `edge80`: paper-20, one start 80% of the way from the house centre to the
+//!   edge of its footprint toward a neighbor (the paper's failure case).
+
+use doorstep_core::rng::derive_seed;
+use doorstep_core::{DeliveryTarget, Vec2};
+use doorstep_sim::generate::PAPER_20;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Largest start offset of the empirical suite, as a share of the half-size.
+pub const EMPIRICAL_MAX_OFFSET: f32 = 0.4;
+/// The edge suite's start, as a share of the half-size toward the neighbor.
+pub const EDGE_OFFSET: f32 = 0.8;
+/// Start heights of the suites (m), as in the paper.
+pub const START_HEIGHT_RANGE_M: std::ops::Range<f32> = 20.0..30.0;
+
+/// A named suite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Suite {
+    /// paper-20 x targets x 3 GPS starts.
+    Empirical,
+    /// paper-20, one start near the edge toward the neighbor.
+    Edge80,
+}
+
+/// Where one episode of a suite starts, relative to the house.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SuiteStart {
+    /// Index of the start within the house (0 = centre).
+    pub index: u32,
+    /// Offset along the house's front direction, as a share of its half-depth.
+    pub front_share: f32,
+    /// Offset along the house's side direction, as a share of its half-width.
+    pub side_share: f32,
+    /// Start height (m).
+    pub height_m: f32,
+}
+
+impl SuiteStart {
+    /// The world xy offset from the house centre, given the house's axes and half-size.
+    pub fn offset_m(&self, front_dir: Vec2, side_dir: Vec2, half_size: Vec2) -> Vec2 {
+        front_dir * (self.front_share * half_size.x) + side_dir * (self.side_share * half_size.y)
+    }
+}
+
+/// One episode of a suite, before the scene is built.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SuiteEpisode {
+    /// The house (generator seed).
+    pub house_seed: u64,
+    /// The target.
+    pub target: DeliveryTarget,
+    /// The start.
+    pub start: SuiteStart,
+    /// The episode seed (sensor noise, wind).
+    pub episode_seed: u64,
+}
+
+/// The episodes of a suite for the given targets, deterministically from `suite_seed`.
+pub fn episodes(suite: Suite, targets: &[DeliveryTarget], suite_seed: u64) -> Vec<SuiteEpisode> {
+    let mut out = Vec::new();
+    for house in PAPER_20 {
+        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(suite_seed ^ house, "suite-starts"));
+        let starts: Vec<SuiteStart> = match suite {
+            Suite::Empirical => (0..3)
+                .map(|i| {
+                    let (f, s) = if i == 0 {
+                        (0.0, 0.0)
+                    } else {
+                        (
+                            rng.random_range(-EMPIRICAL_MAX_OFFSET..=EMPIRICAL_MAX_OFFSET),
+                            rng.random_range(-EMPIRICAL_MAX_OFFSET..=EMPIRICAL_MAX_OFFSET),
+                        )
+                    };
+                    SuiteStart {
+                        index: i,
+                        front_share: f,
+                        side_share: s,
+                        height_m: rng.random_range(START_HEIGHT_RANGE_M),
+                    }
+                })
+                .collect(),
+            Suite::Edge80 => {
+                // Toward one neighbor or the other, drawn per house.
+                let side = if rng.random_bool(0.5) { EDGE_OFFSET } else { -EDGE_OFFSET };
+                vec![SuiteStart {
+                    index: 0,
+                    front_share: 0.0,
+                    side_share: side,
+                    height_m: rng.random_range(START_HEIGHT_RANGE_M),
+                }]
+            }
+        };
+        for target in targets {
+            for start in &starts {
+                out.push(SuiteEpisode {
+                    house_seed: house,
+                    target: *target,
+                    start: *start,
+                    episode_seed: derive_seed(suite_seed, &format!("{house}-{}-{}", target, start.index)),
+                });
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empirical_suite_has_twenty_houses_three_starts_per_target() {
+        let t = [DeliveryTarget::FrontPaved, DeliveryTarget::BackYard];
+        let e = episodes(Suite::Empirical, &t, 0);
+        assert_eq!(e.len(), 20 * 3 * 2);
+        for ep in &e {
+            assert!(ep.start.front_share.abs() <= EMPIRICAL_MAX_OFFSET);
+            assert!(ep.start.side_share.abs() <= EMPIRICAL_MAX_OFFSET);
+            assert!(START_HEIGHT_RANGE_M.contains(&ep.start.height_m));
+        }
+        assert_eq!(e.iter().filter(|x| x.start.index == 0 && x.start.front_share == 0.0).count(), 40);
+        assert_eq!(e, episodes(Suite::Empirical, &t, 0), "suites are deterministic");
+    }
+
+    #[test]
+    fn edge_suite_starts_at_eighty_percent_toward_a_neighbor() {
+        let e = episodes(Suite::Edge80, &[DeliveryTarget::BackYard], 0);
+        assert_eq!(e.len(), 20);
+        assert!(e.iter().all(|x| (x.start.side_share.abs() - EDGE_OFFSET).abs() < 1e-6));
+    }
+}
