@@ -217,15 +217,7 @@ pub fn plan_pictures(trace: &doorstep_autonomy::MissionTrace) -> Vec<(String, Rg
         let rgb = &snap.frame.image;
         let (w, h) = (snap.labels.width(), snap.labels.height());
         // Label maps may come at the network's resolution: draw at the image's.
-        let labels = if (w as u32, h as u32) == rgb.dimensions() {
-            snap.labels.clone()
-        } else {
-            doorstep_core::LabelMap::from_fn(rgb.width() as usize, rgb.height() as usize, |u, v| {
-                snap.labels
-                    .get(u * w / rgb.width() as usize, v * h / rgb.height() as usize)
-                    .unwrap_or(doorstep_core::AerialClass::Other)
-            })
-        };
+        let labels = resample_labels(&snap.labels, rgb.width() as usize, rgb.height() as usize);
         let same_size = (w as u32, h as u32) == rgb.dimensions();
         let scale = Vec2::new(rgb.width() as f32 / w.max(1) as f32, rgb.height() as f32 / h.max(1) as f32);
         let name = snap.name;
@@ -311,4 +303,37 @@ pub fn trajectory_map(
         draw_hollow_circle_mut(&mut img, (u as i32, v as i32), 6, Rgb([0, 0, 0]));
     }
     img
+}
+
+/// Places images side by side (tops aligned, 8 px white gaps), each scaled to `height` px.
+pub fn side_by_side(images: &[&RgbImage], height: u32) -> RgbImage {
+    const GAP: u32 = 8;
+    let scaled: Vec<RgbImage> = images
+        .iter()
+        .map(|img| {
+            let w = (img.width() as u64 * height as u64 / img.height().max(1) as u64).max(1) as u32;
+            image::imageops::resize(*img, w, height, image::imageops::FilterType::Triangle)
+        })
+        .collect();
+    let total = scaled.iter().map(|i| i.width()).sum::<u32>() + GAP * scaled.len().saturating_sub(1) as u32;
+    let mut out = RgbImage::from_pixel(total.max(1), height, Rgb([255, 255, 255]));
+    let mut x = 0i64;
+    for img in &scaled {
+        image::imageops::overlay(&mut out, img, x, 0);
+        x += (img.width() + GAP) as i64;
+    }
+    out
+}
+
+/// The label map at another size (nearest neighbour); a clone when the size matches.
+pub fn resample_labels(labels: &doorstep_core::LabelMap, width: usize, height: usize) -> doorstep_core::LabelMap {
+    let (w, h) = (labels.width(), labels.height());
+    if (w, h) == (width, height) {
+        return labels.clone();
+    }
+    doorstep_core::LabelMap::from_fn(width, height, |u, v| {
+        labels
+            .get(u * w / width.max(1), v * h / height.max(1))
+            .unwrap_or(doorstep_core::AerialClass::Other)
+    })
 }

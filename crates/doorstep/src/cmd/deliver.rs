@@ -112,6 +112,14 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
         let p = args.out.join("trajectory.png");
         save_png(&map, &p)?;
         written.push(p);
+        if let Some(arrival) = episode.trace.snapshots.iter().find(|s| s.name == "arrival") {
+            let (w, h) = arrival.frame.image.dimensions();
+            let seg = pictures::resample_labels(&arrival.labels, w as usize, h as usize).overlay(&arrival.frame.image, 0.5);
+            let summary = pictures::side_by_side(&[&arrival.frame.image, &seg, &map], 512);
+            let p = args.out.join("summary.png");
+            save_png(&summary, &p)?;
+            written.push(p);
+        }
         let trace_path = args.out.join("trace.json");
         let trace_json = serde_json::json!({
             "result": r,
