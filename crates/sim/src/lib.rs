@@ -6,4 +6,6 @@
 //! ([`geometry`]), the ray-cast renderer ([`render`]), vehicle dynamics and
 //! sensors ([`vehicle`]), oracles, and the ground-truth scoring ([`scoring`]).
 
+pub mod generate;
 pub mod geometry;
+pub mod world;

@@ -1,0 +1,100 @@
+//! The scene model: a neighborhood a user can read and write as JSON.
+//!
+//! A [`Scene`] is streets (road, verge, sidewalks), lots (polygons) with one
+//! house each (wings or an outline, a roof, a garage, a porch, doors and
+//! windows), driveways, walkways, lawns, flower beds, trees, bushes, cars and
+//! fences, plus the sun ([`crate::geometry::Lighting`]) and which lot is the
+//! recipient. It is the ground truth the simulator scores against
+//! ([`Scene::region_at`], [`Scene::drop_point`], [`Scene::obstacle_clearance_2d`])
+//! and the source of the renderable [`crate::geometry::WorldGeometry`]
+//! ([`Scene::build_geometry`]).
+//!
+//! Loading never panics: bad JSON, wrong types and missing fields are reported
+//! with their field path; impossible values (negative sizes, non-finite
+//! numbers, overlapping houses, a door off its wall, a recipient out of range)
+//! by [`Scene::validate`].
+//!
+//! ```
+//! use doorstep_sim::generate::{generate, GeneratorParams};
+//! use doorstep_sim::world::{Region, Scene};
+//! let scene = generate(3, &GeneratorParams::default());
+//! let text = scene.to_json_pretty();
+//! let back = Scene::from_json_str(&text, "seed3.json").unwrap();
+//! assert_eq!(back, scene);
+//! let drop = scene.drop_point(scene.recipient()).unwrap();
+//! assert_ne!(scene.region_at(drop.truncate()).region, Region::House);
+//! ```
+
+mod build;
+mod error;
+mod model;
+pub mod plane;
+mod query;
+mod validate;
+
+pub use build::{PORCH_ROOF_OVERHANG_M, WINDOW_PROUD_M};
+pub use error::SceneError;
+pub use model::{
+    BodyPart, Bush, Car, Door, DoorKind, DoorPlacement, FENCE_THICKNESS_M, Fence, FlowerBed,
+    Footprint, Garage, House, Lot, PavedArea, PavedKind, Paving, Porch, Roof, RoofKind,
+    RoofMaterial, Scene, Street, Tree, WallMaterial, Window, Wing,
+};
+pub use query::{
+    DROP_POINT_OFFSET_M, DoorInfo, ON_WALL_TOLERANCE_M, ObstacleFootprint, Region, RegionHit,
+    WallHit, wall_at,
+};
+pub use validate::IN_MEMORY;
+
+impl Scene {
+    /// Parses and validates a scene; `source` names the text in errors (a
+    /// file name, say).
+    pub fn from_json_str(text: &str, source: &str) -> Result<Scene, SceneError> {
+        let mut de = serde_json::Deserializer::from_str(text);
+        let scene: Scene = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            SceneError::Parse {
+                file: source.to_string(),
+                path,
+                line: inner.line(),
+                column: inner.column(),
+                message: one_line(&inner.to_string()),
+            }
+        })?;
+        de.end().map_err(|e| SceneError::Parse {
+            file: source.to_string(),
+            path: ".".to_string(),
+            line: e.line(),
+            column: e.column(),
+            message: one_line(&e.to_string()),
+        })?;
+        scene.validate().map_err(|e| e.in_file(source))?;
+        Ok(scene)
+    }
+
+    /// Reads, parses and validates a scene file.
+    pub fn load(path: &std::path::Path) -> Result<Scene, SceneError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+            file: name.clone(),
+            message: e.to_string(),
+        })?;
+        Scene::from_json_str(&text, &name)
+    }
+
+    /// Pretty JSON (the scene file format).
+    pub fn to_json_pretty(&self) -> String {
+        // Serialising plain structs of numbers, strings and vectors cannot fail.
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Checks everything serde cannot: sizes, finiteness, polygons, overlaps,
+    /// doors and windows on walls, the recipient index.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        validate::validate(self)
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
