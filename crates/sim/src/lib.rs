@@ -7,7 +7,9 @@
 //! sensors ([`vehicle`]), oracles, and the ground-truth scoring ([`scoring`]).
 
 pub mod flight;
+pub mod generate;
 pub mod geometry;
 pub mod oracle;
 pub mod scoring;
 pub mod vehicle;
+pub mod world;
