@@ -1,0 +1,190 @@
+//! The descent estimator's parameters, with the paper's values as defaults.
+
+use super::components::Connectivity;
+use super::error::DescentError;
+use serde::{Deserialize, Serialize};
+
+/// The paper's clearance from the house's footprint and every obstacle (Sec.
+/// IV-A: drift of up to 2 m while descending, so at least 2.5 m).
+pub const PAPER_CLEARANCE_M: f32 = 2.5;
+
+/// Parameters of [`super::DescentPlanner`]. `Default` gives the paper's values
+/// where the paper states one, and documented choices elsewhere. Loadable with
+/// serde (missing fields take their defaults); check with [`DescentConfig::validate`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DescentConfig {
+    /// Minimum distance from the descent spot to any roof or obstacle (m). Paper: 2.5.
+    pub clearance_m: f32,
+    /// Extra clearance preferred on top of `clearance_m` when the region offers it
+    /// (m): the spot is chosen among pixels with `clearance_m + wind_margin_m` if
+    /// any, else among those with `clearance_m`. 0 turns the preference off.
+    pub wind_margin_m: f32,
+    /// Segments smaller than this are segmentation noise and ignored (m^2 of ground).
+    pub min_segment_area_m2: f32,
+    /// Pixel connectivity of segments.
+    pub connectivity: Connectivity,
+    /// A paved segment "shares a boundary" with the roof (Eq. 2) when some of its
+    /// pixels lie within this distance of a roof pixel (m): the eaves, a wall
+    /// seen at an angle or a label error may leave a thin gap.
+    pub touch_gap_m: f32,
+    /// Width of the bins of the paved-area projection profile used to find the
+    /// street line (m).
+    pub street_bin_m: f32,
+    /// A profile bin is street-like (a long band parallel to the street: road or
+    /// sidewalk) when it holds at least this fraction of the peak bin's pixels.
+    pub street_band_fraction: f32,
+    /// ... and when it runs at least this long across the view (m): a driveway
+    /// band is a few metres long, a road or sidewalk crosses the image.
+    pub street_min_length_m: f32,
+    /// The front regions stop this far before the first street-like band (m).
+    pub street_margin_m: f32,
+    /// The street normal is snapped to the roof's nearest footprint axis when
+    /// they differ by at most this much (deg); 0 disables snapping.
+    pub axis_snap_max_deg: f32,
+    /// Yards are only searched up to this distance from the recipient's roof (m).
+    pub max_yard_distance_m: f32,
+    /// The front paved area is only searched up to this distance from the
+    /// recipient's roof (m): the driveway and walkway, not the street far away.
+    pub max_front_paved_distance_m: f32,
+    /// The roof tracker keeps the previous roof when at least this fraction of
+    /// its predicted pixels fall on one roof segment.
+    pub track_min_overlap: f32,
+    /// Otherwise it takes the roof segment nearest the predicted centroid if
+    /// within this distance (m), and reports the roof lost beyond it.
+    pub track_gate_m: f32,
+    /// Whether [`super::DescentPlan`] carries the full clearance map (for pictures).
+    pub keep_clearance_map: bool,
+}
+
+impl Default for DescentConfig {
+    fn default() -> Self {
+        Self {
+            clearance_m: PAPER_CLEARANCE_M,
+            wind_margin_m: 0.5,
+            min_segment_area_m2: 0.5,
+            connectivity: Connectivity::Four,
+            touch_gap_m: 0.75,
+            street_bin_m: 1.0,
+            street_band_fraction: 0.5,
+            street_min_length_m: 12.0,
+            street_margin_m: 0.5,
+            axis_snap_max_deg: 20.0,
+            max_yard_distance_m: 25.0,
+            max_front_paved_distance_m: 15.0,
+            track_min_overlap: 0.2,
+            track_gate_m: 4.0,
+            keep_clearance_map: false,
+        }
+    }
+}
+
+impl DescentConfig {
+    /// Checks every field; the error names the field and the valid range.
+    pub fn validate(&self) -> Result<(), DescentError> {
+        let positive = [
+            ("clearance_m", self.clearance_m),
+            ("street_bin_m", self.street_bin_m),
+            ("max_yard_distance_m", self.max_yard_distance_m),
+            (
+                "max_front_paved_distance_m",
+                self.max_front_paved_distance_m,
+            ),
+            ("track_gate_m", self.track_gate_m),
+        ];
+        for (field, x) in positive {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(DescentError::InvalidConfig {
+                    field,
+                    reason: format!("must be a finite number > 0, got {x}"),
+                });
+            }
+        }
+        let non_negative = [
+            ("wind_margin_m", self.wind_margin_m),
+            ("min_segment_area_m2", self.min_segment_area_m2),
+            ("touch_gap_m", self.touch_gap_m),
+            ("street_margin_m", self.street_margin_m),
+            ("street_min_length_m", self.street_min_length_m),
+            ("axis_snap_max_deg", self.axis_snap_max_deg),
+        ];
+        for (field, x) in non_negative {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(DescentError::InvalidConfig {
+                    field,
+                    reason: format!("must be a finite number >= 0, got {x}"),
+                });
+            }
+        }
+        let fractions = [
+            ("street_band_fraction", self.street_band_fraction),
+            ("track_min_overlap", self.track_min_overlap),
+        ];
+        for (field, x) in fractions {
+            if !(x.is_finite() && x > 0.0 && x <= 1.0) {
+                return Err(DescentError::InvalidConfig {
+                    field,
+                    reason: format!("must be in (0, 1], got {x}"),
+                });
+            }
+        }
+        if self.axis_snap_max_deg >= 45.0 {
+            return Err(DescentError::InvalidConfig {
+                field: "axis_snap_max_deg",
+                reason: format!(
+                    "must be < 45 (a larger snap could turn the front into a side), got {}",
+                    self.axis_snap_max_deg
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers_and_valid() {
+        let c = DescentConfig::default();
+        assert_eq!(c.clearance_m, 2.5);
+        c.validate().unwrap();
+    }
+
+    #[test]
+    fn serde_fills_missing_fields_and_rejects_unknown_ones() {
+        let c: DescentConfig = serde_json::from_str(r#"{"clearance_m": 3.0}"#).unwrap();
+        assert_eq!(c.clearance_m, 3.0);
+        assert_eq!(c.wind_margin_m, DescentConfig::default().wind_margin_m);
+        assert!(serde_json::from_str::<DescentConfig>(r#"{"clearence_m": 3.0}"#).is_err());
+        let back: DescentConfig =
+            serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+        assert_eq!(back, c);
+    }
+
+    #[test]
+    fn bad_values_name_their_field() {
+        let c = DescentConfig {
+            clearance_m: -1.0,
+            ..Default::default()
+        };
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("clearance_m"), "{e}");
+        let c = DescentConfig {
+            track_min_overlap: f32::NAN,
+            ..Default::default()
+        };
+        assert!(
+            c.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("track_min_overlap")
+        );
+        let c = DescentConfig {
+            axis_snap_max_deg: 50.0,
+            ..Default::default()
+        };
+        assert!(c.validate().is_err());
+    }
+}

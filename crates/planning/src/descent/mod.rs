@@ -1,0 +1,50 @@
+//! The paper's "Descending to the House" (Sec. IV), as pure functions of a
+//! segmented down image ([`doorstep_core::LabelMap`]) in pixel coordinates.
+//!
+//! One file per step, each tested on hand-made label maps with known answers:
+//!
+//! | step | paper | module |
+//! |---|---|---|
+//! | segments of a class | "roof segments", "paved area segments" | [`components`] |
+//! | roof identification, tracking | Eq. 1 (made robust) | [`roof`] |
+//! | house orientation | Eq. 2 (sign and centroid corrected) | [`orientation`] |
+//! | front/back grass | Eqs. 3-5 (angle from the roof) | [`yards`] |
+//! | descent region per target | Sec. IV-A | [`region`] |
+//! | motion, "over the region" | Eq. 6 (sign corrected) | [`motion`] |
+//! | exact distance transform | (for Eq. 7's clearance) | [`edt`] |
+//! | safe spot | Eq. 7, 2.5 m clearance | [`safe_spot`] |
+//! | all of it | Fig. 3 | [`DescentPlanner`] |
+//!
+//! Where the paper's printed equations disagree with its geometry (Eq. 2's and
+//! Eq. 6's signs, Eq. 3's origin), the module says so and follows the geometry.
+
+pub mod components;
+pub mod config;
+pub mod edt;
+pub mod error;
+pub mod mask;
+pub mod motion;
+pub mod orientation;
+pub mod planner;
+pub mod region;
+pub mod roof;
+pub mod safe_spot;
+pub mod yards;
+
+pub use components::{
+    Components, Connectivity, PixelBox, Segment, class_segments, connected_components,
+};
+pub use config::{DescentConfig, PAPER_CLEARANCE_M};
+pub use edt::{DistanceField, PixelSpacing};
+pub use error::{DescentError, NoSafeSpot};
+pub use mask::{Pixel, PixelMask};
+pub use motion::{Motion, MotionGoal};
+pub use orientation::{FrontEstimate, FrontMethod};
+pub use planner::{AerialView, DescentPlan, DescentPlanner, DescentSummary};
+pub use region::{DescentRegion, RegionKind};
+pub use roof::{CameraGround, RoofChoice, RoofTracker};
+pub use safe_spot::SafeSpot;
+pub use yards::YardSplit;
+
+/// A roof segment, under the name the team's API contract uses.
+pub type RoofSegment = Segment;

@@ -1,0 +1,215 @@
+//! The descent region for a delivery target (paper Sec. IV-A, "Motion to
+//! Descent Region").
+//!
+//! The paper maps front door and front paved area to the *front paved area*,
+//! back yard to the *back yard* and front yard to the *front yard*
+//! ([`RegionKind::for_target`]). It leaves open which pixels these are; with
+//! labels alone we decide as follows (all distances on the ground, through
+//! Eq. 7's scale):
+//!
+//! * **The recipient's lot.** A pixel can only belong to the recipient when it is
+//!   at least as close to the recipient's roof as to any other roof (the
+//!   Voronoi cell of the roof: the property line between two houses is roughly
+//!   half-way between them), and within [`DescentConfig::max_yard_distance_m`]
+//!   of the roof. This keeps the neighbour's lawn out.
+//! * **Front yard**: grass classified front by Eq. 5, lying wholly in front of
+//!   the facade line (the roof's farthest extent along `v_front`, so lawns beside
+//!   the house, the side yards, are excluded), and short of the first
+//!   street-like band (sidewalk or road) found by the orientation step, minus
+//!   [`DescentConfig::street_margin_m`]: the verge across the sidewalk and the
+//!   lawns across the street are not the recipient's.
+//! * **Back yard**: grass classified back by Eq. 5, wholly behind the roof's rear
+//!   extent.
+//! * **Front paved area**: paved pixels of the paved segment that touches the roof
+//!   (Eq. 2's segment; any paved pixel when the orientation fell back), on the
+//!   front half-plane of Eq. 5, within
+//!   [`DescentConfig::max_front_paved_distance_m`] of the roof and short of the
+//!   first street-like band: the driveway and walkway, not the street.
+//!
+//! Segments of the region smaller than the noise threshold are dropped.
+
+use super::components::{Components, Segment, connected_components};
+use super::config::DescentConfig;
+use super::edt::DistanceField;
+use super::mask::PixelMask;
+use super::orientation::{FrontEstimate, FrontMethod};
+use super::yards::YardSplit;
+use doorstep_core::{AerialClass, DeliveryTarget, LabelMap};
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+/// Where the drone descends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RegionKind {
+    /// The paved area in front of the house (driveway, walkway).
+    FrontPaved,
+    /// The lawn in front of the house.
+    FrontYard,
+    /// The lawn behind the house.
+    BackYard,
+}
+
+impl RegionKind {
+    /// The paper's mapping from the delivery target to the descent region.
+    pub fn for_target(target: DeliveryTarget) -> Self {
+        match target {
+            DeliveryTarget::FrontDoor | DeliveryTarget::FrontPaved => RegionKind::FrontPaved,
+            DeliveryTarget::FrontYard => RegionKind::FrontYard,
+            DeliveryTarget::BackYard => RegionKind::BackYard,
+        }
+    }
+
+    /// Lower-case name (`front-paved`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            RegionKind::FrontPaved => "front-paved",
+            RegionKind::FrontYard => "front-yard",
+            RegionKind::BackYard => "back-yard",
+        }
+    }
+
+    /// Which side of the house the region lies on: `+1` front, `-1` back.
+    pub fn side(self) -> f32 {
+        match self {
+            RegionKind::BackYard => -1.0,
+            _ => 1.0,
+        }
+    }
+}
+
+/// The pixels where the drone may descend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DescentRegion {
+    /// Which region.
+    pub kind: RegionKind,
+    /// Its pixels.
+    pub mask: PixelMask,
+    /// `c_descend` of Eq. 6: the mean of its pixel centres; `None` when empty.
+    pub centroid_px: Option<Vec2>,
+    /// Number of pixels.
+    pub area_px: usize,
+}
+
+/// What [`descent_region`] needs to know about the house.
+#[derive(Debug, Clone, Copy)]
+pub struct HouseContext<'a> {
+    /// The label map.
+    pub labels: &'a LabelMap,
+    /// The recipient's roof segment.
+    pub roof: &'a Segment,
+    /// Distance from every pixel to the recipient's roof (m).
+    pub roof_distance_m: &'a DistanceField,
+    /// Distance from every pixel to the nearest *other* roof (m; infinite if none).
+    pub other_roofs_distance_m: &'a DistanceField,
+    /// The house orientation.
+    pub front: &'a FrontEstimate,
+    /// The front/back grass split.
+    pub yards: &'a YardSplit,
+    /// The paved segments the orientation step used.
+    pub paved: &'a Components,
+    /// Ground size of a pixel (m).
+    pub m_per_px: f32,
+    /// Segments under this many pixels are noise.
+    pub min_area_px: usize,
+}
+
+/// The descent region of `kind` (see the module docs for the rules).
+pub fn descent_region(
+    kind: RegionKind,
+    house: &HouseContext<'_>,
+    config: &DescentConfig,
+) -> DescentRegion {
+    let labels = house.labels;
+    let (w, h) = (labels.width(), labels.height());
+    let f = house.front.front_px;
+    let c = house.front.roof_centroid_px;
+    let s_of = |u: usize, v: usize| (Vec2::new(u as f32 + 0.5, v as f32 + 0.5) - c).dot(f);
+    let (mut roof_front_s, mut roof_back_s) = (f32::NEG_INFINITY, f32::INFINITY);
+    for p in &house.roof.pixels {
+        let s = (p.center() - c).dot(f);
+        roof_front_s = roof_front_s.max(s);
+        roof_back_s = roof_back_s.min(s);
+    }
+    let m_per_px = house.m_per_px.max(f32::MIN_POSITIVE);
+    let street_limit_s = house
+        .front
+        .street_offset_px
+        .map_or(f32::INFINITY, |o| o - config.street_margin_m / m_per_px);
+    let ours = |u: usize, v: usize, max_m: f32| {
+        let d = house.roof_distance_m.get(u, v).unwrap_or(f32::INFINITY);
+        let o = house
+            .other_roofs_distance_m
+            .get(u, v)
+            .unwrap_or(f32::INFINITY);
+        d <= max_m && d <= o
+    };
+    let paved_segment = match house.front.method {
+        FrontMethod::StreetNormal | FrontMethod::PavedCentroid => house.front.paved_segment,
+        FrontMethod::LargestBorderPaved => None,
+    };
+    let mask = PixelMask::from_fn(w, h, |u, v| match kind {
+        RegionKind::FrontYard => {
+            let s = s_of(u, v);
+            house.yards.front.get(u, v)
+                && s > roof_front_s
+                && s < street_limit_s
+                && ours(u, v, config.max_yard_distance_m)
+        }
+        RegionKind::BackYard => {
+            house.yards.back.get(u, v)
+                && s_of(u, v) < roof_back_s
+                && ours(u, v, config.max_yard_distance_m)
+        }
+        RegionKind::FrontPaved => {
+            let s = s_of(u, v);
+            let in_segment = match paved_segment {
+                Some(i) => house.paved.segment_at(u, v) == Some(i),
+                None => labels.get(u, v) == Some(AerialClass::Paved),
+            };
+            in_segment
+                && s >= 0.0
+                && s < street_limit_s
+                && ours(u, v, config.max_front_paved_distance_m)
+        }
+    });
+    let parts = connected_components(&mask, config.connectivity, house.min_area_px);
+    let mut clean = PixelMask::new(w, h);
+    for seg in &parts.segments {
+        for p in &seg.pixels {
+            clean.set(p.u as usize, p.v as usize, true);
+        }
+    }
+    DescentRegion {
+        kind,
+        centroid_px: clean.centroid(),
+        area_px: clean.count(),
+        mask: clean,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn targets_map_to_regions_as_in_the_paper() {
+        assert_eq!(
+            RegionKind::for_target(DeliveryTarget::FrontDoor),
+            RegionKind::FrontPaved
+        );
+        assert_eq!(
+            RegionKind::for_target(DeliveryTarget::FrontPaved),
+            RegionKind::FrontPaved
+        );
+        assert_eq!(
+            RegionKind::for_target(DeliveryTarget::FrontYard),
+            RegionKind::FrontYard
+        );
+        assert_eq!(
+            RegionKind::for_target(DeliveryTarget::BackYard),
+            RegionKind::BackYard
+        );
+        assert_eq!(RegionKind::BackYard.name(), "back-yard");
+    }
+}

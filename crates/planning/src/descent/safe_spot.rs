@@ -1,0 +1,291 @@
+//! The safe descent spot (paper Sec. IV-A, "Safe Descending", with Eq. 7).
+//!
+//! The paper back-projects pixels with the range-finder height (Eq. 7,
+//! `U = h (u - O_x) / f_x`, `V = h (v - O_y) / f_y`, `W = h`), measures the distance
+//! from the drone to the closest point of the roof and of every obstacle, and if
+//! any is under 2.5 m searches the neighbouring pixels of the descent region for
+//! one that is not. We compute the same quantity for every pixel at once:
+//!
+//! * the **clearance map** is the exact Euclidean distance transform
+//!   ([`super::edt`]) of the obstacle mask (roof, vegetation, tree, car, fence,
+//!   other), with Eq. 7's metres per pixel (`h / f_x` along `u`, `h / f_y` along
+//!   `v`) as the spacing. The image border counts as an obstacle: what lies
+//!   beyond it is unknown, so a spot near the edge is not trusted. Distances
+//!   are between pixel centres, so half a pixel diagonal is subtracted: the
+//!   clearance is a lower bound on the distance to any point of any obstacle
+//!   pixel.
+//! * the **spot** is the region pixel nearest the recipient's roof footprint among
+//!   those whose clearance is at least `clearance_m + wind_margin_m` (a little
+//!   extra against drift when the region offers it), else at least
+//!   `clearance_m`; ties go to the pixel nearest the drone, then row-major
+//!   order. With no such pixel the answer is [`NoSafeSpot`]: the mission hovers
+//!   and reports, it never guesses.
+
+use super::config::DescentConfig;
+use super::edt::{DistanceField, PixelSpacing, distance_transform_with_border};
+use super::error::{DescentError, NoSafeSpot};
+use super::mask::{Pixel, PixelMask};
+use super::region::DescentRegion;
+use super::roof::CameraGround;
+use doorstep_core::{Intrinsics, LabelMap};
+use glam::{Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// Metres between pixel centres on flat ground `height_m` below a downward
+/// camera (Eq. 7: `h / f_x` along `u`, `h / f_y` along `v`).
+pub fn ground_spacing(intrinsics: &Intrinsics, height_m: f32) -> PixelSpacing {
+    PixelSpacing {
+        along_u: (height_m / intrinsics.fx) as f64,
+        along_v: (height_m / intrinsics.fy) as f64,
+    }
+}
+
+/// The clearance map: for every pixel, a lower bound on the ground distance (m)
+/// to the nearest obstacle pixel or the image border (see the module docs).
+pub fn clearance_map(labels: &LabelMap, intrinsics: &Intrinsics, height_m: f32) -> DistanceField {
+    let spacing = ground_spacing(intrinsics, height_m);
+    let half_diag = 0.5 * spacing.along_u.hypot(spacing.along_v) as f32;
+    let obstacles = PixelMask::obstacles(labels);
+    distance_transform_with_border(&obstacles, spacing).map(|d| (d - half_diag).max(0.0))
+}
+
+/// A safe place to descend.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SafeSpot {
+    /// The chosen pixel.
+    pub pixel: Pixel,
+    /// Its centre (image coordinates).
+    pub center_px: Vec2,
+    /// Its clearance to the nearest obstacle or the image border (m, lower bound).
+    pub clearance_m: f32,
+    /// Ground distance from it to the recipient's roof (m).
+    pub roof_distance_m: f32,
+    /// Whether it has the extra wind margin on top of the required clearance.
+    pub with_wind_margin: bool,
+    /// Eq. 7: the ground point in the camera frame `(U, V, W)` (m).
+    pub offset_cam_m: Vec3,
+    /// The same point in the world frame, through the estimated camera pose (m).
+    pub ground_world_est: Vec3,
+}
+
+/// Finds the safe spot in `region` (see the module docs). `clearance_m` is the
+/// clearance map, `roof_distance_m` the distance to the recipient's roof, both
+/// in metres; `camera` the view the labels came from.
+pub fn find_safe_spot(
+    region: &DescentRegion,
+    clearance_m: &DistanceField,
+    roof_distance_m: &DistanceField,
+    camera: &CameraGround,
+    p_drone: Vec2,
+    config: &DescentConfig,
+) -> Result<SafeSpot, DescentError> {
+    let required_m = config.clearance_m;
+    let preferred_m = config.clearance_m + config.wind_margin_m;
+    let mut best_clearance = 0.0f32;
+    // (with margin, roof distance, drone distance, pixel)
+    let mut best: Option<(bool, f32, f32, Pixel, f32)> = None;
+    for p in region.mask.pixels() {
+        let (u, v) = (p.u as usize, p.v as usize);
+        let Some(c) = clearance_m.get(u, v) else {
+            continue;
+        };
+        best_clearance = best_clearance.max(c);
+        if c < required_m {
+            continue;
+        }
+        let margin = c >= preferred_m;
+        let d_roof = roof_distance_m.get(u, v).unwrap_or(f32::INFINITY);
+        let d_drone = p.center().distance_squared(p_drone);
+        let better = match best {
+            None => true,
+            Some((bm, br, bd, _, _)) => {
+                (margin && !bm) || (margin == bm && (d_roof < br || (d_roof == br && d_drone < bd)))
+            }
+        };
+        if better {
+            best = Some((margin, d_roof, d_drone, p, c));
+        }
+    }
+    let Some((with_wind_margin, roof_distance_m, _, pixel, clearance)) = best else {
+        return Err(DescentError::NoSafeSpot(NoSafeSpot {
+            region: region.kind,
+            region_area_px: region.area_px,
+            best_clearance_m: best_clearance,
+            required_m,
+        }));
+    };
+    let center_px = pixel.center();
+    let offset_cam_m = camera
+        .intrinsics
+        .back_project(center_px.x, center_px.y, camera.height_m);
+    Ok(SafeSpot {
+        pixel,
+        center_px,
+        clearance_m: clearance,
+        roof_distance_m,
+        with_wind_margin,
+        offset_cam_m,
+        ground_world_est: camera.t_world_cam.transform_point(offset_cam_m),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::edt::distance_transform;
+    use super::super::region::RegionKind;
+    use super::*;
+    use doorstep_core::{AerialClass, Transform};
+
+    fn camera(w: u32, h: u32, fx: f32, height_m: f32) -> CameraGround {
+        CameraGround {
+            intrinsics: Intrinsics {
+                width: w,
+                height: h,
+                fx,
+                fy: fx,
+                cx: w as f32 / 2.0,
+                cy: h as f32 / 2.0,
+            },
+            t_world_cam: Transform::IDENTITY,
+            height_m,
+        }
+    }
+
+    fn region_of(labels: &LabelMap, kind: RegionKind, class: AerialClass) -> DescentRegion {
+        let mask = PixelMask::of_class(labels, class);
+        DescentRegion {
+            kind,
+            centroid_px: mask.centroid(),
+            area_px: mask.count(),
+            mask,
+        }
+    }
+
+    #[test]
+    fn clearance_is_exact_up_to_half_a_pixel_and_counts_the_border() {
+        // 100x100 px, fx = 100, height 10 m: 0.1 m per pixel. One tree pixel.
+        let mut m = LabelMap::filled(100, 100, AerialClass::Grass);
+        m.set(50, 50, AerialClass::Tree);
+        let cam = camera(100, 100, 100.0, 10.0);
+        let c = clearance_map(&m, &cam.intrinsics, 10.0);
+        let half_diag = 0.5 * 0.1 * 2f32.sqrt();
+        assert!((c.get(50, 70).unwrap() - (2.0 - half_diag)).abs() < 1e-5);
+        assert!((c.get(53, 54).unwrap() - (0.5 - half_diag)).abs() < 1e-5);
+        assert_eq!(c.get(50, 50), Some(0.0));
+        // Near the border the border is the nearest "obstacle".
+        assert!((c.get(3, 20).unwrap() - (0.4 - half_diag)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn spot_is_nearest_the_roof_with_the_clearance_and_the_margin() {
+        // 0.1 m/px. Roof in rows 0..20 (a band along the top, touching the border
+        // only at the top), grass below; the border counts as an obstacle.
+        let m = LabelMap::from_fn(200, 200, |_, v| {
+            if v < 20 {
+                AerialClass::Roof
+            } else {
+                AerialClass::Grass
+            }
+        });
+        let cam = camera(200, 200, 100.0, 10.0);
+        let clear = clearance_map(&m, &cam.intrinsics, 10.0);
+        let roof = PixelMask::of_class(&m, AerialClass::Roof);
+        let d_roof = distance_transform(&roof, ground_spacing(&cam.intrinsics, 10.0));
+        let region = region_of(&m, RegionKind::BackYard, AerialClass::Grass);
+        let cfg = DescentConfig::default();
+        let s = find_safe_spot(
+            &region,
+            &clear,
+            &d_roof,
+            &cam,
+            Vec2::new(100.5, 100.5),
+            &cfg,
+        )
+        .unwrap();
+        assert!(s.with_wind_margin);
+        assert!(s.clearance_m >= 3.0 && s.clearance_m < 3.1, "{s:?}");
+        // Nearest the roof: the first row with 3.0 m, and under the drone's column.
+        assert_eq!(s.pixel.u, 100);
+        assert!((s.roof_distance_m - (s.pixel.v as f32 - 19.0) * 0.1).abs() < 1e-4);
+        let h = 10.0;
+        assert!(
+            (s.offset_cam_m - Vec3::new(0.05, (s.pixel.v as f32 + 0.5 - 100.0) * 0.1, h)).length()
+                < 1e-4
+        );
+        // Without the margin the spot moves closer to the roof: exactly 2.5 m.
+        let cfg0 = DescentConfig {
+            wind_margin_m: 0.0,
+            ..cfg.clone()
+        };
+        let s0 = find_safe_spot(
+            &region,
+            &clear,
+            &d_roof,
+            &cam,
+            Vec2::new(100.0, 100.0),
+            &cfg0,
+        )
+        .unwrap();
+        assert!(s0.clearance_m >= 2.5 && s0.clearance_m < 2.6);
+        assert!(s0.pixel.v < s.pixel.v);
+    }
+
+    #[test]
+    fn a_yard_full_of_obstacles_has_no_safe_spot() {
+        // Grass with a bush every 3 m: nowhere 2.5 m from everything.
+        let m = LabelMap::from_fn(200, 200, |u, v| {
+            if v < 20 {
+                AerialClass::Roof
+            } else if u % 30 == 0 && v % 30 == 0 {
+                AerialClass::Vegetation
+            } else {
+                AerialClass::Grass
+            }
+        });
+        let cam = camera(200, 200, 100.0, 10.0);
+        let clear = clearance_map(&m, &cam.intrinsics, 10.0);
+        let d_roof = distance_transform(
+            &PixelMask::of_class(&m, AerialClass::Roof),
+            ground_spacing(&cam.intrinsics, 10.0),
+        );
+        let region = region_of(&m, RegionKind::BackYard, AerialClass::Grass);
+        match find_safe_spot(
+            &region,
+            &clear,
+            &d_roof,
+            &cam,
+            Vec2::splat(100.0),
+            &DescentConfig::default(),
+        ) {
+            Err(DescentError::NoSafeSpot(n)) => {
+                assert_eq!(n.region, RegionKind::BackYard);
+                assert!(
+                    n.best_clearance_m > 1.5 && n.best_clearance_m < 2.5,
+                    "{n:?}"
+                );
+                assert_eq!(n.required_m, 2.5);
+            }
+            other => panic!("expected NoSafeSpot, got {other:?}"),
+        }
+        let empty = DescentRegion {
+            kind: RegionKind::FrontYard,
+            mask: PixelMask::new(200, 200),
+            centroid_px: None,
+            area_px: 0,
+        };
+        assert!(matches!(
+            find_safe_spot(
+                &empty,
+                &clear,
+                &d_roof,
+                &cam,
+                Vec2::splat(100.0),
+                &DescentConfig::default()
+            ),
+            Err(DescentError::NoSafeSpot(NoSafeSpot {
+                region_area_px: 0,
+                ..
+            }))
+        ));
+    }
+}
