@@ -1,0 +1,653 @@
+//! The ray-cast renderer: what a pinhole camera at any pose sees of a
+//! [`WorldGeometry`], with per-pixel ground truth.
+//!
+//! [`Renderer::new`] compiles the solid primitives once into analytic shapes
+//! ([`primitive`]) under a parry3d [`Bvh`], and indexes the ground patches in
+//! a uniform 2D grid ([`ground`]). Every pixel casts one ray through its
+//! centre; the nearest of the BVH hit and the ground plane `z = 0` wins. The
+//! hit is shaded with a procedural material ([`shade`]) lit by the scene's sun
+//! (with a shadow ray through the same BVH; tree canopies let some light
+//! through, so their shadows are dappled) and sky, then tone-mapped to sRGB.
+//!
+//! Besides RGB, a render returns the ground-truth aerial label, the depth
+//! along the optical axis (so that the paper's back-projection, Eq. 7,
+//! `Intrinsics::back_project(u, v, depth)`, recovers the camera-frame point),
+//! and the object and lot seen by each pixel. The same ray decides colour and
+//! labels, so they line up pixel for pixel. Rendering is a pure function of
+//! the geometry and the view: the same inputs give the same bytes.
+//!
+//! [`Renderer::cast_ray`] and [`Renderer::distance_to_nearest`] serve the
+//! range finder and the collision checks.
+
+pub mod demo;
+pub mod ground;
+pub mod noise;
+pub mod primitive;
+pub mod shade;
+
+use crate::geometry::{MaterialKind, ObjectId, Surface, WorldGeometry};
+use doorstep_core::{
+    AerialClass, DepthImage, Intrinsics, LabelMap, Pose, T_BODY_DOWNCAM, T_BODY_FRONTCAM, Transform,
+};
+use glam::Vec3;
+use ground::GroundIndex;
+use image::RgbImage;
+use parry3d::bounding_volume::Aabb;
+use parry3d::partitioning::{Bvh, BvhBuildStrategy};
+use parry3d::query::Ray;
+use primitive::{Compiled, T_EPSILON_M};
+use rayon::prelude::*;
+use shade::{Light, ShadePoint, TexFrame};
+
+/// Object id stored for pixels that see the sky.
+pub const NO_OBJECT: u32 = u32::MAX;
+/// Lot id stored for pixels that see no lot.
+pub const NO_LOT: u32 = u32::MAX;
+/// Label given to sky pixels.
+pub const SKY_CLASS: AerialClass = AerialClass::Other;
+
+/// Leaf boxes are grown by this much so that rounding never culls a hit (m).
+const AABB_MARGIN_M: f32 = 1e-3;
+/// Shadow rays start this far off the surface, along its normal (m).
+const SHADOW_BIAS_M: f32 = 2e-3;
+/// Below this |cos| between ray and surface the texture footprint stops growing.
+const MIN_FOOTPRINT_COS: f32 = 0.2;
+/// Scale of the canopy gap noise for shadow rays (1/m).
+const CANOPY_GAP_FREQ_PER_M: f32 = 1.6;
+/// Gap threshold at zero chord length; longer chords through a canopy block more.
+const CANOPY_GAP_THRESHOLD: f32 = 0.5;
+/// Chord length (m) over which the gap threshold rises to its maximum.
+const CANOPY_OPAQUE_CHORD_M: f32 = 3.0;
+/// Maximum gap threshold (the noise must exceed it for light to pass).
+const CANOPY_GAP_THRESHOLD_MAX: f32 = 0.78;
+
+/// A pinhole camera: intrinsics and pose (`T_world_cam`, OpenCV camera axes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraView {
+    /// Pinhole intrinsics.
+    pub intrinsics: Intrinsics,
+    /// Camera -> world.
+    pub t_world_cam: Transform,
+}
+
+impl CameraView {
+    /// A camera with these intrinsics at this pose.
+    pub fn new(intrinsics: Intrinsics, t_world_cam: Transform) -> CameraView {
+        CameraView {
+            intrinsics,
+            t_world_cam,
+        }
+    }
+
+    /// The default downward camera (512x512, 90 deg hfov, straight down) of a
+    /// vehicle at `pose`: `T_world_cam = pose * T_BODY_DOWNCAM`.
+    pub fn down(pose: &Pose) -> CameraView {
+        Self::down_with(pose, Intrinsics::default_down())
+    }
+
+    /// The downward camera with other intrinsics.
+    pub fn down_with(pose: &Pose, intrinsics: Intrinsics) -> CameraView {
+        CameraView::new(intrinsics, pose.to_transform().compose(&T_BODY_DOWNCAM))
+    }
+
+    /// The front (left stereo) camera of a vehicle at `pose`.
+    pub fn front(pose: &Pose, intrinsics: Intrinsics) -> CameraView {
+        CameraView::new(intrinsics, pose.to_transform().compose(&T_BODY_FRONTCAM))
+    }
+
+    /// The rectified front stereo pair `(left, right)`: the right camera sits
+    /// `baseline_m` along the left camera's x axis, with the same orientation.
+    pub fn stereo_pair(
+        pose: &Pose,
+        intrinsics: Intrinsics,
+        baseline_m: f32,
+    ) -> (CameraView, CameraView) {
+        let left = Self::front(pose, intrinsics);
+        let offset = Transform {
+            rotation: glam::Quat::IDENTITY,
+            translation: Vec3::new(baseline_m, 0.0, 0.0),
+        };
+        let right = CameraView::new(intrinsics, left.t_world_cam.compose(&offset));
+        (left, right)
+    }
+
+    /// The world ray `(origin, unit direction)` through pixel coordinate
+    /// `(u, v)` (continuous; the centre of pixel `(i, j)` is `(i + 0.5, j + 0.5)`).
+    pub fn ray(&self, u: f32, v: f32) -> (Vec3, Vec3) {
+        (
+            self.t_world_cam.translation,
+            self.t_world_cam.transform_vector(self.intrinsics.ray(u, v)),
+        )
+    }
+}
+
+/// One rendered view with per-pixel ground truth (all row-major, `v * width + u`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderOutput {
+    /// The camera image (sRGB).
+    pub rgb: RgbImage,
+    /// Ground-truth aerial class ([`SKY_CLASS`] for sky).
+    pub labels: LabelMap,
+    /// Depth along the optical axis (m); `f32::INFINITY` for sky.
+    pub depth: DepthImage,
+    /// Object id per pixel ([`NO_OBJECT`] for sky).
+    pub object: Vec<u32>,
+    /// Lot id per pixel ([`NO_LOT`] for none).
+    pub lot: Vec<u32>,
+}
+
+impl RenderOutput {
+    /// Width (pixels).
+    pub fn width(&self) -> usize {
+        self.depth.width
+    }
+
+    /// Height (pixels).
+    pub fn height(&self) -> usize {
+        self.depth.height
+    }
+
+    /// The object seen at `(u, v)`; `None` outside the image or for sky.
+    pub fn object_at(&self, u: usize, v: usize) -> Option<ObjectId> {
+        if u >= self.width() || v >= self.height() {
+            return None;
+        }
+        self.object
+            .get(v * self.width() + u)
+            .copied()
+            .filter(|&o| o != NO_OBJECT)
+    }
+
+    /// The lot seen at `(u, v)`; `None` outside the image or where no lot.
+    pub fn lot_at(&self, u: usize, v: usize) -> Option<u32> {
+        if u >= self.width() || v >= self.height() {
+            return None;
+        }
+        self.lot
+            .get(v * self.width() + u)
+            .copied()
+            .filter(|&o| o != NO_LOT)
+    }
+
+    /// A grey-scale picture of the depth: white at `near_m`, black at `far_m`
+    /// and beyond; sky is drawn dark blue.
+    pub fn depth_to_rgb(&self, near_m: f32, far_m: f32) -> RgbImage {
+        let span = (far_m - near_m).max(1e-3);
+        RgbImage::from_fn(self.width() as u32, self.height() as u32, |u, v| {
+            let d = self
+                .depth
+                .get(u as usize, v as usize)
+                .unwrap_or(f32::INFINITY);
+            if !d.is_finite() {
+                return image::Rgb([10, 20, 60]);
+            }
+            let g = (1.0 - (d - near_m) / span).clamp(0.0, 1.0);
+            let g = (g * 255.0 + 0.5) as u8;
+            image::Rgb([g, g, g])
+        })
+    }
+}
+
+/// The first surface along a ray.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayHit {
+    /// Distance from the origin along the unit direction (m).
+    pub distance: f32,
+    /// World point hit.
+    pub point: Vec3,
+    /// Unit surface normal, facing the ray's origin.
+    pub normal: Vec3,
+    /// What was hit.
+    pub surface: Surface,
+}
+
+/// What a ray found, before shading.
+#[derive(Debug, Clone, Copy)]
+enum Hit {
+    /// Compiled primitive `i` at distance `t`.
+    Prim { i: u32, t: f32 },
+    /// The ground plane at distance `t`.
+    Ground { t: f32 },
+}
+
+/// A hit with its geometry resolved.
+#[derive(Debug, Clone, Copy)]
+struct Resolved {
+    t: f32,
+    p: Vec3,
+    /// Unit normal facing the ray origin.
+    n: Vec3,
+    surface: Surface,
+    frame: TexFrame,
+}
+
+/// The renderer: geometry compiled into a BVH, ready for any number of views.
+pub struct Renderer {
+    geometry: WorldGeometry,
+    prims: Vec<Compiled>,
+    surfaces: Vec<Surface>,
+    bvh: Bvh,
+    ground: GroundIndex,
+    light: Light,
+    skipped: usize,
+}
+
+impl std::fmt::Debug for Renderer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Renderer")
+            .field("primitives", &self.prims.len())
+            .field("ground_patches", &self.geometry.ground.len())
+            .field("skipped", &self.skipped)
+            .finish()
+    }
+}
+
+impl Renderer {
+    /// Compiles the geometry and builds the BVH (once). Degenerate primitives
+    /// (non-finite coordinates, zero-area triangles) are left out and counted
+    /// in [`Renderer::skipped_primitives`]; nothing in the geometry can panic it.
+    pub fn new(geometry: &WorldGeometry) -> Renderer {
+        let mut prims = Vec::with_capacity(geometry.primitives.len());
+        let mut surfaces = Vec::with_capacity(geometry.primitives.len());
+        for p in &geometry.primitives {
+            if let Some(c) = Compiled::new(&p.shape) {
+                prims.push(c);
+                surfaces.push(p.surface);
+            }
+        }
+        let skipped = geometry.primitives.len() - prims.len();
+        let leaves: Vec<Aabb> = prims
+            .iter()
+            .map(|c| {
+                let (lo, hi) = c.aabb();
+                Aabb::new(
+                    lo - Vec3::splat(AABB_MARGIN_M),
+                    hi + Vec3::splat(AABB_MARGIN_M),
+                )
+            })
+            .collect();
+        let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &leaves);
+        Renderer {
+            geometry: geometry.clone(),
+            prims,
+            surfaces,
+            bvh,
+            ground: GroundIndex::new(&geometry.ground),
+            light: Light::new(&geometry.lighting),
+            skipped,
+        }
+    }
+
+    /// The geometry this renderer draws.
+    pub fn geometry(&self) -> &WorldGeometry {
+        &self.geometry
+    }
+
+    /// How many primitives were left out as degenerate.
+    pub fn skipped_primitives(&self) -> usize {
+        self.skipped
+    }
+
+    /// Renders one view on the calling thread.
+    pub fn render(&self, view: &CameraView) -> RenderOutput {
+        let w = view.intrinsics.width as usize;
+        let h = view.intrinsics.height as usize;
+        let mut buf = Buffers::new(w, h);
+        self.render_rows(
+            view,
+            0,
+            &mut buf.rgb,
+            &mut buf.depth,
+            &mut buf.object,
+            &mut buf.lot,
+            &mut buf.class,
+        );
+        buf.finish(w, h)
+    }
+
+    /// Renders one view with its rows spread over the rayon pool (same bytes
+    /// as [`Renderer::render`]).
+    pub fn render_parallel(&self, view: &CameraView) -> RenderOutput {
+        let w = view.intrinsics.width as usize;
+        let h = view.intrinsics.height as usize;
+        let mut buf = Buffers::new(w, h);
+        if w > 0 {
+            buf.rgb
+                .par_chunks_mut(w * 3)
+                .zip(buf.depth.par_chunks_mut(w))
+                .zip(buf.object.par_chunks_mut(w))
+                .zip(buf.lot.par_chunks_mut(w))
+                .zip(buf.class.par_chunks_mut(w))
+                .enumerate()
+                .for_each(|(row, ((((rgb, depth), object), lot), class))| {
+                    self.render_rows(view, row, rgb, depth, object, lot, class);
+                });
+        }
+        buf.finish(w, h)
+    }
+
+    /// Renders several views, in parallel across views (rayon, all cores);
+    /// the outputs are in the order of `views`.
+    pub fn render_many(&self, views: &[CameraView]) -> Vec<RenderOutput> {
+        views.par_iter().map(|v| self.render(v)).collect()
+    }
+
+    /// Casts a ray against everything, the ground plane `z = 0` included;
+    /// `dir` need not be unit. `None` if nothing is hit within `max_dist` or
+    /// the direction is zero or not finite.
+    pub fn cast_ray(&self, origin: Vec3, dir: Vec3, max_dist: f32) -> Option<RayHit> {
+        let len = dir.length();
+        let usable = len > 0.0 && len.is_finite() && origin.is_finite() && max_dist > 0.0;
+        if !usable {
+            return None;
+        }
+        let d = dir / len;
+        let hit = self.trace(origin, d, max_dist)?;
+        let r = self.resolve(origin, d, hit);
+        Some(RayHit {
+            distance: r.t,
+            point: r.p,
+            normal: r.n,
+            surface: r.surface,
+        })
+    }
+
+    /// Distance from `p` to the nearest solid primitive (the ground is not
+    /// counted), 0 inside one; `max_dist` if none is nearer than that. Drone
+    /// collision checks compare it with the vehicle radius.
+    pub fn distance_to_nearest(&self, p: Vec3, max_dist: f32) -> f32 {
+        if !p.is_finite() || max_dist.is_nan() || max_dist <= 0.0 {
+            return max_dist.max(0.0);
+        }
+        let best = self.bvh.find_best(
+            max_dist,
+            |node, _| {
+                let gap = (node.mins() - p).max(p - node.maxs()).max(Vec3::ZERO);
+                gap.length()
+            },
+            |i, best| {
+                let d = self.prims[i as usize].distance(p);
+                (d < best).then_some(d)
+            },
+        );
+        best.map_or(max_dist, |(_, d)| d.min(max_dist))
+    }
+
+    /// Reference version of [`Renderer::cast_ray`] that tests every primitive
+    /// (no BVH): for tests of the fast path.
+    pub fn cast_ray_brute_force(&self, origin: Vec3, dir: Vec3, max_dist: f32) -> Option<RayHit> {
+        let len = dir.length();
+        if !(len > 0.0 && len.is_finite()) {
+            return None;
+        }
+        let d = dir / len;
+        let mut best: Option<Hit> = ground_t(origin, d, max_dist).map(|t| Hit::Ground { t });
+        let mut best_t = ground_t(origin, d, max_dist).unwrap_or(max_dist);
+        for (i, c) in self.prims.iter().enumerate() {
+            if let Some(t) = c.intersect(origin, d, T_EPSILON_M, best_t) {
+                best_t = t;
+                best = Some(Hit::Prim { i: i as u32, t });
+            }
+        }
+        let r = self.resolve(origin, d, best?);
+        Some(RayHit {
+            distance: r.t,
+            point: r.p,
+            normal: r.n,
+            surface: r.surface,
+        })
+    }
+
+    /// Reference version of [`Renderer::distance_to_nearest`] (no BVH).
+    pub fn distance_to_nearest_brute_force(&self, p: Vec3, max_dist: f32) -> f32 {
+        self.prims
+            .iter()
+            .map(|c| c.distance(p))
+            .fold(max_dist, f32::min)
+    }
+
+    /// Nearest hit along a unit ray.
+    #[inline]
+    fn trace(&self, o: Vec3, d: Vec3, max_dist: f32) -> Option<Hit> {
+        let tg = ground_t(o, d, max_dist);
+        let limit = tg.unwrap_or(max_dist);
+        let ray = Ray::new(o, d);
+        let prims = &self.prims;
+        let hit = self.bvh.cast_ray(&ray, limit, |i, best| {
+            prims[i as usize].intersect(o, d, T_EPSILON_M, best)
+        });
+        match (hit, tg) {
+            (Some((i, t)), _) => Some(Hit::Prim { i, t }),
+            (None, Some(t)) => Some(Hit::Ground { t }),
+            (None, None) => None,
+        }
+    }
+
+    /// Point, facing normal, surface and texture frame of a hit.
+    #[inline]
+    fn resolve(&self, o: Vec3, d: Vec3, hit: Hit) -> Resolved {
+        match hit {
+            Hit::Prim { i, t } => {
+                let c = &self.prims[i as usize];
+                let p = o + d * t;
+                let mut n = c.normal_at(p);
+                if n.dot(d) > 0.0 {
+                    n = -n;
+                }
+                let frame = match *c {
+                    Compiled::Cuboid {
+                        center,
+                        half,
+                        cos,
+                        sin,
+                    } => {
+                        let r = p - center;
+                        TexFrame::Box {
+                            q: Vec3::new(cos * r.x + sin * r.y, -sin * r.x + cos * r.y, r.z),
+                            half,
+                        }
+                    }
+                    _ => TexFrame::World,
+                };
+                Resolved {
+                    t,
+                    p,
+                    n,
+                    surface: self.surfaces[i as usize],
+                    frame,
+                }
+            }
+            Hit::Ground { t } => {
+                let mut p = o + d * t;
+                p.z = 0.0;
+                let n = if o.z >= 0.0 { Vec3::Z } else { -Vec3::Z };
+                let xy = p.truncate();
+                let (surface, frame) = match self.ground.lookup(xy) {
+                    Some(k) => (
+                        self.geometry.ground[k].surface,
+                        TexFrame::Patch {
+                            uv: self.ground.patch(k).frame_uv(xy),
+                        },
+                    ),
+                    None => (self.geometry.base_ground, TexFrame::World),
+                };
+                Resolved {
+                    t,
+                    p,
+                    n,
+                    surface,
+                    frame,
+                }
+            }
+        }
+    }
+
+    /// Fraction of the sun visible from `p` (0 or 1; foliage lets light
+    /// through its gaps, so canopy shadows are dappled).
+    #[inline]
+    fn sun_visibility(&self, p: Vec3) -> f32 {
+        if !self.light.sun_up {
+            return 0.0;
+        }
+        let s = self.light.to_sun;
+        let ray = Ray::new(p, s);
+        let blocked = self.bvh.cast_ray(&ray, f32::MAX, |i, _| {
+            self.blocks_sun(i as usize, p, s)
+                .then_some(f32::NEG_INFINITY)
+        });
+        if blocked.is_some() { 0.0 } else { 1.0 }
+    }
+
+    /// Whether primitive `i` blocks the unit ray `o + t s`, `t > 0`.
+    #[inline]
+    fn blocks_sun(&self, i: usize, o: Vec3, s: Vec3) -> bool {
+        let c = &self.prims[i];
+        let Some((tn, tf)) = c.span(o, s) else {
+            return false;
+        };
+        if tf <= T_EPSILON_M {
+            return false;
+        }
+        let surf = &self.surfaces[i];
+        if matches!(c, Compiled::Ellipsoid { .. }) && surf.material.kind == MaterialKind::Foliage {
+            let entry = tn.max(0.0);
+            let chord = tf - entry;
+            let q = o + s * entry;
+            let gap = noise::value3(q * CANOPY_GAP_FREQ_PER_M, surf.material.seed ^ 0x00ca_0e11);
+            let thr = CANOPY_GAP_THRESHOLD
+                + (CANOPY_GAP_THRESHOLD_MAX - CANOPY_GAP_THRESHOLD)
+                    * (chord / CANOPY_OPAQUE_CHORD_M).min(1.0);
+            return gap < thr;
+        }
+        true
+    }
+
+    /// Shades a resolved hit seen along unit direction `d`, with `fx` the
+    /// focal length (px) for the texture footprint.
+    #[inline]
+    fn shade(&self, d: Vec3, r: &Resolved, fx: f32) -> [u8; 3] {
+        let cos = (-d.dot(r.n)).max(MIN_FOOTPRINT_COS);
+        let sp = ShadePoint {
+            p: r.p,
+            n: r.n,
+            to_eye: -d,
+            footprint_m: r.t / fx / cos,
+            material: r.surface.material,
+            frame: r.frame,
+        };
+        let look = shade::look(&sp);
+        let vis = if r.n.dot(self.light.to_sun) > 0.0 {
+            self.sun_visibility(r.p + r.n * SHADOW_BIAS_M)
+        } else {
+            0.0
+        };
+        shade::encode(self.light.radiance(&look, -d, vis))
+    }
+
+    /// Renders consecutive rows starting at `row0` into the given slices
+    /// (their length decides how many rows).
+    #[allow(clippy::too_many_arguments)]
+    fn render_rows(
+        &self,
+        view: &CameraView,
+        row0: usize,
+        rgb: &mut [u8],
+        depth: &mut [f32],
+        object: &mut [u32],
+        lot: &mut [u32],
+        class: &mut [u8],
+    ) {
+        let intr = &view.intrinsics;
+        let w = intr.width as usize;
+        if w == 0 {
+            return;
+        }
+        let o = view.t_world_cam.translation;
+        let rot = view.t_world_cam.rotation;
+        let fx = intr.fx.abs().max(1e-6);
+        let rows = depth.len() / w;
+        for rv in 0..rows {
+            let v = row0 + rv;
+            for u in 0..w {
+                let k = rv * w + u;
+                let dc = intr.ray(u as f32 + 0.5, v as f32 + 0.5);
+                let d = rot * dc;
+                match self.trace(o, d, f32::INFINITY) {
+                    Some(hit) => {
+                        let r = self.resolve(o, d, hit);
+                        let c = self.shade(d, &r, fx);
+                        rgb[3 * k..3 * k + 3].copy_from_slice(&c);
+                        depth[k] = r.t * dc.z;
+                        object[k] = r.surface.object;
+                        lot[k] = self
+                            .geometry
+                            .objects
+                            .get(r.surface.object as usize)
+                            .and_then(|info| info.lot)
+                            .unwrap_or(NO_LOT);
+                        class[k] = r.surface.class.index();
+                    }
+                    None => {
+                        let c = shade::encode(self.light.sky_radiance(d));
+                        rgb[3 * k..3 * k + 3].copy_from_slice(&c);
+                        depth[k] = f32::INFINITY;
+                        object[k] = NO_OBJECT;
+                        lot[k] = NO_LOT;
+                        class[k] = SKY_CLASS.index();
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Distance along a unit ray to the plane `z = 0`, if within `(eps, max)`.
+#[inline]
+fn ground_t(o: Vec3, d: Vec3, max_dist: f32) -> Option<f32> {
+    if d.z.abs() < 1e-12 {
+        return None;
+    }
+    let t = -o.z / d.z;
+    (t > T_EPSILON_M && t < max_dist).then_some(t)
+}
+
+/// Output buffers of one render.
+struct Buffers {
+    rgb: Vec<u8>,
+    depth: Vec<f32>,
+    object: Vec<u32>,
+    lot: Vec<u32>,
+    class: Vec<u8>,
+}
+
+impl Buffers {
+    fn new(w: usize, h: usize) -> Buffers {
+        Buffers {
+            rgb: vec![0; w * h * 3],
+            depth: vec![f32::INFINITY; w * h],
+            object: vec![NO_OBJECT; w * h],
+            lot: vec![NO_LOT; w * h],
+            class: vec![SKY_CLASS.index(); w * h],
+        }
+    }
+
+    fn finish(self, w: usize, h: usize) -> RenderOutput {
+        let classes = self.class;
+        let labels = LabelMap::from_fn(w, h, |u, v| {
+            AerialClass::from_index(classes[v * w + u]).unwrap_or(SKY_CLASS)
+        });
+        let rgb = RgbImage::from_raw(w as u32, h as u32, self.rgb)
+            .unwrap_or_else(|| RgbImage::new(w as u32, h as u32));
+        RenderOutput {
+            rgb,
+            labels,
+            depth: DepthImage {
+                width: w,
+                height: h,
+                data: self.depth,
+            },
+            object: self.object,
+            lot: self.lot,
+        }
+    }
+}

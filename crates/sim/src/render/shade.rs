@@ -1,0 +1,559 @@
+//! Procedural materials, lighting and the camera response.
+//!
+//! Every [`MaterialKind`] has a texture function of the *world* position (or
+//! of a frame fixed to the object: the box frame of a cuboid, the long-edge
+//! frame of a ground patch), so textures do not swim between views. Details
+//! are band-limited by the pixel footprint ([`noise::octave_weight`] and
+//! [`line_coverage`]) so that a 7.8 cm pixel (20 m altitude, 90 deg lens) sees
+//! the average of a 1.5 cm concrete joint rather than aliasing speckle.
+//!
+//! The textures are what makes segmentation a real problem, as in the paper:
+//! shingles in courses with per-tab variation and weathering, asphalt with
+//! aggregate speckle and patches, concrete slabs with joints and stains, lawn
+//! with blade noise, mowing stripes and dry/lush patches, foliage with clumps
+//! that darken in their crevices (self-shadowing), glossy car paint.
+//! Shading is Lambert for the sun (with cast shadows, computed by the caller)
+//! plus a hemispherical sky term, a Blinn-Phong highlight for glossy
+//! materials, exposure, a soft shoulder tone curve and sRGB encoding.
+
+use super::noise::{
+    fbm2_filtered, fbm3_filtered, hash2, hash3, mix32, octave_weight, unit, value2, value3,
+};
+use crate::geometry::{Lighting, Material, MaterialKind};
+use glam::{Vec2, Vec3};
+
+/// Linear radiance below which the tone curve is the identity.
+const TONE_SHOULDER_START: f32 = 0.8;
+/// Width of the soft shoulder above [`TONE_SHOULDER_START`].
+const TONE_SHOULDER_WIDTH: f32 = 0.2;
+/// Ambient sky light reaching a downward-facing surface, relative to an upward one.
+const SKY_FLOOR_FRACTION: f32 = 0.35;
+/// Strength of the per-object brightness variation (+-).
+const OBJECT_BRIGHTNESS_JITTER: f32 = 0.08;
+/// Strength of the per-object hue variation (+-, per channel).
+const OBJECT_HUE_JITTER: f32 = 0.05;
+
+/// Where and how a surface is seen.
+#[derive(Debug, Clone, Copy)]
+pub struct ShadePoint {
+    /// World point.
+    pub p: Vec3,
+    /// Geometric unit normal, facing the viewer.
+    pub n: Vec3,
+    /// Unit vector from the point toward the camera.
+    pub to_eye: Vec3,
+    /// Size of one pixel on the surface (m).
+    pub footprint_m: f32,
+    /// Material.
+    pub material: Material,
+    /// Object-fixed texture frame.
+    pub frame: TexFrame,
+}
+
+/// An object-fixed frame for textures that follow an object's layout.
+#[derive(Debug, Clone, Copy)]
+pub enum TexFrame {
+    /// World coordinates only.
+    World,
+    /// Cuboid: point in the box frame and the half extents.
+    Box {
+        /// Point relative to the centre, box axes.
+        q: Vec3,
+        /// Half sizes.
+        half: Vec3,
+    },
+    /// Ground patch: coordinates along its longest edge and across it.
+    Patch {
+        /// (along, across) in metres.
+        uv: Vec2,
+    },
+}
+
+/// The appearance of a surface point before lighting.
+#[derive(Debug, Clone, Copy)]
+pub struct SurfaceLook {
+    /// Linear albedo.
+    pub albedo: Vec3,
+    /// Shading normal (perturbed for foliage), unit, facing the viewer.
+    pub normal: Vec3,
+    /// Specular strength (0 = matte).
+    pub specular: f32,
+    /// Blinn-Phong exponent.
+    pub shininess: f32,
+    /// Ambient occlusion factor in 0..1 (crevices of foliage, grooves).
+    pub occlusion: f32,
+}
+
+/// Fraction of a pixel of width `footprint` covered by lines of `width`
+/// repeating every `period`, evaluated at coordinate `x` (box-filtered: a
+/// far camera sees thin joints as a faint line rather than a random one).
+#[inline]
+pub fn line_coverage(x: f32, period: f32, width: f32, footprint: f32) -> f32 {
+    let d = (x / period - (x / period).round()).abs() * period;
+    let w = width.max(footprint);
+    if d < 0.5 * w { width / w } else { 0.0 }
+}
+
+#[inline(always)]
+fn lerp(a: f32, b: f32, t: f32) -> f32 {
+    a + (b - a) * t
+}
+
+/// A per-object colour multiplier from the material seed.
+fn object_tint(seed: u32) -> Vec3 {
+    let h = mix32(seed ^ 0x5bd1_e995);
+    let b = 1.0 + OBJECT_BRIGHTNESS_JITTER * (2.0 * unit(h) - 1.0);
+    let r = OBJECT_HUE_JITTER * (2.0 * unit(mix32(h)) - 1.0);
+    let g = OBJECT_HUE_JITTER * (2.0 * unit(mix32(h ^ 0x27d4_eb2d)) - 1.0);
+    Vec3::new(b * (1.0 + r), b * (1.0 + g), b * (1.0 - 0.5 * (r + g)))
+}
+
+/// Face-local 2D coordinates `(along the face, up)` for a box hit, or a
+/// world-derived substitute.
+fn face_coords(sp: &ShadePoint) -> (Vec2, Vec2) {
+    match sp.frame {
+        TexFrame::Box { q, half } => {
+            let a = (q / half).abs();
+            if a.z >= a.x && a.z >= a.y {
+                (Vec2::new(q.x, q.y), Vec2::new(half.x, half.y))
+            } else if a.x >= a.y {
+                (Vec2::new(q.y, q.z), Vec2::new(half.y, half.z))
+            } else {
+                (Vec2::new(q.x, q.z), Vec2::new(half.x, half.z))
+            }
+        }
+        _ => {
+            let h = Vec2::new(-sp.n.y, sp.n.x).normalize_or(Vec2::X);
+            (Vec2::new(sp.p.truncate().dot(h), sp.p.z), Vec2::splat(1e3))
+        }
+    }
+}
+
+/// Ground-plane texture coordinates: the patch frame if any, else world xy.
+fn ground_uv(sp: &ShadePoint) -> Vec2 {
+    match sp.frame {
+        TexFrame::Patch { uv } => uv,
+        _ => sp.p.truncate(),
+    }
+}
+
+/// Computes the look of a surface point.
+pub fn look(sp: &ShadePoint) -> SurfaceLook {
+    let m = sp.material;
+    let base = Vec3::from_array(m.albedo).max(Vec3::ZERO) * object_tint(m.seed);
+    let seed = m.seed;
+    let fp = sp.footprint_m.max(1e-4);
+    let xy = sp.p.truncate();
+    let mut out = SurfaceLook {
+        albedo: base,
+        normal: sp.n,
+        specular: 0.0,
+        shininess: 1.0,
+        occlusion: 1.0,
+    };
+    match m.kind {
+        MaterialKind::Shingles => {
+            let n = sp.n;
+            let nxy = Vec2::new(n.x, n.y);
+            let sin_slope = nxy.length();
+            let eave = if sin_slope > 0.05 {
+                Vec2::new(-n.y, n.x) / sin_slope
+            } else {
+                Vec2::X
+            };
+            let h = xy.dot(eave);
+            let s = sp.p.z / sin_slope.max(0.2);
+            const ROW_M: f32 = 0.143;
+            const TAB_M: f32 = 0.333;
+            let rs = s / ROW_M;
+            let row = rs.floor();
+            let ri = row as i32;
+            let offset = 0.5 * (ri & 1) as f32 + 0.25 * unit(hash2(ri, 7, seed));
+            let hs = h / TAB_M + offset;
+            let tab = hs.floor();
+            let tv = unit(hash2(ri, tab as i32, seed)) - 0.5;
+            let tab_w = octave_weight(TAB_M, fp);
+            let mut v = 1.0 + 0.34 * tv * tab_w;
+            // Shadow line under each course and the slots between tabs.
+            let course = line_coverage(s + 0.4 * ROW_M, ROW_M, 0.035, fp);
+            let slot = line_coverage(h + (offset - 0.5) * TAB_M, TAB_M, 0.012, fp);
+            v *= 1.0 - 0.45 * course - 0.35 * slot;
+            // Granules (fine) and weathering / algae streaks (coarse, down the slope).
+            let gran = fbm2_filtered(Vec2::new(h, s) * 30.0, 2, fp * 30.0, seed ^ 11);
+            let weather = fbm2_filtered(Vec2::new(h * 0.35, s * 0.5), 3, fp * 0.5, seed ^ 12);
+            let streak = value2(Vec2::new(h * 1.3, s * 0.08), seed ^ 13);
+            v *= (0.85 + 0.3 * gran) * (0.8 + 0.36 * weather) * (1.0 - 0.12 * streak * streak);
+            let hue = unit(hash2(ri, tab as i32, seed ^ 99)) - 0.5;
+            out.albedo =
+                base * v * Vec3::new(1.0 + 0.08 * hue * tab_w, 1.0, 1.0 - 0.08 * hue * tab_w);
+            out.occlusion = 1.0 - 0.3 * course;
+        }
+        MaterialKind::MetalRoof => {
+            let n = sp.n;
+            let nxy = Vec2::new(n.x, n.y);
+            let eave = Vec2::new(-n.y, n.x).normalize_or(Vec2::X);
+            let h = xy.dot(eave);
+            let _ = nxy;
+            let seam = line_coverage(h, 0.45, 0.03, fp);
+            let weather = fbm2_filtered(xy * 0.3, 3, fp * 0.3, seed ^ 21);
+            out.albedo = base * (1.0 + 0.5 * seam) * (0.88 + 0.24 * weather);
+            out.specular = 0.25;
+            out.shininess = 30.0;
+        }
+        MaterialKind::FlatRoof => {
+            let grav = fbm2_filtered(xy * 25.0, 2, fp * 25.0, seed ^ 31);
+            let stains = fbm2_filtered(xy * 0.25, 3, fp * 0.25, seed ^ 32);
+            let uv = xy;
+            let seams = line_coverage(uv.x, 0.91, 0.02, fp).max(line_coverage(uv.y, 3.0, 0.02, fp));
+            out.albedo = base * (0.8 + 0.4 * grav) * (0.78 + 0.4 * stains) * (1.0 - 0.25 * seams);
+        }
+        MaterialKind::Asphalt => {
+            let fine = fbm2_filtered(xy * 9.0, 3, fp * 9.0, seed ^ 41);
+            let patches = fbm2_filtered(xy * 0.12, 3, fp * 0.12, seed ^ 42);
+            let agg = {
+                let cell = (xy * 22.0).floor();
+                let h = unit(hash2(cell.x as i32, cell.y as i32, seed ^ 43));
+                let w = octave_weight(1.0 / 22.0, fp);
+                lerp(0.035, if h > 0.965 { 1.0 } else { 0.0 }, w)
+            };
+            // Crack / tar-seal lines along ridges of a low-frequency noise.
+            let r = 1.0 - (2.0 * value2(xy * 0.35, seed ^ 44) - 1.0).abs();
+            let crack = if r > 0.985 { 1.0 } else { 0.0 } * octave_weight(0.2, fp).max(0.3);
+            let v = (0.82 + 0.36 * fine)
+                * (0.8 + 0.4 * patches)
+                * (1.0 + 0.9 * agg)
+                * (1.0 - 0.4 * crack);
+            out.albedo = base * v;
+        }
+        MaterialKind::Concrete => {
+            let uv = ground_uv(sp);
+            let slab = 1.5 + 1.5 * unit(mix32(seed ^ 51));
+            let joints =
+                line_coverage(uv.x, slab, 0.015, fp).max(line_coverage(uv.y, slab, 0.015, fp));
+            let cell = (uv / slab).floor();
+            let tint = unit(hash2(cell.x as i32, cell.y as i32, seed ^ 52)) - 0.5;
+            let grain = fbm2_filtered(uv * 7.0, 3, fp * 7.0, seed ^ 53);
+            let stain_n = fbm2_filtered(uv * 0.45, 4, fp * 0.45, seed ^ 54);
+            let stain = ((stain_n - 0.58) * 4.0).clamp(0.0, 1.0);
+            let v = (1.0 + 0.1 * tint)
+                * (0.9 + 0.2 * grain)
+                * (1.0 - 0.35 * stain)
+                * (1.0 - 0.55 * joints);
+            out.albedo = base * v * Vec3::new(1.0, 1.0 - 0.03 * stain, 1.0 - 0.06 * stain);
+        }
+        MaterialKind::Pavers => {
+            let uv = ground_uv(sp);
+            const BRICK_U_M: f32 = 0.2;
+            const BRICK_V_M: f32 = 0.1;
+            let row = (uv.y / BRICK_V_M).floor();
+            let u = uv.x / BRICK_U_M + 0.5 * ((row as i32) & 1) as f32;
+            let col = u.floor();
+            let tint = unit(hash2(col as i32, row as i32, seed ^ 61)) - 0.5;
+            let gaps = line_coverage(uv.y, BRICK_V_M, 0.008, fp).max(line_coverage(
+                u * BRICK_U_M,
+                BRICK_U_M,
+                0.008,
+                fp,
+            ));
+            let w = octave_weight(BRICK_V_M, fp);
+            let wear = fbm2_filtered(uv * 0.6, 3, fp * 0.6, seed ^ 62);
+            out.albedo = base * (1.0 + 0.3 * tint * w) * (1.0 - 0.5 * gaps) * (0.85 + 0.3 * wear);
+        }
+        MaterialKind::Grass => {
+            let uv = ground_uv(sp);
+            let large = fbm2_filtered(xy * 0.09, 3, fp * 0.09, seed ^ 71);
+            let dry = ((large - 0.5) * 3.0).clamp(-1.0, 1.0);
+            let clumps = fbm2_filtered(xy * 1.4, 3, fp * 1.4, seed ^ 72);
+            let blades = fbm2_filtered(xy * 18.0, 2, fp * 18.0, seed ^ 73);
+            let stripe_w = 0.8 + 0.4 * unit(mix32(seed ^ 74));
+            let stripe = if ((uv.y / stripe_w).floor() as i32) & 1 == 0 {
+                1.0
+            } else {
+                -1.0
+            };
+            let stripe_amp = 0.05 * unit(mix32(seed ^ 75));
+            let v = (0.78 + 0.44 * clumps) * (0.75 + 0.5 * blades) * (1.0 + stripe_amp * stripe);
+            // Dry patches go yellow-brown, lush ones deeper green.
+            let tint = if dry > 0.0 {
+                Vec3::new(1.0 + 0.55 * dry, 1.0 + 0.12 * dry, 1.0 - 0.2 * dry)
+            } else {
+                Vec3::new(1.0 + 0.15 * dry, 1.0 + 0.05 * dry, 1.0 + 0.1 * dry)
+            };
+            out.albedo = base * v * tint;
+            out.occlusion = 0.8 + 0.2 * blades;
+        }
+        MaterialKind::Mulch => {
+            let chunks = fbm2_filtered(xy * 12.0, 3, fp * 12.0, seed ^ 81);
+            let big = fbm2_filtered(xy * 0.8, 2, fp * 0.8, seed ^ 82);
+            out.albedo = base * (0.6 + 0.8 * chunks) * (0.85 + 0.3 * big);
+            out.occlusion = 0.75 + 0.25 * chunks;
+        }
+        MaterialKind::Bark => {
+            let p = sp.p;
+            let ridges = value3(Vec3::new(p.x * 9.0, p.y * 9.0, p.z * 1.2), seed ^ 91);
+            let fine = fbm3_filtered(p * 14.0, 2, fp * 14.0, seed ^ 92);
+            out.albedo = base * (0.55 + 0.7 * ridges) * (0.8 + 0.4 * fine);
+            out.occlusion = 0.6 + 0.4 * ridges;
+        }
+        MaterialKind::Foliage => {
+            let p = sp.p;
+            // Leaf clumps: deep crevices between them are self-shadowed.
+            let clump = fbm3_filtered(p * 1.7, 3, fp * 1.7, seed ^ 101);
+            let leaves = fbm3_filtered(p * 9.0, 2, fp * 9.0, seed ^ 102);
+            let c = ((clump - 0.3) * 1.8).clamp(0.0, 1.0);
+            out.occlusion = 0.3 + 0.7 * c;
+            // Normal wobble from clumps (three decorrelated noises).
+            let w = octave_weight(0.6, fp);
+            let wob = Vec3::new(
+                value3(p * 1.9, seed ^ 103) - 0.5,
+                value3(p * 1.9, seed ^ 104) - 0.5,
+                value3(p * 1.9, seed ^ 105) - 0.5,
+            );
+            out.normal = (sp.n + 1.3 * w * wob).normalize_or(sp.n);
+            if out.normal.dot(sp.to_eye) < 0.0 {
+                out.normal = sp.n;
+            }
+            let hue = fbm3_filtered(p * 0.35, 2, fp * 0.35, seed ^ 106) - 0.5;
+            out.albedo = base
+                * (0.7 + 0.6 * leaves)
+                * (0.75 + 0.5 * c)
+                * Vec3::new(1.0 + 0.5 * hue, 1.0 + 0.15 * hue, 1.0 - 0.3 * hue);
+        }
+        MaterialKind::CarPaint => {
+            let dirt = fbm3_filtered(sp.p * 2.0, 2, fp * 2.0, seed ^ 111);
+            out.albedo = base * (0.93 + 0.14 * dirt);
+            out.specular = 0.9;
+            out.shininess = 60.0;
+        }
+        MaterialKind::Glass => {
+            out.albedo = base * 0.5;
+            out.specular = 1.2;
+            out.shininess = 200.0;
+        }
+        MaterialKind::Siding => {
+            let lap = line_coverage(sp.p.z, 0.2, 0.025, fp);
+            let grain = fbm2_filtered(
+                face_coords(sp).0 * Vec2::new(0.5, 5.0),
+                2,
+                fp * 5.0,
+                seed ^ 121,
+            );
+            out.albedo = base * (1.0 - 0.4 * lap) * (0.92 + 0.16 * grain);
+            out.occlusion = 1.0 - 0.3 * lap;
+        }
+        MaterialKind::Brick => {
+            let (f, _) = face_coords(sp);
+            const B_U: f32 = 0.215;
+            const B_V: f32 = 0.075;
+            let row = (sp.p.z / B_V).floor();
+            let u = f.x / B_U + 0.5 * ((row as i32) & 1) as f32;
+            let tint = unit(hash2(u.floor() as i32, row as i32, seed ^ 131)) - 0.5;
+            let mortar =
+                line_coverage(sp.p.z, B_V, 0.01, fp).max(line_coverage(u * B_U, B_U, 0.01, fp));
+            let brick = base * (1.0 + 0.3 * tint * octave_weight(B_V, fp));
+            out.albedo = brick.lerp(Vec3::splat(0.45), mortar * 0.8);
+        }
+        MaterialKind::PaintedWood => {
+            let (f, _) = face_coords(sp);
+            let grain = fbm2_filtered(f * Vec2::new(0.6, 8.0), 2, fp * 8.0, seed ^ 141);
+            out.albedo = base * (0.94 + 0.12 * grain);
+            out.specular = 0.1;
+            out.shininess = 12.0;
+        }
+        MaterialKind::GarageDoor => {
+            let (f, half) = face_coords(sp);
+            let z_from_bottom = f.y + half.y;
+            let sections = line_coverage(z_from_bottom, 0.53, 0.02, fp);
+            let columns = line_coverage(f.x + half.x, 0.6, 0.015, fp);
+            let shade = fbm2_filtered(f * 0.8, 2, fp * 0.8, seed ^ 151);
+            out.albedo =
+                base * (1.0 - 0.5 * sections) * (1.0 - 0.25 * columns) * (0.93 + 0.14 * shade);
+        }
+        MaterialKind::Window => {
+            let (f, half) = face_coords(sp);
+            const FRAME_M: f32 = 0.06;
+            let edge = (half - f.abs()).min_element();
+            let muntin = line_coverage(f.x, 2.0 * half.x.max(0.05), 0.03, fp).max(line_coverage(
+                f.y,
+                2.0 * half.y.max(0.05),
+                0.03,
+                fp,
+            ));
+            let is_frame = edge < FRAME_M || half.min_element() < FRAME_M;
+            if is_frame {
+                out.albedo = base.max(Vec3::splat(0.55));
+                out.specular = 0.05;
+            } else {
+                let glass = Vec3::new(0.02, 0.028, 0.035);
+                out.albedo = glass.lerp(base.max(Vec3::splat(0.55)), muntin);
+                out.specular = 1.2 * (1.0 - muntin);
+                out.shininess = 200.0;
+            }
+        }
+        MaterialKind::Wood => {
+            let (f, _) = face_coords(sp);
+            const BOARD_M: f32 = 0.14;
+            let board = (f.x / BOARD_M).floor();
+            let tint = unit(hash3(board as i32, 0, 3, seed ^ 161)) - 0.5;
+            let gaps = line_coverage(f.x, BOARD_M, 0.01, fp);
+            let grain = fbm2_filtered(
+                Vec2::new(f.x * 10.0, sp.p.z * 1.0),
+                2,
+                fp * 10.0,
+                seed ^ 162,
+            );
+            out.albedo = base * (1.0 + 0.25 * tint) * (0.85 + 0.3 * grain) * (1.0 - 0.5 * gaps);
+        }
+    }
+    out
+}
+
+/// Precomputed lighting of a scene.
+#[derive(Debug, Clone, Copy)]
+pub struct Light {
+    /// Unit vector toward the sun.
+    pub to_sun: Vec3,
+    /// Sun irradiance (linear RGB, intensity x colour).
+    pub sun: Vec3,
+    /// Sky irradiance (linear RGB, intensity x colour).
+    pub sky: Vec3,
+    /// Exposure multiplier.
+    pub exposure: f32,
+    /// Whether the sun is above the horizon.
+    pub sun_up: bool,
+}
+
+impl Light {
+    /// From the scene's [`Lighting`] (non-finite values fall back to defaults).
+    pub fn new(l: &Lighting) -> Light {
+        let d = Lighting::default();
+        let fin = |x: f32, dflt: f32| if x.is_finite() { x } else { dflt };
+        let col = |c: [f32; 3], dflt: [f32; 3]| {
+            Vec3::new(fin(c[0], dflt[0]), fin(c[1], dflt[1]), fin(c[2], dflt[2])).max(Vec3::ZERO)
+        };
+        let to_sun = l.to_sun();
+        let to_sun = if to_sun.is_finite() {
+            to_sun
+        } else {
+            d.to_sun()
+        };
+        Light {
+            to_sun,
+            sun: col(l.sun_color, d.sun_color) * fin(l.sun_intensity, d.sun_intensity).max(0.0),
+            sky: col(l.sky_color, d.sky_color)
+                * fin(l.ambient_intensity, d.ambient_intensity).max(0.0),
+            exposure: fin(l.exposure, d.exposure).max(0.0),
+            sun_up: to_sun.z > 0.0,
+        }
+    }
+
+    /// Linear radiance leaving a surface point toward the eye.
+    /// `sun_visibility` is the fraction of the sun not blocked (shadow rays).
+    pub fn radiance(&self, look: &SurfaceLook, to_eye: Vec3, sun_visibility: f32) -> Vec3 {
+        let n = look.normal;
+        let ndl = n.dot(self.to_sun).max(0.0) * sun_visibility;
+        let sky_w = lerp(SKY_FLOOR_FRACTION, 1.0, 0.5 + 0.5 * n.z) * look.occlusion;
+        let mut c = look.albedo * (self.sun * ndl + self.sky * sky_w);
+        if look.specular > 0.0 {
+            let h = (self.to_sun + to_eye).normalize_or(n);
+            let nh = n.dot(h).max(0.0);
+            let spec = look.specular * nh.powf(look.shininess) * sun_visibility;
+            // Fresnel-weighted sky reflection (Schlick, F0 = 0.04).
+            let ndv = n.dot(to_eye).clamp(0.0, 1.0);
+            let fres = 0.04 + 0.96 * (1.0 - ndv).powi(5);
+            c += self.sun * spec * (ndl > 0.0) as u32 as f32
+                + self.sky * (0.35 * fres * look.specular);
+        }
+        c * self.exposure
+    }
+
+    /// Radiance of the sky seen along `dir` (for rays that hit nothing).
+    pub fn sky_radiance(&self, dir: Vec3) -> Vec3 {
+        let up = dir.z.clamp(-1.0, 1.0);
+        let horizon = Vec3::new(0.78, 0.84, 0.92);
+        let zenith = Vec3::new(0.32, 0.5, 0.85);
+        let t = up.max(0.0).sqrt();
+        let base = horizon.lerp(zenith, t);
+        let glow = dir.dot(self.to_sun).max(0.0).powi(32) * 0.6;
+        (base * (self.sky * 2.2) + self.sun * glow) * self.exposure
+    }
+}
+
+/// Soft-shoulder tone curve (identity below [`TONE_SHOULDER_START`]).
+#[inline]
+pub fn tone(x: f32) -> f32 {
+    if x <= TONE_SHOULDER_START {
+        x.max(0.0)
+    } else {
+        TONE_SHOULDER_START
+            + TONE_SHOULDER_WIDTH * (1.0 - (-(x - TONE_SHOULDER_START) / TONE_SHOULDER_WIDTH).exp())
+    }
+}
+
+/// Linear (0..1) to 8-bit sRGB.
+#[inline]
+pub fn linear_to_srgb8(x: f32) -> u8 {
+    let x = x.clamp(0.0, 1.0);
+    let s = if x <= 0.003_130_8 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0 + 0.5) as u8
+}
+
+/// Tone-maps and encodes a linear radiance.
+#[inline]
+pub fn encode(c: Vec3) -> [u8; 3] {
+    [
+        linear_to_srgb8(tone(c.x)),
+        linear_to_srgb8(tone(c.y)),
+        linear_to_srgb8(tone(c.z)),
+    ]
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tone_curve_is_monotone_continuous_and_bounded() {
+        let mut prev = -1.0;
+        for i in 0..1000 {
+            let x = i as f32 * 0.01;
+            let y = tone(x);
+            assert!(y >= prev && y <= TONE_SHOULDER_START + TONE_SHOULDER_WIDTH);
+            prev = y;
+        }
+        assert!((tone(TONE_SHOULDER_START + 1e-4) - TONE_SHOULDER_START).abs() < 1e-3);
+        assert_eq!(linear_to_srgb8(0.0), 0);
+        assert_eq!(linear_to_srgb8(1.0), 255);
+        assert_eq!(linear_to_srgb8(0.18), 118); // 18 % grey -> sRGB 0.461
+    }
+
+    #[test]
+    fn thin_lines_fade_with_the_footprint() {
+        // Seen up close, a 1.5 cm joint is fully dark at its centre.
+        assert_eq!(line_coverage(3.0, 1.5, 0.015, 0.001), 1.0);
+        // From far away it covers only part of the pixel.
+        let c = line_coverage(3.0, 1.5, 0.015, 0.075);
+        assert!((c - 0.2).abs() < 1e-6);
+        assert_eq!(line_coverage(3.5, 1.5, 0.015, 0.075), 0.0);
+    }
+
+    #[test]
+    fn shadowed_surfaces_are_darker() {
+        let light = Light::new(&Lighting::default());
+        let look = SurfaceLook {
+            albedo: Vec3::splat(0.3),
+            normal: Vec3::Z,
+            specular: 0.0,
+            shininess: 1.0,
+            occlusion: 1.0,
+        };
+        let sun = light.radiance(&look, Vec3::Z, 1.0);
+        let shade = light.radiance(&look, Vec3::Z, 0.0);
+        assert!(sun.x > 2.0 * shade.x && shade.x > 0.0);
+    }
+}
