@@ -10,6 +10,7 @@ pub mod flight;
 pub mod generate;
 pub mod geometry;
 pub mod oracle;
+pub mod render;
 pub mod scoring;
 pub mod vehicle;
 pub mod world;
