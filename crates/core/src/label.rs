@@ -247,6 +247,22 @@ impl LabelMap {
         })
     }
 
+    /// The map as an 8-bit grey image whose values are class indices (the
+    /// dataset label format, see [`crate::dataset`]).
+    pub fn to_index_image(&self) -> image::GrayImage {
+        image::GrayImage::from_fn(self.width as u32, self.height as u32, |u, v| {
+            image::Luma([self
+                .get(u as usize, v as usize)
+                .unwrap_or(AerialClass::Other)
+                .index()])
+        })
+    }
+
+    /// Reads a class-index grey image back; a value that is no class is an error.
+    pub fn from_index_image(img: &image::GrayImage) -> Result<Self, LabelMapError> {
+        Self::from_indices(img.width() as usize, img.height() as usize, img.as_raw())
+    }
+
     /// Alpha-blends the colour mask over `rgb` (same size; `alpha` in 0..1).
     pub fn overlay(&self, rgb: &RgbImage, alpha: f32) -> RgbImage {
         let a = alpha.clamp(0.0, 1.0);
@@ -274,6 +290,16 @@ mod tests {
         let e = LabelMap::from_indices(2, 1, &[0, 9]).unwrap_err();
         assert_eq!(e, LabelMapError::BadIndex { index: 9, pixel: 1 });
         assert!(LabelMap::from_indices(3, 3, &[0]).is_err());
+    }
+
+    #[test]
+    fn index_image_round_trips_and_rejects_non_classes() {
+        let m = LabelMap::from_fn(8, 2, |u, v| AerialClass::ALL[(u + v) % 8]);
+        let img = m.to_index_image();
+        assert_eq!(img.get_pixel(3, 1).0[0], 4);
+        assert_eq!(LabelMap::from_index_image(&img).unwrap(), m);
+        let bad = image::GrayImage::from_pixel(2, 2, image::Luma([200]));
+        assert!(LabelMap::from_index_image(&bad).is_err());
     }
 
     #[test]

@@ -21,6 +21,7 @@
 
 pub mod camera;
 pub mod command;
+pub mod dataset;
 pub mod frame;
 pub mod label;
 pub mod rng;

@@ -1,0 +1,298 @@
+//! Scoring a segmenter: confusion matrix, per-class IoU and pixel accuracy in
+//! the layout of the paper's Table I, the shadowed-roof recall (the paper's
+//! main failure: shadowed roof read as pavement), and the time per frame.
+
+use crate::data::Sample;
+use crate::{PerceptionError, UnetSegmenter};
+use doorstep_core::AerialClass;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// The classes averaged into the mean IoU: every class but `other`, which is
+/// a catch-all rather than something the drone must recognise.
+pub const SCORED_CLASSES: [AerialClass; 7] = [
+    AerialClass::Roof,
+    AerialClass::Paved,
+    AerialClass::Grass,
+    AerialClass::Vegetation,
+    AerialClass::Tree,
+    AerialClass::Car,
+    AerialClass::Fence,
+];
+
+/// The paper's Table I (U-Net on the Semantic Drone Dataset), for comparison.
+pub const PAPER_TABLE_I: [(AerialClass, f64); 6] = [
+    (AerialClass::Roof, 0.81),
+    (AerialClass::Paved, 0.76),
+    (AerialClass::Car, 0.74),
+    (AerialClass::Grass, 0.69),
+    (AerialClass::Vegetation, 0.54),
+    (AerialClass::Tree, 0.15),
+];
+
+/// The paper's pixel accuracy.
+pub const PAPER_PIXEL_ACCURACY: f64 = 0.836;
+
+/// Pixel counts: `counts[truth][prediction]`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct ConfusionMatrix {
+    /// `counts[t][p]`: pixels of true class `t` predicted as `p`.
+    pub counts: [[u64; AerialClass::COUNT]; AerialClass::COUNT],
+}
+
+impl ConfusionMatrix {
+    /// Adds one pixel.
+    pub fn add(&mut self, truth: AerialClass, prediction: AerialClass) {
+        self.counts[truth.index() as usize][prediction.index() as usize] += 1;
+    }
+
+    /// Adds two aligned class slices (extra elements of the longer one are ignored).
+    pub fn add_all(&mut self, truth: &[AerialClass], prediction: &[AerialClass]) {
+        for (&t, &p) in truth.iter().zip(prediction) {
+            self.add(t, p);
+        }
+    }
+
+    /// Adds another matrix.
+    pub fn merge(&mut self, other: &ConfusionMatrix) {
+        for t in 0..AerialClass::COUNT {
+            for p in 0..AerialClass::COUNT {
+                self.counts[t][p] += other.counts[t][p];
+            }
+        }
+    }
+
+    /// Total pixels.
+    pub fn total(&self) -> u64 {
+        self.counts.iter().flatten().sum()
+    }
+
+    /// Pixels of true class `c`.
+    pub fn support(&self, c: AerialClass) -> u64 {
+        self.counts[c.index() as usize].iter().sum()
+    }
+
+    /// Intersection over union of class `c`, `TP / (TP + FP + FN)`; `None` when the
+    /// class appears neither in the truth nor in the prediction.
+    pub fn iou(&self, c: AerialClass) -> Option<f64> {
+        let i = c.index() as usize;
+        let tp = self.counts[i][i];
+        let fn_ = self.support(c) - tp;
+        let fp: u64 = (0..AerialClass::COUNT)
+            .map(|t| self.counts[t][i])
+            .sum::<u64>()
+            - tp;
+        let union = tp + fn_ + fp;
+        (union > 0).then(|| tp as f64 / union as f64)
+    }
+
+    /// Fraction of pixels labelled correctly.
+    pub fn pixel_accuracy(&self) -> f64 {
+        let correct: u64 = (0..AerialClass::COUNT).map(|i| self.counts[i][i]).sum();
+        correct as f64 / self.total().max(1) as f64
+    }
+
+    /// Mean IoU over [`SCORED_CLASSES`] that are present (truth or prediction).
+    pub fn mean_iou(&self) -> f64 {
+        let v: Vec<f64> = SCORED_CLASSES.iter().filter_map(|&c| self.iou(c)).collect();
+        if v.is_empty() {
+            0.0
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    }
+
+    /// Row-normalised matrix (each true class sums to 1; empty rows stay 0).
+    pub fn normalised_rows(&self) -> [[f64; AerialClass::COUNT]; AerialClass::COUNT] {
+        let mut out = [[0.0; AerialClass::COUNT]; AerialClass::COUNT];
+        for (t, row) in self.counts.iter().enumerate() {
+            let s: u64 = row.iter().sum();
+            if s > 0 {
+                for (p, &n) in row.iter().enumerate() {
+                    out[t][p] = n as f64 / s as f64;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The result of `doorstep eval segmenter` (the `--json` object).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct EvalReport {
+    /// Segmenter name.
+    pub segmenter: String,
+    /// IoU per class name (classes never seen nor predicted are left out).
+    pub iou: BTreeMap<String, f64>,
+    /// Mean IoU over the seven scored classes.
+    pub mean_iou: f64,
+    /// Pixel accuracy over all pixels.
+    pub pixel_accuracy: f64,
+    /// Fraction of shadowed roof pixels labelled roof (`None` without shadow masks).
+    pub shadowed_roof_as_roof: Option<f64>,
+    /// Shadowed roof pixels counted.
+    pub shadowed_roof_pixels: u64,
+    /// Mean time per frame (ms), resize included, on this machine's threads.
+    pub ms_per_frame: f64,
+    /// Scene seeds of the evaluated images.
+    pub seeds: Vec<u64>,
+    /// Number of images.
+    pub images: usize,
+    /// Camera heights covered (m), `[min, max]`.
+    pub height_range_m: [f32; 2],
+    /// The confusion matrix.
+    pub confusion: ConfusionMatrix,
+}
+
+impl EvalReport {
+    /// The paper's Table I layout, with the paper's numbers beside ours.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{:<12} {:>8} {:>8} {:>12}",
+            "class", "IoU", "paper", "pixels"
+        );
+        for c in AerialClass::ALL {
+            let ours = self
+                .iou
+                .get(c.name())
+                .map_or("-".to_string(), |v| format!("{v:.3}"));
+            let paper = PAPER_TABLE_I
+                .iter()
+                .find(|(pc, _)| *pc == c)
+                .map_or("-".to_string(), |(_, v)| format!("{v:.2}"));
+            let _ = writeln!(
+                s,
+                "{:<12} {:>8} {:>8} {:>12}",
+                c.name(),
+                ours,
+                paper,
+                self.confusion.support(c)
+            );
+        }
+        let _ = writeln!(
+            s,
+            "{:<12} {:>8.3} {:>8}",
+            "mean IoU (7)", self.mean_iou, "-"
+        );
+        let _ = writeln!(
+            s,
+            "{:<12} {:>8.3} {:>8.3}",
+            "pixel acc.", self.pixel_accuracy, PAPER_PIXEL_ACCURACY
+        );
+        if let Some(r) = self.shadowed_roof_as_roof {
+            let _ = writeln!(
+                s,
+                "shadowed roof labelled roof: {:.3} of {} pixels",
+                r, self.shadowed_roof_pixels
+            );
+        }
+        let _ = writeln!(
+            s,
+            "{} images, seeds {:?}..{:?}, heights {:.1}-{:.1} m, {:.1} ms/frame",
+            self.images,
+            self.seeds.first(),
+            self.seeds.last(),
+            self.height_range_m[0],
+            self.height_range_m[1],
+            self.ms_per_frame
+        );
+        s
+    }
+}
+
+/// Segments every sample (at its own size, resize included) and scores it.
+/// Returns the report and the predictions in sample order.
+pub fn evaluate(
+    segmenter: &UnetSegmenter,
+    samples: &[Sample],
+) -> Result<(EvalReport, Vec<doorstep_core::LabelMap>), PerceptionError> {
+    if samples.is_empty() {
+        return Err(PerceptionError::BadConfig(
+            "no samples to evaluate; check the split and the height filter".to_string(),
+        ));
+    }
+    let mut confusion = ConfusionMatrix::default();
+    let (mut shadow_roof, mut shadow_roof_ok) = (0u64, 0u64);
+    let mut any_shadow = false;
+    let mut predictions = Vec::with_capacity(samples.len());
+    let mut elapsed_s = 0.0;
+    for s in samples {
+        let t0 = Instant::now();
+        let pred = segmenter.segment_image(&s.image)?;
+        elapsed_s += t0.elapsed().as_secs_f64();
+        confusion.add_all(s.labels.as_slice(), pred.as_slice());
+        if let Some(mask) = &s.shadow {
+            any_shadow = true;
+            for ((&t, &p), &m) in s.labels.as_slice().iter().zip(pred.as_slice()).zip(mask) {
+                if m && t == AerialClass::Roof {
+                    shadow_roof += 1;
+                    shadow_roof_ok += u64::from(p == AerialClass::Roof);
+                }
+            }
+        }
+        predictions.push(pred);
+    }
+    let mut seeds: Vec<u64> = samples.iter().map(|s| s.info.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let heights = samples.iter().map(|s| s.info.height_m);
+    let height_range_m = [
+        heights.clone().fold(f32::INFINITY, f32::min),
+        heights.fold(f32::NEG_INFINITY, f32::max),
+    ];
+    let report = EvalReport {
+        segmenter: crate::Segmenter::name(segmenter).to_string(),
+        iou: AerialClass::ALL
+            .iter()
+            .filter_map(|&c| confusion.iou(c).map(|v| (c.name().to_string(), v)))
+            .collect(),
+        mean_iou: confusion.mean_iou(),
+        pixel_accuracy: confusion.pixel_accuracy(),
+        shadowed_roof_as_roof: (any_shadow && shadow_roof > 0)
+            .then(|| shadow_roof_ok as f64 / shadow_roof as f64),
+        shadowed_roof_pixels: shadow_roof,
+        ms_per_frame: 1e3 * elapsed_s / samples.len() as f64,
+        seeds,
+        images: samples.len(),
+        height_range_m,
+        confusion,
+    };
+    Ok((report, predictions))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use AerialClass::*;
+
+    #[test]
+    fn iou_and_accuracy_match_a_hand_count() {
+        let mut m = ConfusionMatrix::default();
+        // 3 roof pixels: 2 right, 1 read as paved; 2 paved pixels: 1 right, 1 read as roof.
+        m.add_all(
+            &[Roof, Roof, Roof, Paved, Paved],
+            &[Roof, Roof, Paved, Paved, Roof],
+        );
+        // roof: TP 2, FN 1, FP 1 -> 2/4; paved: TP 1, FN 1, FP 1 -> 1/3
+        assert!((m.iou(Roof).unwrap() - 0.5).abs() < 1e-12);
+        assert!((m.iou(Paved).unwrap() - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(m.iou(Tree), None);
+        assert!((m.pixel_accuracy() - 0.6).abs() < 1e-12);
+        assert!((m.mean_iou() - (0.5 + 1.0 / 3.0) / 2.0).abs() < 1e-12);
+        let n = m.normalised_rows();
+        assert!((n[0][1] - 1.0 / 3.0).abs() < 1e-12 && n[4][4] == 0.0);
+    }
+
+    #[test]
+    fn other_does_not_enter_the_mean() {
+        let mut m = ConfusionMatrix::default();
+        m.add_all(&[Grass, Other], &[Grass, Roof]);
+        assert_eq!(m.iou(Other), Some(0.0));
+        // grass 1.0, roof 0.0 (predicted but absent)
+        assert!((m.mean_iou() - 0.5).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,33 @@
+//! # doorstep-perception
+//!
+//! What the drone makes of its camera images. This crate holds the aerial
+//! semantic segmentation of the paper's Sec. IV-A: the [`Segmenter`] trait the
+//! autonomy calls, a CPU-sized U-Net ([`segment::UnetSegmenter`]) built on burn's
+//! `flex` backend, its training loop ([`train`]) and evaluation ([`eval`]).
+//!
+//! It depends on `doorstep-core` and the NN stack only, never on the simulator:
+//! training reads a dataset directory (PNG images, label-index PNGs and a
+//! `manifest.json`, see [`doorstep_core::dataset`]) without knowing who wrote it.
+
+pub mod augment;
+pub mod data;
+pub mod error;
+pub mod eval;
+pub mod image_ops;
+pub mod plots;
+pub mod segment;
+pub mod train;
+
+pub use error::PerceptionError;
+pub use segment::UnetSegmenter;
+
+use doorstep_core::{CameraFrame, LabelMap};
+
+/// Turns a downward camera frame into a per-pixel class map of the same size.
+pub trait Segmenter {
+    /// Segments one frame; the label map has the frame's width and height.
+    fn segment(&mut self, frame: &CameraFrame) -> Result<LabelMap, PerceptionError>;
+
+    /// A short name for reports (`unet`, `oracle`, ...).
+    fn name(&self) -> &str;
+}

@@ -1,0 +1,249 @@
+//! The learned aerial segmenter (the paper's Sec. IV-A): a CPU-sized U-Net,
+//! its weights and sidecar, and the [`Segmenter`](crate::Segmenter) that runs it.
+//!
+//! A frame of any size is resized to the network's input size (from the
+//! sidecar), segmented, and the class map is resized back (nearest) to the
+//! frame's size, so pixel `(u, v)` of the result labels pixel `(u, v)` of the frame
+//! and the camera intrinsics of the frame still apply (Eq. 7).
+//!
+//! ```no_run
+//! use doorstep_perception::segment::UnetSegmenter;
+//! let mut seg = UnetSegmenter::load_default()?;
+//! let img = image::open("aerial.png").map_err(|e| e.to_string())?.to_rgb8();
+//! let labels = seg.segment_image(&img)?;
+//! println!("{}x{} labels from {}", labels.width(), labels.height(), seg.spec().provenance);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub mod spec;
+pub mod unet;
+
+pub use spec::{MODEL_FORMAT, ModelSpec};
+pub use unet::{UNET_STRIDE, Unet, UnetShape};
+
+use crate::image_ops::{labels_from_argmax, resize_labels_nearest, resize_rgb, rgb_to_planar};
+use crate::{PerceptionError, Segmenter};
+use burn::prelude::*;
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+use doorstep_core::{CameraFrame, LabelMap, RgbImage};
+use std::path::Path;
+
+/// File name of the sidecar inside a model directory.
+pub const SPEC_FILE: &str = "segmenter.json";
+/// File name of the weights inside a model directory.
+pub const WEIGHTS_FILE: &str = "segmenter.safetensors";
+
+/// The shipped sidecar, compiled into the binary (see `docs/segmenter.md`).
+const SHIPPED_SPEC: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../models/segmenter/segmenter.json"
+));
+/// The shipped weights, compiled into the binary so it works from any directory.
+const SHIPPED_WEIGHTS: &[u8] = include_bytes!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../models/segmenter/segmenter.safetensors"
+));
+
+/// The device the segmenter runs on: burn's pure-Rust CPU backend.
+pub fn cpu_device() -> Device {
+    Device::flex()
+}
+
+/// Loads weights into a network built from `spec`, turning every mismatch
+/// (shape, missing or extra tensor) into [`PerceptionError::WeightsMismatch`].
+pub fn load_weights(
+    spec: &ModelSpec,
+    weights: Vec<u8>,
+    source_name: &str,
+    device: &Device,
+) -> Result<Unet, PerceptionError> {
+    let mut model = Unet::new(spec.shape(), device);
+    let mut store = SafetensorsStore::from_bytes(Some(weights))
+        .validate(false)
+        .allow_partial(true);
+    let result = model
+        .load_from(&mut store)
+        .map_err(|e| PerceptionError::WeightsMismatch {
+            source_name: source_name.to_string(),
+            message: e.to_string(),
+        })?;
+    let mut problems: Vec<String> = result.errors.iter().map(|e| e.to_string()).collect();
+    problems.extend(
+        result
+            .missing
+            .iter()
+            .map(|(path, _)| format!("tensor '{path}' is missing")),
+    );
+    problems.extend(
+        result
+            .unused
+            .iter()
+            .map(|path| format!("tensor '{path}' is not part of the network")),
+    );
+    if !problems.is_empty() {
+        return Err(PerceptionError::WeightsMismatch {
+            source_name: source_name.to_string(),
+            message: problems.join("; "),
+        });
+    }
+    Ok(model)
+}
+
+/// Saves a network and its sidecar into `dir` ([`SPEC_FILE`], [`WEIGHTS_FILE`]),
+/// creating the directory. The spec is also stored in the safetensors metadata.
+pub fn save_model(model: &Unet, spec: &ModelSpec, dir: &Path) -> Result<(), PerceptionError> {
+    std::fs::create_dir_all(dir).map_err(|e| PerceptionError::io(dir, e))?;
+    let weights_path = dir.join(WEIGHTS_FILE);
+    let json = spec.to_json_pretty();
+    let mut store = SafetensorsStore::from_file(&weights_path)
+        .overwrite(true)
+        .metadata("doorstep_model_spec", json.clone());
+    model
+        .save_into(&mut store)
+        .map_err(|e| PerceptionError::SaveWeights {
+            path: weights_path.clone(),
+            message: e.to_string(),
+        })?;
+    let spec_path = dir.join(SPEC_FILE);
+    std::fs::write(&spec_path, json + "\n").map_err(|e| PerceptionError::io(spec_path, e))
+}
+
+/// The U-Net segmenter.
+#[derive(Debug)]
+pub struct UnetSegmenter {
+    model: Unet,
+    spec: ModelSpec,
+    device: Device,
+    name: String,
+}
+
+impl UnetSegmenter {
+    /// Loads `dir/segmenter.json` and `dir/segmenter.safetensors`.
+    pub fn load(dir: &Path) -> Result<Self, PerceptionError> {
+        let spec_path = dir.join(SPEC_FILE);
+        let text =
+            std::fs::read_to_string(&spec_path).map_err(|e| PerceptionError::io(&spec_path, e))?;
+        let spec = ModelSpec::from_json_str(&text, &spec_path.display().to_string())?;
+        let weights_path = dir.join(WEIGHTS_FILE);
+        let weights =
+            std::fs::read(&weights_path).map_err(|e| PerceptionError::io(&weights_path, e))?;
+        Self::from_parts(spec, weights, &weights_path.display().to_string())
+    }
+
+    /// The weights shipped in `models/segmenter/`, compiled into this binary.
+    pub fn load_default() -> Result<Self, PerceptionError> {
+        if SHIPPED_WEIGHTS.is_empty() {
+            return Err(PerceptionError::NoShippedModel);
+        }
+        let spec =
+            ModelSpec::from_json_str(SHIPPED_SPEC, "shipped models/segmenter/segmenter.json")?;
+        Self::from_parts(
+            spec,
+            SHIPPED_WEIGHTS.to_vec(),
+            "shipped models/segmenter/segmenter.safetensors",
+        )
+    }
+
+    /// A segmenter from a validated spec and safetensors bytes.
+    pub fn from_parts(
+        spec: ModelSpec,
+        weights: Vec<u8>,
+        source_name: &str,
+    ) -> Result<Self, PerceptionError> {
+        spec.validate(source_name)?;
+        let device = cpu_device();
+        let model = load_weights(&spec, weights, source_name, &device)?;
+        Ok(Self::from_model(model, spec))
+    }
+
+    /// Wraps an in-memory network (e.g. straight out of training; it is switched
+    /// to inference mode and moved to the CPU device).
+    pub fn from_model(model: Unet, spec: ModelSpec) -> Self {
+        let device = cpu_device();
+        let model = model.valid().to_device(&device);
+        Self {
+            model,
+            spec,
+            device,
+            name: "unet".to_string(),
+        }
+    }
+
+    /// The network (inference mode, CPU).
+    pub fn model(&self) -> &Unet {
+        &self.model
+    }
+
+    /// Saves the weights and sidecar into `dir` (see [`save_model`]).
+    pub fn save(&self, dir: &Path) -> Result<(), PerceptionError> {
+        save_model(&self.model, &self.spec, dir)
+    }
+
+    /// The sidecar of the loaded weights.
+    pub fn spec(&self) -> &ModelSpec {
+        &self.spec
+    }
+
+    /// Segments an image of any size; the result has the image's size.
+    pub fn segment_image(&self, img: &RgbImage) -> Result<LabelMap, PerceptionError> {
+        if img.width() == 0 || img.height() == 0 {
+            return Err(PerceptionError::BadFrame(format!(
+                "the image is {}x{}; a camera frame needs pixels",
+                img.width(),
+                img.height()
+            )));
+        }
+        let (w, h) = (self.spec.input_width, self.spec.input_height);
+        let input = resize_rgb(img, w, h);
+        let net = self.predict_batch(&[rgb_to_planar(&input)])?;
+        let labels = net.into_iter().next().ok_or_else(|| {
+            PerceptionError::Network("the network returned no output for one input".to_string())
+        })?;
+        Ok(resize_labels_nearest(
+            &labels,
+            img.width() as usize,
+            img.height() as usize,
+        ))
+    }
+
+    /// Runs the network on planar inputs already at the network size
+    /// (see [`rgb_to_planar`]) and returns one label map per input, at the network size.
+    pub fn predict_batch(&self, inputs: &[Vec<f32>]) -> Result<Vec<LabelMap>, PerceptionError> {
+        let (w, h) = (
+            self.spec.input_width as usize,
+            self.spec.input_height as usize,
+        );
+        let per = 3 * w * h;
+        if let Some(bad) = inputs.iter().find(|x| x.len() != per) {
+            return Err(PerceptionError::BadFrame(format!(
+                "planar input has {} values, the {w}x{h} network needs {per}",
+                bad.len()
+            )));
+        }
+        if inputs.is_empty() {
+            return Ok(Vec::new());
+        }
+        let flat: Vec<f32> = inputs.iter().flatten().copied().collect();
+        let x =
+            Tensor::<4>::from_data(TensorData::new(flat, [inputs.len(), 3, h, w]), &self.device);
+        let idx = self.model.forward(x).argmax(1);
+        let idx: Vec<i64> = idx
+            .into_data()
+            .try_into_vec_as::<i64>()
+            .map_err(|e| PerceptionError::Network(format!("cannot read the class map: {e:?}")))?;
+        Ok(idx
+            .chunks(w * h)
+            .map(|c| labels_from_argmax(w, h, c))
+            .collect())
+    }
+}
+
+impl Segmenter for UnetSegmenter {
+    fn segment(&mut self, frame: &CameraFrame) -> Result<LabelMap, PerceptionError> {
+        self.segment_image(&frame.image)
+    }
+
+    fn name(&self) -> &str {
+        &self.name
+    }
+}

@@ -1,0 +1,170 @@
+//! The model sidecar: what a weights file was trained to take and to predict.
+//!
+//! Weights alone cannot say what input size or class list they were trained
+//! with; a network loaded with the wrong ones runs and returns garbage. The
+//! sidecar (`segmenter.json`, beside `segmenter.safetensors`) records both, and
+//! the channel widths needed to rebuild the network, so a mismatch is an error.
+
+use super::unet::{UNET_STRIDE, UnetShape};
+use crate::PerceptionError;
+use doorstep_core::AerialClass;
+use serde::{Deserialize, Serialize};
+
+/// Format tag of the sidecar.
+pub const MODEL_FORMAT: &str = "doorstep-unet-v1";
+
+/// Input channels of the network (RGB).
+pub const RGB_CHANNELS: usize = 3;
+
+/// The largest input side accepted (guards against a corrupt sidecar asking for
+/// gigabytes of activations).
+pub const MAX_INPUT_SIDE: u32 = 2048;
+
+/// The sidecar JSON.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelSpec {
+    /// Always [`MODEL_FORMAT`].
+    pub format: String,
+    /// Network input width (pixels); frames are resized to it.
+    pub input_width: u32,
+    /// Network input height (pixels).
+    pub input_height: u32,
+    /// Class names in output-channel order.
+    pub classes: Vec<String>,
+    /// Channels of the first encoder stage.
+    pub base_channels: usize,
+    /// Channels of the full-resolution skip branch.
+    pub full_res_channels: usize,
+    /// How these weights were made (command line, data, steps, validation score).
+    #[serde(default)]
+    pub provenance: String,
+}
+
+impl ModelSpec {
+    /// A spec for this build's classes ([`AerialClass::ALL`]).
+    pub fn new(
+        input_width: u32,
+        input_height: u32,
+        base_channels: usize,
+        full_res_channels: usize,
+    ) -> Self {
+        Self {
+            format: MODEL_FORMAT.to_string(),
+            input_width,
+            input_height,
+            classes: AerialClass::ALL
+                .iter()
+                .map(|c| c.name().to_string())
+                .collect(),
+            base_channels,
+            full_res_channels,
+            provenance: String::new(),
+        }
+    }
+
+    /// The network's channel layout.
+    pub fn shape(&self) -> UnetShape {
+        UnetShape {
+            in_channels: RGB_CHANNELS,
+            base_channels: self.base_channels,
+            full_res_channels: self.full_res_channels,
+            classes: self.classes.len(),
+        }
+    }
+
+    /// Checks the spec against this build: format, input size, and that the class
+    /// list is exactly [`AerialClass::ALL`] in order (a label map can only hold those).
+    pub fn validate(&self, source_name: &str) -> Result<(), PerceptionError> {
+        let bad = |message: String| PerceptionError::BadModelSpec {
+            source_name: source_name.to_string(),
+            message,
+        };
+        if self.format != MODEL_FORMAT {
+            return Err(bad(format!(
+                "format is {:?}, expected {MODEL_FORMAT:?}",
+                self.format
+            )));
+        }
+        for (what, side) in [("width", self.input_width), ("height", self.input_height)] {
+            if side == 0 || side > MAX_INPUT_SIDE || side as usize % UNET_STRIDE != 0 {
+                return Err(bad(format!(
+                    "input {what} {side} must be a positive multiple of {UNET_STRIDE} up to {MAX_INPUT_SIDE}"
+                )));
+            }
+        }
+        if self.base_channels == 0 {
+            return Err(bad("base_channels must be positive".to_string()));
+        }
+        let expected: Vec<&str> = AerialClass::ALL.iter().map(|c| c.name()).collect();
+        if self.classes.len() != expected.len() {
+            return Err(bad(format!(
+                "it predicts {} classes {:?}, but this build labels {} classes {:?}; \
+                 retrain the model for this class list",
+                self.classes.len(),
+                self.classes,
+                expected.len(),
+                expected
+            )));
+        }
+        if let Some(i) = (0..expected.len()).find(|&i| self.classes[i] != expected[i]) {
+            return Err(bad(format!(
+                "output channel {i} is {:?} but this build expects {:?} there (classes {:?}); \
+                 retrain the model for this class list",
+                self.classes[i], expected[i], expected
+            )));
+        }
+        Ok(())
+    }
+
+    /// Parses and validates a sidecar.
+    pub fn from_json_str(text: &str, source_name: &str) -> Result<Self, PerceptionError> {
+        let spec: ModelSpec =
+            serde_json::from_str(text).map_err(|e| PerceptionError::BadModelSpec {
+                source_name: source_name.to_string(),
+                message: e.to_string(),
+            })?;
+        spec.validate(source_name)?;
+        Ok(spec)
+    }
+
+    /// Pretty JSON.
+    pub fn to_json_pretty(&self) -> String {
+        // A struct of strings and numbers always serialises.
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_spec_for_this_build_validates_and_round_trips() {
+        let spec = ModelSpec::new(256, 256, 16, 8);
+        spec.validate("test").unwrap();
+        let back = ModelSpec::from_json_str(&spec.to_json_pretty(), "test").unwrap();
+        assert_eq!(back, spec);
+    }
+
+    #[test]
+    fn wrong_class_count_or_order_or_size_is_a_clear_error() {
+        let mut spec = ModelSpec::new(256, 256, 16, 8);
+        spec.classes.pop();
+        let e = spec.validate("m.json").unwrap_err().to_string();
+        assert!(
+            e.contains("predicts 7 classes") && e.contains("m.json"),
+            "{e}"
+        );
+
+        let mut spec = ModelSpec::new(256, 256, 16, 8);
+        spec.classes.swap(0, 1);
+        let e = spec.validate("m.json").unwrap_err().to_string();
+        assert!(e.contains("output channel 0 is \"paved\""), "{e}");
+
+        let spec = ModelSpec::new(250, 256, 16, 8);
+        let e = spec.validate("m.json").unwrap_err().to_string();
+        assert!(e.contains("input width 250"), "{e}");
+
+        assert!(ModelSpec::from_json_str("{\"format\": 3}", "x").is_err());
+    }
+}

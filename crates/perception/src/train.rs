@@ -1,0 +1,602 @@
+//! Training the U-Net from scratch on a dataset directory (or samples in memory).
+//!
+//! Each step draws `batch_size` random samples, augments each into a random
+//! square crop ([`crate::augment`]), and minimises the class-weighted
+//! cross-entropy with Adam under a warm-up + cosine learning-rate schedule.
+//! Every `val_every` steps the network is scored on the validation images (at
+//! the network's full input size, as at inference); the checkpoint with the
+//! best validation mean IoU is kept, and the loss and IoU curves are redrawn.
+//! Everything random is seeded from `seed`, so a run is repeatable on one
+//! machine (thread scheduling may still change float summation order).
+
+use crate::PerceptionError;
+use crate::augment::{AugmentConfig, Example, augment};
+use crate::data::{Dataset, Sample};
+use crate::eval::ConfusionMatrix;
+use crate::image_ops::{resize_labels_nearest, resize_rgb, rgb_to_planar};
+use crate::plots::{Series, plot_curves};
+use crate::segment::{ModelSpec, UNET_STRIDE, Unet, UnetSegmenter, cpu_device, save_model};
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use burn::tensor::activation::log_softmax;
+use doorstep_core::AerialClass;
+use doorstep_core::dataset::Split;
+use doorstep_core::rng::derive_seed;
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+
+/// Sub-directory of the output holding the most recent (not necessarily best) weights.
+pub const LAST_CHECKPOINT_DIR: &str = "checkpoint-last";
+/// Validation images segmented per forward pass.
+const VAL_BATCH: usize = 4;
+
+/// Training settings (serde; `Default` is the shipped model's recipe).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct TrainConfig {
+    /// Optimiser steps.
+    pub steps: usize,
+    /// Crops per step.
+    pub batch_size: usize,
+    /// Side of the square training crops (pixels, multiple of 16).
+    pub crop_px: usize,
+    /// Network input size (pixels, square, multiple of 16); images are resized to it.
+    pub input_px: u32,
+    /// Channels of the first encoder stage.
+    pub base_channels: usize,
+    /// Channels of the full-resolution skip (0 = none).
+    pub full_res_channels: usize,
+    /// Peak Adam learning rate.
+    pub learning_rate: f64,
+    /// Linear warm-up steps.
+    pub warmup_steps: usize,
+    /// Final learning rate as a fraction of the peak (cosine decay).
+    pub final_lr_fraction: f64,
+    /// Class weight = `(median frequency / frequency) ^ power`.
+    pub class_weight_power: f64,
+    /// Upper bound on a class weight.
+    pub max_class_weight: f64,
+    /// Validate every this many steps (and at the end).
+    pub val_every: usize,
+    /// Validation images used (the first ones of the split).
+    pub val_max_images: usize,
+    /// Log a line / refresh the bar every this many steps.
+    pub log_every: usize,
+    /// Stop early (after a final validation) when this much time has passed (s).
+    pub time_budget_s: Option<f64>,
+    /// Base seed of every random stream.
+    pub seed: u64,
+    /// Augmentation.
+    pub augment: AugmentConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            steps: 2400,
+            batch_size: 8,
+            crop_px: 128,
+            input_px: 256,
+            base_channels: 12,
+            full_res_channels: 8,
+            learning_rate: 3e-3,
+            warmup_steps: 100,
+            final_lr_fraction: 0.03,
+            class_weight_power: 0.5,
+            max_class_weight: 5.0,
+            val_every: 200,
+            val_max_images: 48,
+            log_every: 10,
+            time_budget_s: None,
+            seed: 2024,
+            augment: AugmentConfig::default(),
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Checks ranges before a long run starts.
+    pub fn validate(&self) -> Result<(), PerceptionError> {
+        let bad = |m: String| Err(PerceptionError::BadConfig(m));
+        if self.steps == 0 || self.batch_size == 0 {
+            return bad("steps and batch_size must be positive".into());
+        }
+        if self.crop_px == 0 || self.crop_px % UNET_STRIDE != 0 {
+            return bad(format!(
+                "crop_px {} must be a positive multiple of {UNET_STRIDE}",
+                self.crop_px
+            ));
+        }
+        if self.crop_px > self.input_px as usize {
+            return bad(format!(
+                "crop_px {} exceeds input_px {}",
+                self.crop_px, self.input_px
+            ));
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate < 1.0) {
+            return bad(format!(
+                "learning_rate {} must be in (0, 1)",
+                self.learning_rate
+            ));
+        }
+        if self.val_every == 0 || self.log_every == 0 {
+            return bad("val_every and log_every must be positive".into());
+        }
+        self.spec().validate("training config")
+    }
+
+    /// The sidecar the trained weights will carry.
+    pub fn spec(&self) -> ModelSpec {
+        ModelSpec::new(
+            self.input_px,
+            self.input_px,
+            self.base_channels,
+            self.full_res_channels,
+        )
+    }
+
+    /// Learning rate at `step` (0-based): linear warm-up, then cosine decay.
+    pub fn lr_at(&self, step: usize) -> f64 {
+        if step < self.warmup_steps {
+            return self.learning_rate * (step + 1) as f64 / self.warmup_steps as f64;
+        }
+        let span = (self.steps.saturating_sub(self.warmup_steps)).max(1) as f64;
+        let t = ((step - self.warmup_steps) as f64 / span).min(1.0);
+        let floor = self.learning_rate * self.final_lr_fraction;
+        floor + (self.learning_rate - floor) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos())
+    }
+}
+
+/// Training loss and accuracy over one logging interval.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrainPoint {
+    /// Step at the end of the interval.
+    pub step: usize,
+    /// Mean loss.
+    pub loss: f64,
+    /// Mean pixel accuracy on the (augmented) training crops.
+    pub pixel_accuracy: f64,
+    /// Learning rate.
+    pub learning_rate: f64,
+}
+
+/// One validation.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ValPoint {
+    /// Step.
+    pub step: usize,
+    /// Mean IoU over the seven scored classes.
+    pub mean_iou: f64,
+    /// Pixel accuracy.
+    pub pixel_accuracy: f64,
+    /// IoU per class (`None`: absent).
+    pub iou: Vec<(String, Option<f64>)>,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// The configuration.
+    pub config: TrainConfig,
+    /// Steps actually run.
+    pub steps_done: usize,
+    /// Wall time (s).
+    pub elapsed_s: f64,
+    /// Best validation mean IoU and its step.
+    pub best_val_mean_iou: f64,
+    /// Step of the best checkpoint.
+    pub best_step: usize,
+    /// Class weights used in the loss, by class index.
+    pub class_weights: Vec<f64>,
+    /// Training curve.
+    pub train: Vec<TrainPoint>,
+    /// Validation curve.
+    pub val: Vec<ValPoint>,
+}
+
+/// Trains on a dataset directory: its `train` split, validated on its `val`
+/// split; writes the best model, `checkpoint-last/`, `history.json`,
+/// `loss.png` and `iou.png` into `out_dir`.
+pub fn train_on_dataset(
+    dataset: &Dataset,
+    cfg: &TrainConfig,
+    out_dir: &Path,
+    provenance: &str,
+    show_progress: bool,
+) -> Result<TrainReport, PerceptionError> {
+    let train = dataset.load_split(Split::Train, |_| true)?;
+    let val = dataset.load_split(Split::Val, |_| true)?;
+    let seeds = dataset.manifest().seeds;
+    let provenance = format!(
+        "{provenance}; data {} (train seeds {}..={}, val seeds {}..={})",
+        dataset.dir().display(),
+        seeds.train.first,
+        seeds.train.last,
+        seeds.val.first,
+        seeds.val.last
+    );
+    train_on_samples(&train, &val, cfg, out_dir, &provenance, show_progress)
+}
+
+/// An image and labels resized to the network input.
+struct Prepared {
+    image: doorstep_core::RgbImage,
+    labels: doorstep_core::LabelMap,
+}
+
+fn prepare(samples: &[Sample], side: u32) -> Vec<Prepared> {
+    samples
+        .iter()
+        .map(|s| Prepared {
+            image: resize_rgb(&s.image, side, side),
+            labels: resize_labels_nearest(&s.labels, side as usize, side as usize),
+        })
+        .collect()
+}
+
+/// Class weights from label frequencies (median-frequency balancing, softened).
+pub fn class_weights(
+    histogram: &[u64; AerialClass::COUNT],
+    power: f64,
+    max: f64,
+) -> [f64; AerialClass::COUNT] {
+    let total: u64 = histogram.iter().sum();
+    let mut freqs: Vec<f64> = histogram
+        .iter()
+        .filter(|&&n| n > 0)
+        .map(|&n| n as f64 / total as f64)
+        .collect();
+    freqs.sort_by(f64::total_cmp);
+    let median = freqs.get(freqs.len() / 2).copied().unwrap_or(1.0);
+    let mut w = [1.0; AerialClass::COUNT];
+    for (c, &n) in histogram.iter().enumerate() {
+        if n > 0 {
+            let f = n as f64 / total as f64;
+            w[c] = (median / f).powf(power).clamp(1.0 / max, max);
+        }
+    }
+    w
+}
+
+/// Trains on in-memory samples (any size; resized to the network input).
+pub fn train_on_samples(
+    train: &[Sample],
+    val: &[Sample],
+    cfg: &TrainConfig,
+    out_dir: &Path,
+    provenance: &str,
+    show_progress: bool,
+) -> Result<TrainReport, PerceptionError> {
+    cfg.validate()?;
+    if train.is_empty() {
+        return Err(PerceptionError::BadConfig("no training samples".into()));
+    }
+    if val.is_empty() {
+        return Err(PerceptionError::BadConfig("no validation samples".into()));
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| PerceptionError::io(out_dir, e))?;
+    let started = Instant::now();
+    let side = cfg.input_px;
+    let train = prepare(train, side);
+    let val = prepare(&val[..val.len().min(cfg.val_max_images)], side);
+    let val_inputs: Vec<Vec<f32>> = val.iter().map(|p| rgb_to_planar(&p.image)).collect();
+
+    let mut hist = [0u64; AerialClass::COUNT];
+    for p in &train {
+        for (h, n) in hist.iter_mut().zip(p.labels.histogram()) {
+            *h += n as u64;
+        }
+    }
+    let weights = class_weights(&hist, cfg.class_weight_power, cfg.max_class_weight);
+
+    let device = cpu_device().autodiff();
+    device.seed(derive_seed(cfg.seed, "segmenter-init"));
+    let mut model = Unet::new(cfg.spec().shape(), &device);
+    let mut optim = AdamConfig::new().init();
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "segmenter-batches"));
+    let mut spec = cfg.spec();
+
+    let bar = if show_progress {
+        let b = ProgressBar::new(cfg.steps as u64);
+        b.set_style(
+            ProgressStyle::with_template(
+                "{elapsed_precise} [{wide_bar}] {pos}/{len} eta {eta_precise} {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+
+    let crop = cfg.crop_px;
+    let classes = AerialClass::COUNT;
+    let mut report = TrainReport {
+        config: cfg.clone(),
+        steps_done: 0,
+        elapsed_s: 0.0,
+        best_val_mean_iou: f64::NEG_INFINITY,
+        best_step: 0,
+        class_weights: weights.to_vec(),
+        train: Vec::new(),
+        val: Vec::new(),
+    };
+    let (mut acc_loss, mut acc_acc, mut acc_n) = (0.0f64, 0.0f64, 0usize);
+    let mut interval_start = Instant::now();
+    let mut last_val = String::new();
+    for step in 0..cfg.steps {
+        let examples: Vec<Example> = (0..cfg.batch_size)
+            .map(|_| {
+                let p = &train[rng.random_range(0..train.len())];
+                augment(&p.image, &p.labels, crop, &cfg.augment, &mut rng)
+            })
+            .collect();
+        let n = examples.len();
+        let area = crop * crop;
+        let flat: Vec<f32> = examples
+            .iter()
+            .flat_map(|e| e.planar.iter().copied())
+            .collect();
+        // Weighted one-hot targets [N, C, H, W]: the loss is -sum(target * log p) / sum(target).
+        let mut target = vec![0.0f32; n * classes * area];
+        let mut weight_sum = 0.0f64;
+        for (b, e) in examples.iter().enumerate() {
+            for (i, &l) in e.labels.iter().enumerate() {
+                let w = weights[l as usize];
+                target[(b * classes + l as usize) * area + i] = w as f32;
+                weight_sum += w;
+            }
+        }
+        let x = Tensor::<4>::from_data(TensorData::new(flat, [n, 3, crop, crop]), &device);
+        let t = Tensor::<4>::from_data(TensorData::new(target, [n, classes, crop, crop]), &device);
+        let logits = model.forward(x);
+        let pred = logits.clone().detach().argmax(1);
+        let loss = (log_softmax(logits, 1) * t)
+            .sum()
+            .neg()
+            .div_scalar(weight_sum.max(1e-9) as f32);
+        let loss_value: f32 = loss.clone().into_scalar();
+        if !loss_value.is_finite() {
+            return Err(PerceptionError::Network(format!(
+                "loss became {loss_value} at step {step}; lower the learning rate"
+            )));
+        }
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        let lr = cfg.lr_at(step);
+        model = optim.step(lr, model, grads);
+
+        let pred: Vec<i64> = pred
+            .into_data()
+            .try_into_vec_as::<i64>()
+            .map_err(|e| PerceptionError::Network(format!("cannot read predictions: {e:?}")))?;
+        let truth = examples.iter().flat_map(|e| e.labels.iter());
+        let correct = pred
+            .iter()
+            .zip(truth)
+            .filter(|(p, t)| **p == **t as i64)
+            .count();
+        acc_loss += loss_value as f64;
+        acc_acc += correct as f64 / pred.len().max(1) as f64;
+        acc_n += 1;
+        bar.inc(1);
+        report.steps_done = step + 1;
+
+        let last_step = step + 1 == cfg.steps;
+        let out_of_time = cfg
+            .time_budget_s
+            .is_some_and(|b| started.elapsed().as_secs_f64() > b);
+        if (step + 1) % cfg.log_every == 0 || last_step || out_of_time {
+            let secs = interval_start.elapsed().as_secs_f64().max(1e-9);
+            let point = TrainPoint {
+                step: step + 1,
+                loss: acc_loss / acc_n as f64,
+                pixel_accuracy: acc_acc / acc_n as f64,
+                learning_rate: lr,
+            };
+            let line = format!(
+                "step {} loss {:.4} acc {:.3} lr {:.2e} {:.1} img/s{}",
+                point.step,
+                point.loss,
+                point.pixel_accuracy,
+                lr,
+                (acc_n * cfg.batch_size) as f64 / secs,
+                last_val
+            );
+            if bar.is_hidden() && show_progress {
+                eprintln!("{line}");
+            }
+            bar.set_message(line);
+            report.train.push(point);
+            (acc_loss, acc_acc, acc_n) = (0.0, 0.0, 0);
+            interval_start = Instant::now();
+        }
+        if (step + 1) % cfg.val_every == 0 || last_step || out_of_time {
+            let seg = UnetSegmenter::from_model(model.clone(), spec.clone());
+            let v = validate(&seg, &val, &val_inputs, step + 1)?;
+            last_val = format!(" | val mIoU {:.3} acc {:.3}", v.mean_iou, v.pixel_accuracy);
+            if show_progress {
+                bar.println(format!("validation at step {}:{last_val}", step + 1));
+            }
+            if v.mean_iou > report.best_val_mean_iou {
+                report.best_val_mean_iou = v.mean_iou;
+                report.best_step = step + 1;
+                spec.provenance = format!(
+                    "{provenance}; best validation mean IoU {:.4} at step {} of {}",
+                    v.mean_iou,
+                    step + 1,
+                    cfg.steps
+                );
+                save_model(seg.model(), &spec, out_dir)?;
+            }
+            save_model(seg.model(), &spec, &out_dir.join(LAST_CHECKPOINT_DIR))?;
+            report.val.push(v);
+            report.elapsed_s = started.elapsed().as_secs_f64();
+            write_history(&report, out_dir)?;
+        }
+        if out_of_time {
+            if show_progress {
+                bar.println("time budget spent: stopping early".to_string());
+            }
+            break;
+        }
+    }
+    bar.finish();
+    report.elapsed_s = started.elapsed().as_secs_f64();
+    write_history(&report, out_dir)?;
+    Ok(report)
+}
+
+fn validate(
+    seg: &UnetSegmenter,
+    val: &[Prepared],
+    inputs: &[Vec<f32>],
+    step: usize,
+) -> Result<ValPoint, PerceptionError> {
+    let mut m = ConfusionMatrix::default();
+    for (chunk, prepared) in inputs.chunks(VAL_BATCH).zip(val.chunks(VAL_BATCH)) {
+        let preds = seg.predict_batch(chunk)?;
+        for (p, truth) in preds.iter().zip(prepared) {
+            m.add_all(truth.labels.as_slice(), p.as_slice());
+        }
+    }
+    Ok(ValPoint {
+        step,
+        mean_iou: m.mean_iou(),
+        pixel_accuracy: m.pixel_accuracy(),
+        iou: AerialClass::ALL
+            .iter()
+            .map(|&c| (c.name().to_string(), m.iou(c)))
+            .collect(),
+    })
+}
+
+fn write_history(report: &TrainReport, out_dir: &Path) -> Result<(), PerceptionError> {
+    let path = out_dir.join("history.json");
+    let json = serde_json::to_string_pretty(report).map_err(|e| PerceptionError::BadJson {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    std::fs::write(&path, json).map_err(|e| PerceptionError::io(&path, e))?;
+    let loss = Series {
+        name: "training loss (class-weighted cross-entropy)".into(),
+        points: report
+            .train
+            .iter()
+            .map(|p| (p.step as f64, p.loss))
+            .collect(),
+    };
+    plot_curves(
+        &out_dir.join("loss.png"),
+        "training loss",
+        "step",
+        "loss",
+        &[loss],
+    )?;
+    let mut series = vec![
+        Series {
+            name: "val mean IoU (7 classes)".into(),
+            points: report
+                .val
+                .iter()
+                .map(|v| (v.step as f64, v.mean_iou))
+                .collect(),
+        },
+        Series {
+            name: "val pixel accuracy".into(),
+            points: report
+                .val
+                .iter()
+                .map(|v| (v.step as f64, v.pixel_accuracy))
+                .collect(),
+        },
+    ];
+    for c in crate::eval::SCORED_CLASSES {
+        series.push(Series {
+            name: format!("IoU {}", c.name()),
+            points: report
+                .val
+                .iter()
+                .filter_map(|v| {
+                    v.iou
+                        .iter()
+                        .find(|(n, _)| n == c.name())
+                        .and_then(|(_, x)| *x)
+                        .map(|x| (v.step as f64, x))
+                })
+                .collect(),
+        });
+    }
+    plot_curves(
+        &out_dir.join("iou.png"),
+        "validation",
+        "step",
+        "IoU / accuracy",
+        &series,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schedule_warms_up_then_decays_to_the_floor() {
+        let cfg = TrainConfig {
+            steps: 1000,
+            warmup_steps: 100,
+            ..TrainConfig::default()
+        };
+        assert!(cfg.lr_at(0) < cfg.lr_at(50));
+        assert!((cfg.lr_at(99) - cfg.learning_rate).abs() < 1e-12);
+        assert!(cfg.lr_at(500) < cfg.learning_rate && cfg.lr_at(500) > cfg.lr_at(900));
+        let floor = cfg.learning_rate * cfg.final_lr_fraction;
+        assert!((cfg.lr_at(999) - floor).abs() < 1e-4 * cfg.learning_rate);
+    }
+
+    #[test]
+    fn rare_classes_weigh_more_within_bounds() {
+        let mut h = [0u64; AerialClass::COUNT];
+        h[0] = 1000;
+        h[1] = 1000;
+        h[2] = 100;
+        h[3] = 1;
+        let w = class_weights(&h, 0.5, 5.0);
+        assert!(w[3] > w[2] && w[2] > w[0]);
+        assert!(w[3] <= 5.0 && w[0] >= 0.2);
+        assert_eq!(w[7], 1.0);
+    }
+
+    #[test]
+    fn bad_configs_are_rejected() {
+        let ok = TrainConfig::default();
+        ok.validate().unwrap();
+        assert!(
+            TrainConfig {
+                crop_px: 100,
+                ..ok.clone()
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            TrainConfig {
+                crop_px: 512,
+                ..ok.clone()
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            TrainConfig {
+                learning_rate: 0.0,
+                ..ok
+            }
+            .validate()
+            .is_err()
+        );
+    }
+}

@@ -1,0 +1,96 @@
+//! Loading weights: round trip, and clear errors for every kind of mismatch.
+
+mod common;
+
+use common::temp_dir;
+use doorstep_core::{AerialClass, CameraFrame, Intrinsics, Pose, RgbImage, T_BODY_DOWNCAM};
+use doorstep_perception::segment::{ModelSpec, SPEC_FILE, Unet, WEIGHTS_FILE, cpu_device};
+use doorstep_perception::{PerceptionError, Segmenter, UnetSegmenter};
+
+fn saved_model(name: &str) -> (std::path::PathBuf, UnetSegmenter) {
+    let dir = temp_dir(name);
+    let spec = ModelSpec::new(32, 32, 4, 4);
+    let seg = UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec);
+    seg.save(&dir).unwrap();
+    (dir, seg)
+}
+
+#[test]
+fn saved_weights_load_back_bit_identically() {
+    let (dir, seg) = saved_model("roundtrip");
+    let back = UnetSegmenter::load(&dir).unwrap();
+    let img = RgbImage::from_fn(32, 32, |u, v| image::Rgb([u as u8 * 8, v as u8 * 8, 77]));
+    assert_eq!(
+        seg.segment_image(&img).unwrap(),
+        back.segment_image(&img).unwrap()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn weights_of_the_wrong_shape_fail_with_a_clear_message() {
+    let (dir, _) = saved_model("shape");
+    let mut spec = ModelSpec::new(32, 32, 6, 4);
+    spec.provenance = "edited".into();
+    std::fs::write(dir.join(SPEC_FILE), spec.to_json_pretty()).unwrap();
+    let err = UnetSegmenter::load(&dir).unwrap_err();
+    assert!(
+        matches!(err, PerceptionError::WeightsMismatch { .. }),
+        "{err}"
+    );
+    let msg = err.to_string();
+    assert!(
+        msg.contains("Shape mismatch") && msg.contains("same training run"),
+        "{msg}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_sidecar_with_the_wrong_class_count_is_rejected() {
+    let (dir, _) = saved_model("classes");
+    let mut spec = ModelSpec::new(32, 32, 4, 4);
+    spec.classes.truncate(6);
+    std::fs::write(dir.join(SPEC_FILE), spec.to_json_pretty()).unwrap();
+    let msg = UnetSegmenter::load(&dir).unwrap_err().to_string();
+    assert!(
+        msg.contains("predicts 6 classes") && msg.contains("retrain"),
+        "{msg}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn corrupt_or_missing_files_are_errors_not_panics() {
+    let (dir, _) = saved_model("corrupt");
+    std::fs::write(dir.join(WEIGHTS_FILE), b"not a safetensors file").unwrap();
+    assert!(UnetSegmenter::load(&dir).is_err());
+    std::fs::remove_file(dir.join(WEIGHTS_FILE)).unwrap();
+    let msg = UnetSegmenter::load(&dir).unwrap_err().to_string();
+    assert!(msg.contains(WEIGHTS_FILE), "{msg}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn frames_of_any_size_come_back_labelled_at_their_own_size() {
+    let (dir, mut seg) = saved_model("sizes");
+    for (w, h) in [(32, 32), (77, 45), (640, 480)] {
+        let frame = CameraFrame {
+            id: 1,
+            stamp_s: 0.0,
+            intrinsics: Intrinsics::from_hfov(w, h, 1.5),
+            t_body_cam: T_BODY_DOWNCAM,
+            pose_est: Pose::default(),
+            image: RgbImage::from_pixel(w, h, image::Rgb([90, 140, 60])),
+        };
+        let m = seg.segment(&frame).unwrap();
+        assert_eq!((m.width(), m.height()), (w as usize, h as usize));
+        // A uniform image gets one label everywhere away from the borders.
+        let c = m.get(w as usize / 2, h as usize / 2).unwrap();
+        assert!(AerialClass::ALL.contains(&c));
+    }
+    assert_eq!(seg.name(), "unet");
+    let empty = RgbImage::new(0, 0);
+    assert!(seg.segment_image(&empty).is_err());
+    let _ = std::fs::remove_dir_all(&dir);
+}

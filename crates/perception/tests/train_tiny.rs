@@ -1,0 +1,68 @@
+//! CI check of the training loop: a tiny network, a few steps on generated
+//! images; the loss must fall and the saved model must load and beat chance.
+
+mod common;
+
+use common::{synthetic_sample, temp_dir};
+use doorstep_core::dataset::Split;
+use doorstep_perception::UnetSegmenter;
+use doorstep_perception::augment::AugmentConfig;
+use doorstep_perception::eval::evaluate;
+use doorstep_perception::train::{TrainConfig, train_on_samples};
+
+#[test]
+fn a_tiny_unet_learns_synthetic_scenes() {
+    let train: Vec<_> = (0..12)
+        .map(|s| synthetic_sample(100 + s, 48, Split::Train))
+        .collect();
+    let val: Vec<_> = (0..3)
+        .map(|s| synthetic_sample(900 + s, 48, Split::Val))
+        .collect();
+    let cfg = TrainConfig {
+        steps: 60,
+        batch_size: 4,
+        crop_px: 32,
+        input_px: 48,
+        base_channels: 4,
+        full_res_channels: 4,
+        learning_rate: 1e-2,
+        warmup_steps: 5,
+        val_every: 30,
+        log_every: 5,
+        augment: AugmentConfig {
+            noise_probability: 0.0,
+            blur_probability: 0.0,
+            ..AugmentConfig::default()
+        },
+        ..TrainConfig::default()
+    };
+    let out = temp_dir("train-tiny");
+    let report = train_on_samples(&train, &val, &cfg, &out, "test", false).unwrap();
+    assert_eq!(report.steps_done, 60);
+    let first = report.train.first().unwrap().loss;
+    let last = report.train.last().unwrap().loss;
+    assert!(
+        last < 0.6 * first,
+        "loss did not fall enough: {first} -> {last}"
+    );
+    assert_eq!(report.val.len(), 2);
+    for f in [
+        "segmenter.json",
+        "segmenter.safetensors",
+        "history.json",
+        "loss.png",
+        "iou.png",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+
+    // The best checkpoint loads and segments held-out scenes better than the
+    // majority class (grass, about 60% of the pixels) would.
+    let seg = UnetSegmenter::load(&out).unwrap();
+    assert_eq!(seg.spec().input_width, 48);
+    let (rep, preds) = evaluate(&seg, &val).unwrap();
+    assert_eq!(preds.len(), 3);
+    assert!(rep.pixel_accuracy > 0.75, "accuracy {}", rep.pixel_accuracy);
+    assert!(rep.shadowed_roof_as_roof.is_some());
+    let _ = std::fs::remove_dir_all(&out);
+}
