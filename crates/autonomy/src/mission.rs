@@ -38,6 +38,11 @@ pub struct MissionConfig {
     pub settle_speed_mps: f32,
     /// Give up reaching the descent region after this long (s).
     pub max_transit_s: f64,
+    /// After this long in transit, search for the safe spot from where the drone
+    /// is even if it is not over the region yet (s): the centroid of a region
+    /// broken up by obstacles moves as the view does, and chasing it forever
+    /// helps nobody. The safe-spot search looks at the whole region anyway.
+    pub transit_patience_s: f64,
     /// Consecutive perception failures tolerated before giving up.
     pub max_perception_failures: u32,
     /// Safe-spot re-checks from above the spot before descending.
@@ -60,6 +65,7 @@ impl Default for MissionConfig {
             position_tolerance_m: 0.15,
             settle_speed_mps: 0.08,
             max_transit_s: 120.0,
+            transit_patience_s: 30.0,
             max_perception_failures: 3,
             max_spot_refinements: 2,
             spot_refinement_m: 0.4,
@@ -102,6 +108,7 @@ impl MissionConfig {
         for (name, v) in [
             ("resegment_period_s", self.resegment_period_s),
             ("max_transit_s", self.max_transit_s),
+            ("transit_patience_s", self.transit_patience_s),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(MissionError::InvalidConfig(format!(
@@ -280,9 +287,17 @@ impl Mission {
                 self.cruise_z = p.z;
                 match self.perceive(now, sensors, false) {
                     Some(plan) => {
-                        let next = if plan.over_region { Phase::Settle } else { Phase::Transit };
-                        self.pending_direction = self.latest_direction(&plan);
                         self.trace.snapshots.extend(self.last_snapshot("arrival"));
+                        if plan.region.area_px == 0 {
+                            self.no_region(now, &plan);
+                            return Command::Hover;
+                        }
+                        let next = if self.at_region(&plan) {
+                            Phase::Settle
+                        } else {
+                            Phase::Transit
+                        };
+                        self.pending_direction = self.latest_direction(&plan);
                         self.enter(now, next);
                     }
                     None => self.check_failures(now),
@@ -291,15 +306,25 @@ impl Mission {
             }
             Phase::Transit => {
                 if now - self.phase_since_s > self.config.max_transit_s {
-                    self.fail(now, format!(
-                        "did not reach the {} region within {:.0} s",
-                        self.target, self.config.max_transit_s
-                    ));
+                    self.fail(
+                        now,
+                        format!(
+                            "did not reach the {} region within {:.0} s",
+                            self.target, self.config.max_transit_s
+                        ),
+                    );
                     return Command::Hover;
                 }
                 if now - self.last_perception_s >= self.config.resegment_period_s {
                     match self.perceive(now, sensors, false) {
-                        Some(plan) if plan.over_region => {
+                        Some(plan) if plan.region.area_px == 0 => {
+                            self.no_region(now, &plan);
+                            return Command::Hover;
+                        }
+                        Some(plan)
+                            if self.at_region(&plan)
+                                || now - self.phase_since_s > self.config.transit_patience_s =>
+                        {
                             self.enter(now, Phase::Settle);
                             return Command::Hover;
                         }
@@ -312,7 +337,10 @@ impl Mission {
                 let dir = self.pending_direction;
                 let vz = (self.cruise_z - p.z).clamp(-0.3, 0.3);
                 let v = dir * self.config.cruise_speed_mps;
-                Command::Velocity { v_world: Vec3::new(v.x, v.y, vz), yaw_rate: 0.0 }
+                Command::Velocity {
+                    v_world: Vec3::new(v.x, v.y, vz),
+                    yaw_rate: 0.0,
+                }
             }
             Phase::Settle => {
                 if odo.velocity.length() < self.config.settle_speed_mps {
@@ -330,9 +358,16 @@ impl Mission {
                             self.enter(now, Phase::MoveToSpot);
                         }
                         Err(e) => {
-                            self.trace.snapshots.extend(self.last_snapshot("no-safe-spot"));
-                            self.outcome = Some(MissionOutcome::NoSafeSpot { detail: e.to_string() });
-                            self.trace.events.push(TraceEvent::Failed { time_s: now, reason: e.to_string() });
+                            self.trace
+                                .snapshots
+                                .extend(self.last_snapshot("no-safe-spot"));
+                            self.outcome = Some(MissionOutcome::NoSafeSpot {
+                                detail: e.to_string(),
+                            });
+                            self.trace.events.push(TraceEvent::Failed {
+                                time_s: now,
+                                reason: e.to_string(),
+                            });
                             self.enter(now, Phase::Hold);
                         }
                     }
@@ -354,16 +389,19 @@ impl Mission {
                         // Re-check from straight above: the spot is now near the image
                         // centre, where back-projection errors are smallest.
                         self.spot_refinements += 1;
-                        if let Some(plan) = self.perceive(now, sensors, true) {
-                            if let Ok(s) = plan.safe_spot() {
-                                let g = s.ground_world_est;
-                                if (Vec3::new(g.x, g.y, 0.0) - Vec3::new(spot.x, spot.y, 0.0)).length()
-                                    > self.config.spot_refinement_m
-                                {
-                                    self.choose_spot(now, g, s.clearance_m);
-                                    return Command::Position { p_world: Vec3::new(g.x, g.y, self.cruise_z), yaw };
-                                }
-                            }
+                        if let Some(plan) = self.perceive(now, sensors, true)
+                            && let Ok(s) = plan.safe_spot()
+                            && (Vec3::new(s.ground_world_est.x, s.ground_world_est.y, 0.0)
+                                - Vec3::new(spot.x, spot.y, 0.0))
+                            .length()
+                                > self.config.spot_refinement_m
+                        {
+                            let g = s.ground_world_est;
+                            self.choose_spot(now, g, s.clearance_m);
+                            return Command::Position {
+                                p_world: Vec3::new(g.x, g.y, self.cruise_z),
+                                yaw,
+                            };
                         }
                     }
                     self.enter(now, Phase::Descend);
@@ -414,7 +452,10 @@ impl Mission {
                 Command::Land
             }
             Phase::Release => {
-                self.trace.events.push(TraceEvent::Released { time_s: now, position_est: p });
+                self.trace.events.push(TraceEvent::Released {
+                    time_s: now,
+                    position_est: p,
+                });
                 self.outcome = Some(MissionOutcome::Released { time_s: now });
                 self.enter(now, Phase::Done);
                 Command::Release
@@ -424,16 +465,54 @@ impl Mission {
         }
     }
 
+    /// Over the descent region (the paper's test, Sec. IV-A), or at its
+    /// centroid: a region broken up by obstacles may have no pixel under its
+    /// own centroid, and hovering there forever helps nobody.
+    fn at_region(&self, plan: &DescentPlan) -> bool {
+        let at_goal = match &plan.motion {
+            None => true,
+            Some(m) => {
+                ((m.goal_px - plan.p_drone_px) * plan.m_per_px).length()
+                    < self.config.position_tolerance_m * 5.0
+            }
+        };
+        plan.over_region || at_goal
+    }
+
+    /// The descent region is not in the image at all: there is nowhere to go.
+    fn no_region(&mut self, now: f64, plan: &DescentPlan) {
+        let detail = format!(
+            "no {} pixels in the aerial image: nowhere to descend for a {} delivery",
+            plan.region.kind.name(),
+            self.target
+        );
+        self.outcome = Some(MissionOutcome::NoSafeSpot {
+            detail: detail.clone(),
+        });
+        self.trace.events.push(TraceEvent::Failed {
+            time_s: now,
+            reason: detail,
+        });
+        self.enter(now, Phase::Hold);
+    }
+
     fn enter(&mut self, now: f64, to: Phase) {
         if to != self.phase {
-            self.trace.events.push(TraceEvent::Phase { time_s: now, from: self.phase, to });
+            self.trace.events.push(TraceEvent::Phase {
+                time_s: now,
+                from: self.phase,
+                to,
+            });
             self.phase = to;
             self.phase_since_s = now;
         }
     }
 
     fn fail(&mut self, now: f64, reason: String) {
-        self.trace.events.push(TraceEvent::Failed { time_s: now, reason: reason.clone() });
+        self.trace.events.push(TraceEvent::Failed {
+            time_s: now,
+            reason: reason.clone(),
+        });
         self.outcome = Some(MissionOutcome::Failed { reason });
         self.enter(now, Phase::Failed);
     }
@@ -450,10 +529,13 @@ impl Mission {
                     _ => None,
                 })
                 .unwrap_or_default();
-            self.fail(now, format!(
-                "{} perception failures in a row; last: {last}",
-                self.perception_failures
-            ));
+            self.fail(
+                now,
+                format!(
+                    "{} perception failures in a row; last: {last}",
+                    self.perception_failures
+                ),
+            );
         }
     }
 
@@ -467,7 +549,12 @@ impl Mission {
     }
 
     /// Captures, segments and plans; records the result in the trace.
-    fn perceive(&mut self, now: f64, sensors: &mut dyn Sensors, with_map: bool) -> Option<DescentPlan> {
+    fn perceive(
+        &mut self,
+        now: f64,
+        sensors: &mut dyn Sensors,
+        with_map: bool,
+    ) -> Option<DescentPlan> {
         self.last_perception_s = now;
         match self.try_perceive(sensors, with_map) {
             Ok((plan, frame, labels, height_m)) => {
@@ -478,12 +565,20 @@ impl Mission {
                     height_m,
                     plan: Box::new(plan.summary()),
                 });
-                self.last = Some(Snapshot { name: "", frame, labels, plan: plan.clone() });
+                self.last = Some(Snapshot {
+                    name: "",
+                    frame,
+                    labels,
+                    plan: plan.clone(),
+                });
                 Some(plan)
             }
             Err(reason) => {
                 self.perception_failures += 1;
-                self.trace.events.push(TraceEvent::PerceptionFailed { time_s: now, reason });
+                self.trace.events.push(TraceEvent::PerceptionFailed {
+                    time_s: now,
+                    reason,
+                });
                 None
             }
         }
@@ -493,11 +588,21 @@ impl Mission {
         &mut self,
         sensors: &mut dyn Sensors,
         with_map: bool,
-    ) -> Result<(DescentPlan, doorstep_core::CameraFrame, doorstep_core::LabelMap, f32), String> {
+    ) -> Result<
+        (
+            DescentPlan,
+            doorstep_core::CameraFrame,
+            doorstep_core::LabelMap,
+            f32,
+        ),
+        String,
+    > {
         let frame = sensors.capture_down().map_err(|e| e.to_string())?;
         let altitude = frame.pose_est.position.z;
         let height_m = match sensors.range_down() {
-            Ok(r) if (r.distance_m - altitude).abs() <= self.config.range_agreement_m => r.distance_m,
+            Ok(r) if (r.distance_m - altitude).abs() <= self.config.range_agreement_m => {
+                r.distance_m
+            }
             _ => altitude,
         };
         let labels = self.segmenter.segment(&frame).map_err(|e| e.to_string())?;
@@ -507,7 +612,11 @@ impl Mission {
             height_m,
             t_world_cam: frame.t_world_cam_est(),
         };
-        let planner = if with_map { &self.planner_with_map } else { &self.planner };
+        let planner = if with_map {
+            &self.planner_with_map
+        } else {
+            &self.planner
+        };
         let plan = planner
             .plan(&view, self.target, &mut self.tracker)
             .map_err(|e: DescentError| e.to_string())?;
@@ -531,9 +640,14 @@ impl Mission {
 fn plan_direction(plan: &DescentPlan, t_world_cam: &Transform) -> Vec3 {
     plan.motion
         .map(|m| {
-            let d = t_world_cam.transform_vector(Vec3::new(m.direction_cam.x, m.direction_cam.y, 0.0));
+            let d =
+                t_world_cam.transform_vector(Vec3::new(m.direction_cam.x, m.direction_cam.y, 0.0));
             let h = Vec3::new(d.x, d.y, 0.0);
-            if h.length() > 1e-6 { h.normalize() } else { Vec3::ZERO }
+            if h.length() > 1e-6 {
+                h.normalize()
+            } else {
+                Vec3::ZERO
+            }
         })
         .unwrap_or(Vec3::ZERO)
 }

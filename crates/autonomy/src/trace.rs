@@ -88,7 +88,7 @@ impl MissionTrace {
     pub fn phase_durations(&self, end_s: f64) -> Vec<(Phase, f64)> {
         let mut out: Vec<(Phase, f64)> = Vec::new();
         let mut current = (Phase::Arrive, 0.0);
-        let mut add = |p: Phase, d: f64, out: &mut Vec<(Phase, f64)>| {
+        let add = |p: Phase, d: f64, out: &mut Vec<(Phase, f64)>| {
             if let Some(e) = out.iter_mut().find(|(q, _)| *q == p) {
                 e.1 += d;
             } else {

@@ -39,7 +39,7 @@ impl Segmenter for OracleAdapter {
     fn segment(&mut self, frame: &CameraFrame) -> Result<LabelMap, PerceptionError> {
         self.0
             .segment(frame)
-            .map_err(|e| PerceptionError::Inference(e.to_string()))
+            .map_err(|e| PerceptionError::BadFrame(e.to_string()))
     }
 
     fn name(&self) -> &str {
@@ -85,7 +85,11 @@ pub struct Point3 {
 
 impl From<Vec3> for Point3 {
     fn from(v: Vec3) -> Self {
-        Self { x: v.x, y: v.y, z: v.z }
+        Self {
+            x: v.x,
+            y: v.y,
+            z: v.z,
+        }
     }
 }
 
@@ -159,7 +163,10 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         .map_err(anyhow::Error::msg)
         .context("flight configuration")?;
     if !(spec.start_height_m.is_finite() && (5.0..=60.0).contains(&spec.start_height_m)) {
-        bail!("start height {} m is out of range: use 5..60 m (the paper flies 20-30 m)", spec.start_height_m);
+        bail!(
+            "start height {} m is out of range: use 5..60 m (the paper flies 20-30 m)",
+            spec.start_height_m
+        );
     }
     let scene = &spec.scene;
     let recipient = scene.recipient();
@@ -272,9 +279,11 @@ fn chosen_roof_lot(
     flight: &FlightConfig,
 ) -> Option<LotRelation> {
     let snap = trace.snapshots.iter().find(|s| s.name == "arrival")?;
-    let sample = trajectory
-        .iter()
-        .min_by(|a, b| (a.time_s - snap.frame.stamp_s).abs().total_cmp(&(b.time_s - snap.frame.stamp_s).abs()))?;
+    let sample = trajectory.iter().min_by(|a, b| {
+        (a.time_s - snap.frame.stamp_s)
+            .abs()
+            .total_cmp(&(b.time_s - snap.frame.stamp_s).abs())
+    })?;
     let pose = Pose::new(sample.p_true, sample.yaw);
     let view = CameraView {
         intrinsics: flight.down_camera,
@@ -282,7 +291,10 @@ fn chosen_roof_lot(
     };
     let truth = renderer.render(&view);
     let (lw, lh) = (snap.labels.width().max(1), snap.labels.height().max(1));
-    let (iw, ih) = (flight.down_camera.width as usize, flight.down_camera.height as usize);
+    let (iw, ih) = (
+        flight.down_camera.width as usize,
+        flight.down_camera.height as usize,
+    );
     let mut votes: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
     for p in &snap.plan.roof.pixels {
         let u = (p.u as usize * iw / lw).min(iw.saturating_sub(1));
@@ -291,7 +303,9 @@ fn chosen_roof_lot(
             *votes.entry(lot).or_default() += 1;
         }
     }
-    let (lot, _) = votes.into_iter().max_by_key(|(l, n)| (*n, std::cmp::Reverse(*l)))?;
+    let (lot, _) = votes
+        .into_iter()
+        .max_by_key(|(l, n)| (*n, std::cmp::Reverse(*l)))?;
     Some(if lot == scene.recipient() {
         LotRelation::Recipient
     } else if lot == u32::MAX {

@@ -19,7 +19,11 @@ pub fn ramp(t: f32) -> [u8; 3] {
         [0.98, 0.55, 0.10],
         [0.55, 0.05, 0.05],
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 1.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
     let x = t * (STOPS.len() - 1) as f32;
     let i = (x.floor() as usize).min(STOPS.len() - 2);
     let f = x - i as f32;
@@ -30,13 +34,15 @@ pub fn ramp(t: f32) -> [u8; 3] {
 /// Depth as colour, from `near` (blue) to `far` (red); sky is black.
 pub fn depth_to_rgb(depth: &DepthImage) -> RgbImage {
     let finite = depth.data.iter().copied().filter(|d| d.is_finite());
-    let (lo, hi) = finite.fold((f32::INFINITY, 0.0f32), |(lo, hi), d| (lo.min(d), hi.max(d)));
+    let (lo, hi) = finite.fold((f32::INFINITY, 0.0f32), |(lo, hi), d| {
+        (lo.min(d), hi.max(d))
+    });
     let span = (hi - lo).max(1e-3);
-    RgbImage::from_fn(depth.width as u32, depth.height as u32, |u, v| {
-        match depth.get(u as usize, v as usize) {
-            Some(d) if d.is_finite() => Rgb(ramp((d - lo) / span)),
-            _ => Rgb([0, 0, 0]),
-        }
+    RgbImage::from_fn(depth.width as u32, depth.height as u32, |u, v| match depth
+        .get(u as usize, v as usize)
+    {
+        Some(d) if d.is_finite() => Rgb(ramp((d - lo) / span)),
+        _ => Rgb([0, 0, 0]),
     })
 }
 
@@ -103,7 +109,11 @@ pub fn top_down_map(scene: &Scene, frame: &MapFrame) -> RgbImage {
         for u in 0..n {
             let hit = scene.region_at(frame.to_world(u, v));
             lots.push(hit.lot);
-            img.put_pixel(u, v, Rgb(region_color(hit.region, hit.lot == Some(recipient))));
+            img.put_pixel(
+                u,
+                v,
+                Rgb(region_color(hit.region, hit.lot == Some(recipient))),
+            );
         }
     }
     // Lot boundaries: where the lot id changes to the right or below.
@@ -113,7 +123,9 @@ pub fn top_down_map(scene: &Scene, frame: &MapFrame) -> RgbImage {
             let here = lots.get(i).copied().flatten();
             let right = lots.get(i + 1).copied().flatten();
             let below = lots.get(i + n as usize).copied().flatten();
-            if (here.is_some() || right.is_some() || below.is_some()) && (here != right || here != below) {
+            if (here.is_some() || right.is_some() || below.is_some())
+                && (here != right || here != below)
+            {
                 img.put_pixel(u, v, Rgb([30, 30, 30]));
             }
         }
@@ -154,35 +166,21 @@ pub fn draw_path(img: &mut RgbImage, frame: &MapFrame, points: &[Vec3], color: [
 /// Saves a PNG, with the path in the error.
 pub fn save_png(img: &RgbImage, path: &std::path::Path) -> anyhow::Result<()> {
     use anyhow::Context;
-    img.save(path).with_context(|| format!("could not write {}", path.display()))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn map_frame_round_trips() {
-        let f = MapFrame { center: Vec2::new(10.0, -5.0), metres_per_px: 0.1, size_px: 200 };
-        let w = f.to_world(37, 120);
-        let (u, v) = f.to_px(w);
-        assert!((u - 37.5).abs() < 1e-3 && (v - 120.5).abs() < 1e-3);
-        // North is up: a point north of the centre has a smaller v.
-        assert!(f.to_px(Vec2::new(10.0, 0.0)).1 < 100.0);
-    }
-
-    #[test]
-    fn ramp_ends_differ_and_nan_is_safe() {
-        assert_ne!(ramp(0.0), ramp(1.0));
-        assert_eq!(ramp(f32::NAN), ramp(1.0));
-    }
+    img.save(path)
+        .with_context(|| format!("could not write {}", path.display()))
 }
 
 /// Tints the pixels of `mask` in `img` toward `color`.
-fn tint(img: &mut RgbImage, mask: &doorstep_planning::descent::PixelMask, color: [u8; 3], alpha: f32) {
+fn tint(
+    img: &mut RgbImage,
+    mask: &doorstep_planning::descent::PixelMask,
+    color: [u8; 3],
+    alpha: f32,
+) {
     for p in mask.pixels() {
         if let Some(px) = img.get_pixel_mut_checked(p.u, p.v) {
-            px.0 = [0, 1, 2].map(|i| (px.0[i] as f32 * (1.0 - alpha) + color[i] as f32 * alpha) as u8);
+            px.0 =
+                [0, 1, 2].map(|i| (px.0[i] as f32 * (1.0 - alpha) + color[i] as f32 * alpha) as u8);
         }
     }
 }
@@ -192,7 +190,12 @@ fn arrow(img: &mut RgbImage, a: Vec2, d: Vec2, len: f32, color: [u8; 3]) {
     let b = a + d * len;
     for off in [-1.0f32, 0.0, 1.0] {
         let n = Vec2::new(-d.y, d.x) * off;
-        draw_line_segment_mut(img, (a.x + n.x, a.y + n.y), (b.x + n.x, b.y + n.y), Rgb(color));
+        draw_line_segment_mut(
+            img,
+            (a.x + n.x, a.y + n.y),
+            (b.x + n.x, b.y + n.y),
+            Rgb(color),
+        );
     }
     let back = -d * (len * 0.18);
     for s in [-1.0f32, 1.0] {
@@ -219,7 +222,10 @@ pub fn plan_pictures(trace: &doorstep_autonomy::MissionTrace) -> Vec<(String, Rg
         // Label maps may come at the network's resolution: draw at the image's.
         let labels = resample_labels(&snap.labels, rgb.width() as usize, rgb.height() as usize);
         let same_size = (w as u32, h as u32) == rgb.dimensions();
-        let scale = Vec2::new(rgb.width() as f32 / w.max(1) as f32, rgb.height() as f32 / h.max(1) as f32);
+        let scale = Vec2::new(
+            rgb.width() as f32 / w.max(1) as f32,
+            rgb.height() as f32 / h.max(1) as f32,
+        );
         let name = snap.name;
         out.push((format!("{name}-segmentation.png"), labels.overlay(rgb, 0.5)));
 
@@ -260,14 +266,14 @@ pub fn plan_pictures(trace: &doorstep_autonomy::MissionTrace) -> Vec<(String, Rg
                 Rgb(ramp(d / cap))
             });
             for p in plan.region.mask.pixels() {
-                let on_edge = [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)].iter().any(|(du, dv)| {
-                    let (u, v) = (p.u as i64 + du, p.v as i64 + dv);
-                    u < 0 || v < 0 || !plan.region.mask.get(u as usize, v as usize)
-                });
-                if on_edge {
-                    if let Some(px) = img.get_pixel_mut_checked(p.u, p.v) {
-                        *px = Rgb([255, 255, 255]);
-                    }
+                let on_edge = [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)]
+                    .iter()
+                    .any(|(du, dv)| {
+                        let (u, v) = (p.u as i64 + du, p.v as i64 + dv);
+                        u < 0 || v < 0 || !plan.region.mask.get(u as usize, v as usize)
+                    });
+                if on_edge && let Some(px) = img.get_pixel_mut_checked(p.u, p.v) {
+                    *px = Rgb([255, 255, 255]);
                 }
             }
             if let Ok(spot) = &plan.safe_spot {
@@ -315,7 +321,8 @@ pub fn side_by_side(images: &[&RgbImage], height: u32) -> RgbImage {
             image::imageops::resize(*img, w, height, image::imageops::FilterType::Triangle)
         })
         .collect();
-    let total = scaled.iter().map(|i| i.width()).sum::<u32>() + GAP * scaled.len().saturating_sub(1) as u32;
+    let total =
+        scaled.iter().map(|i| i.width()).sum::<u32>() + GAP * scaled.len().saturating_sub(1) as u32;
     let mut out = RgbImage::from_pixel(total.max(1), height, Rgb([255, 255, 255]));
     let mut x = 0i64;
     for img in &scaled {
@@ -326,7 +333,11 @@ pub fn side_by_side(images: &[&RgbImage], height: u32) -> RgbImage {
 }
 
 /// The label map at another size (nearest neighbour); a clone when the size matches.
-pub fn resample_labels(labels: &doorstep_core::LabelMap, width: usize, height: usize) -> doorstep_core::LabelMap {
+pub fn resample_labels(
+    labels: &doorstep_core::LabelMap,
+    width: usize,
+    height: usize,
+) -> doorstep_core::LabelMap {
     let (w, h) = (labels.width(), labels.height());
     if (w, h) == (width, height) {
         return labels.clone();
@@ -336,4 +347,29 @@ pub fn resample_labels(labels: &doorstep_core::LabelMap, width: usize, height: u
             .get(u * w / width.max(1), v * h / height.max(1))
             .unwrap_or(doorstep_core::AerialClass::Other)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn map_frame_round_trips() {
+        let f = MapFrame {
+            center: Vec2::new(10.0, -5.0),
+            metres_per_px: 0.1,
+            size_px: 200,
+        };
+        let w = f.to_world(37, 120);
+        let (u, v) = f.to_px(w);
+        assert!((u - 37.5).abs() < 1e-3 && (v - 120.5).abs() < 1e-3);
+        // North is up: a point north of the centre has a smaller v.
+        assert!(f.to_px(Vec2::new(10.0, 0.0)).1 < 100.0);
+    }
+
+    #[test]
+    fn ramp_ends_differ_and_nan_is_safe() {
+        assert_ne!(ramp(0.0), ramp(1.0));
+        assert_eq!(ramp(f32::NAN), ramp(1.0));
+    }
 }

@@ -29,9 +29,8 @@ impl SceneSource {
     pub fn load(&self) -> Result<Scene> {
         match self {
             SceneSource::Seed(s) => Ok(generate(*s, &GeneratorParams::default())),
-            SceneSource::File(p) => {
-                Scene::load(p).with_context(|| format!("could not load the scene file {}", p.display()))
-            }
+            SceneSource::File(p) => Scene::load(p)
+                .with_context(|| format!("could not load the scene file {}", p.display())),
         }
     }
 
@@ -52,14 +51,22 @@ pub fn parse_seed_range(text: &str) -> Result<std::ops::RangeInclusive<u64>> {
     let t = text.trim();
     if let Some((a, b)) = t.split_once("..") {
         let b = b.trim_start_matches('=');
-        let a: u64 = a.trim().parse().with_context(|| format!("bad seed range '{t}': start is not a number"))?;
-        let b: u64 = b.trim().parse().with_context(|| format!("bad seed range '{t}': end is not a number"))?;
+        let a: u64 = a
+            .trim()
+            .parse()
+            .with_context(|| format!("bad seed range '{t}': start is not a number"))?;
+        let b: u64 = b
+            .trim()
+            .parse()
+            .with_context(|| format!("bad seed range '{t}': end is not a number"))?;
         if b < a {
             bail!("bad seed range '{t}': the end is before the start");
         }
         Ok(a..=b)
     } else {
-        let s: u64 = t.parse().with_context(|| format!("bad seed '{t}': expected N or A..B"))?;
+        let s: u64 = t
+            .parse()
+            .with_context(|| format!("bad seed '{t}': expected N or A..B"))?;
         Ok(s..=s)
     }
 }
@@ -69,8 +76,14 @@ pub fn parse_xy(text: &str) -> Result<(f32, f32)> {
     let (a, b) = text
         .split_once(',')
         .with_context(|| format!("expected X,Y (two numbers and a comma), got '{text}'"))?;
-    let x: f32 = a.trim().parse().with_context(|| format!("bad X in '{text}'"))?;
-    let y: f32 = b.trim().parse().with_context(|| format!("bad Y in '{text}'"))?;
+    let x: f32 = a
+        .trim()
+        .parse()
+        .with_context(|| format!("bad X in '{text}'"))?;
+    let y: f32 = b
+        .trim()
+        .parse()
+        .with_context(|| format!("bad Y in '{text}'"))?;
     if !(x.is_finite() && y.is_finite()) {
         bail!("X,Y must be finite numbers, got '{text}'");
     }

@@ -90,7 +90,11 @@ pub fn episodes(suite: Suite, targets: &[DeliveryTarget], suite_seed: u64) -> Ve
                 .collect(),
             Suite::Edge80 => {
                 // Toward one neighbor or the other, drawn per house.
-                let side = if rng.random_bool(0.5) { EDGE_OFFSET } else { -EDGE_OFFSET };
+                let side = if rng.random_bool(0.5) {
+                    EDGE_OFFSET
+                } else {
+                    -EDGE_OFFSET
+                };
                 vec![SuiteStart {
                     index: 0,
                     front_share: 0.0,
@@ -105,7 +109,10 @@ pub fn episodes(suite: Suite, targets: &[DeliveryTarget], suite_seed: u64) -> Ve
                     house_seed: house,
                     target: *target,
                     start: *start,
-                    episode_seed: derive_seed(suite_seed, &format!("{house}-{}-{}", target, start.index)),
+                    episode_seed: derive_seed(
+                        suite_seed,
+                        &format!("{house}-{}-{}", target, start.index),
+                    ),
                 });
             }
         }
@@ -127,14 +134,26 @@ mod tests {
             assert!(ep.start.side_share.abs() <= EMPIRICAL_MAX_OFFSET);
             assert!(START_HEIGHT_RANGE_M.contains(&ep.start.height_m));
         }
-        assert_eq!(e.iter().filter(|x| x.start.index == 0 && x.start.front_share == 0.0).count(), 40);
-        assert_eq!(e, episodes(Suite::Empirical, &t, 0), "suites are deterministic");
+        assert_eq!(
+            e.iter()
+                .filter(|x| x.start.index == 0 && x.start.front_share == 0.0)
+                .count(),
+            40
+        );
+        assert_eq!(
+            e,
+            episodes(Suite::Empirical, &t, 0),
+            "suites are deterministic"
+        );
     }
 
     #[test]
     fn edge_suite_starts_at_eighty_percent_toward_a_neighbor() {
         let e = episodes(Suite::Edge80, &[DeliveryTarget::BackYard], 0);
         assert_eq!(e.len(), 20);
-        assert!(e.iter().all(|x| (x.start.side_share.abs() - EDGE_OFFSET).abs() < 1e-6));
+        assert!(
+            e.iter()
+                .all(|x| (x.start.side_share.abs() - EDGE_OFFSET).abs() < 1e-6)
+        );
     }
 }

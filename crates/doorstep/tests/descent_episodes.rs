@@ -1,6 +1,8 @@
 //! Whole deliveries on generated scenes (paper Sec. IV flown end to end), scored
 //! by the simulator.
 
+#![allow(clippy::unwrap_used)] // test helpers: a failed unwrap is a failed test
+
 use doorstep::episode::{EpisodeSpec, SegmenterKind, run_episode};
 use doorstep_autonomy::{MissionConfig, MissionOutcome};
 use doorstep_core::{DeliveryTarget, Pose, T_BODY_DOWNCAM, Vec2, Vec3};
@@ -12,7 +14,13 @@ use doorstep_sim::scoring::LotRelation;
 use doorstep_sim::world::{Bush, Region, Scene};
 use std::sync::Arc;
 
-fn spec(scene: Scene, seed: u64, target: DeliveryTarget, offset: Vec2, height_m: f32) -> EpisodeSpec {
+fn spec(
+    scene: Scene,
+    seed: u64,
+    target: DeliveryTarget,
+    offset: Vec2,
+    height_m: f32,
+) -> EpisodeSpec {
     EpisodeSpec {
         scene: Arc::new(scene),
         scene_label: format!("seed-{seed}"),
@@ -30,7 +38,14 @@ fn spec(scene: Scene, seed: u64, target: DeliveryTarget, offset: Vec2, height_m:
 #[test]
 fn the_default_house_gets_its_back_yard_delivery() {
     let scene = generate(DEFAULT_SEED, &GeneratorParams::default());
-    let ep = run_episode(&spec(scene, DEFAULT_SEED, DeliveryTarget::BackYard, Vec2::ZERO, 25.0)).unwrap();
+    let ep = run_episode(&spec(
+        scene,
+        DEFAULT_SEED,
+        DeliveryTarget::BackYard,
+        Vec2::ZERO,
+        25.0,
+    ))
+    .unwrap();
     let r = &ep.result;
     assert!(r.success, "{r:#?}");
     assert_eq!(r.lot, Some(LotRelation::Recipient));
@@ -53,25 +68,67 @@ fn a_back_yard_full_of_bushes_gives_no_safe_spot_not_a_landing() {
     for i in -40..=40 {
         for j in -40..=40 {
             let p = c + Vec2::new(i as f32, j as f32) * 1.0;
-            if (i + j) % 2 == 0 && scene.region_at(p) == (doorstep_sim::world::RegionHit { lot: Some(lot), region: Region::BackYard }) {
-                bushes.push(Bush { position: p, radius_m: 0.7, height_m: 1.2 });
+            if (i + j) % 2 == 0
+                && scene.region_at(p)
+                    == (doorstep_sim::world::RegionHit {
+                        lot: Some(lot),
+                        region: Region::BackYard,
+                    })
+            {
+                bushes.push(Bush {
+                    position: p,
+                    radius_m: 0.7,
+                    height_m: 1.2,
+                });
             }
         }
     }
-    assert!(bushes.len() > 20, "the back yard should have room for bushes");
+    assert!(
+        bushes.len() > 20,
+        "the back yard should have room for bushes"
+    );
     if let Some(l) = scene.lots.get_mut(lot as usize) {
         l.bushes.extend(bushes);
     }
-    let ep = run_episode(&spec(scene, DEFAULT_SEED, DeliveryTarget::BackYard, Vec2::ZERO, 25.0)).unwrap();
+    let ep = run_episode(&spec(
+        scene,
+        DEFAULT_SEED,
+        DeliveryTarget::BackYard,
+        Vec2::ZERO,
+        25.0,
+    ))
+    .unwrap();
     let r = &ep.result;
+    for e in &ep.trace.events {
+        if let doorstep_autonomy::TraceEvent::Perceived { time_s, plan, .. } = e {
+            eprintln!(
+                "t {time_s:.1} over {} area {} motion {:?}",
+                plan.over_region,
+                plan.region_area_px,
+                plan.motion.map(|m| (m.goal_px, plan.p_drone_px))
+            );
+        }
+    }
     assert!(!r.success);
     assert!(r.release_point.is_none(), "it must not land: {r:#?}");
-    assert!(matches!(r.mission_outcome, Some(MissionOutcome::NoSafeSpot { .. })), "{r:#?}");
+    assert!(
+        matches!(r.mission_outcome, Some(MissionOutcome::NoSafeSpot { .. })),
+        "{r:#?}"
+    );
     assert!(!r.collision);
 }
 
 /// Plans on the true labels of one rendered image over the recipient's house.
-fn plan_over(scene: &Scene, offset: Vec2, height_m: f32, target: DeliveryTarget) -> (doorstep_planning::descent::DescentPlan, doorstep_core::Transform, Vec<u32>) {
+fn plan_over(
+    scene: &Scene,
+    offset: Vec2,
+    height_m: f32,
+    target: DeliveryTarget,
+) -> (
+    doorstep_planning::descent::DescentPlan,
+    doorstep_core::Transform,
+    Vec<u32>,
+) {
     let renderer = Renderer::new(&scene.build_geometry());
     let c = scene.house_center(scene.recipient()).unwrap() + offset;
     let pose = Pose::new(Vec3::new(c.x, c.y, height_m), std::f32::consts::FRAC_PI_2);
@@ -85,21 +142,33 @@ fn plan_over(scene: &Scene, offset: Vec2, height_m: f32, target: DeliveryTarget)
         height_m,
         t_world_cam,
     };
-    let plan = planner.plan(&aerial, target, &mut RoofTracker::new()).unwrap();
+    let plan = planner
+        .plan(&aerial, target, &mut RoofTracker::new())
+        .unwrap();
     (plan, t_world_cam, out.lot)
 }
 
 #[test]
 fn the_front_vector_points_to_the_street_whichever_way_the_house_faces() {
     for deg in [0.0f32, 90.0, 180.0, 270.0, 35.0] {
-        let params = GeneratorParams { front_facing_rad: Some(deg.to_radians()), ..Default::default() };
+        let params = GeneratorParams {
+            front_facing_rad: Some(deg.to_radians()),
+            ..Default::default()
+        };
         let scene = generate(3, &params);
         let (front_true, _) = scene.house_axes(scene.recipient()).unwrap();
         let (plan, t_world_cam, _) = plan_over(&scene, Vec2::ZERO, 25.0, DeliveryTarget::FrontYard);
-        let d = t_world_cam.transform_vector(Vec3::new(plan.front.front_px.x, plan.front.front_px.y, 0.0));
+        let d = t_world_cam.transform_vector(Vec3::new(
+            plan.front.front_px.x,
+            plan.front.front_px.y,
+            0.0,
+        ));
         let est = Vec2::new(d.x, d.y).normalize();
         let err_deg = est.dot(front_true).clamp(-1.0, 1.0).acos().to_degrees();
-        assert!(err_deg < 15.0, "facing {deg} deg: estimate off by {err_deg:.1} deg");
+        assert!(
+            err_deg < 15.0,
+            "facing {deg} deg: estimate off by {err_deg:.1} deg"
+        );
     }
 }
 
@@ -113,7 +182,12 @@ fn a_start_near_the_edge_toward_the_neighbor_still_finds_the_right_roof() {
         let (_, side) = scene.house_axes(lot).unwrap();
         let half = scene.house_half_size(lot).unwrap();
         let sign = if seed % 2 == 0 { 1.0 } else { -1.0 };
-        let (plan, _, lots) = plan_over(&scene, side * (0.8 * half.y * sign), 25.0, DeliveryTarget::BackYard);
+        let (plan, _, lots) = plan_over(
+            &scene,
+            side * (0.8 * half.y * sign),
+            25.0,
+            DeliveryTarget::BackYard,
+        );
         let w = 512usize;
         let majority = |pixels: &mut dyn Iterator<Item = (u32, u32)>| {
             let mut votes = std::collections::HashMap::<u32, usize>::new();
@@ -128,12 +202,14 @@ fn a_start_near_the_edge_toward_the_neighbor_still_finds_the_right_roof() {
             right += 1;
         }
         // The paper's Eq. 1: the roof whose centroid is nearest the image centre.
-        if let Some(c) = plan.paper_eq1_roof_centroid_px {
-            if lots.get(c.y as usize * w + c.x as usize) == Some(&lot) {
-                paper_eq1_right += 1;
-            }
+        if let Some(c) = plan.paper_eq1_roof_centroid_px
+            && lots.get(c.y as usize * w + c.x as usize) == Some(&lot)
+        {
+            paper_eq1_right += 1;
         }
     }
-    eprintln!("edge starts: ours {right}/20, paper Eq. 1 (centroid pixel on the recipient's lot) {paper_eq1_right}/20");
+    eprintln!(
+        "edge starts: ours {right}/20, paper Eq. 1 (centroid pixel on the recipient's lot) {paper_eq1_right}/20"
+    );
     assert!(right >= 18, "right roof on only {right} of 20 houses");
 }

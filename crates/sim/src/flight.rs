@@ -20,8 +20,8 @@ use crate::render::{CameraView, Renderer};
 use crate::vehicle::{Multirotor, VehicleConfig};
 use doorstep_core::rng::derive_seed;
 use doorstep_core::{
-    CameraFrame, Command, Intrinsics, LabelMap, Odometry, Pose, RangeReading, SensorError,
-    Sensors, StereoFrame, T_BODY_DOWNCAM, T_BODY_FRONTCAM, Vec3, Vehicle, VehicleError,
+    CameraFrame, Command, Intrinsics, LabelMap, Odometry, Pose, RangeReading, SensorError, Sensors,
+    StereoFrame, T_BODY_DOWNCAM, T_BODY_FRONTCAM, Vec3, Vehicle, VehicleError,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -96,7 +96,10 @@ impl FlightConfig {
     pub fn validate(&self) -> Result<(), String> {
         self.vehicle.validate()?;
         if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s <= 0.5) {
-            return Err(format!("flight.dt_s = {}: must be in (0, 0.5] s", self.dt_s));
+            return Err(format!(
+                "flight.dt_s = {}: must be in (0, 0.5] s",
+                self.dt_s
+            ));
         }
         for (name, v) in [
             ("gps_sigma_m", self.gps_sigma_m),
@@ -280,8 +283,10 @@ impl SimDrone {
         }
         let dt = self.config.dt_s;
         let before = self.vehicle.state().pose.position;
-        let agl = self.true_height_agl();
-        self.vehicle.step(dt, self.estimate_error, agl, Vec3::ZERO);
+        // The landing gear touches down with the body centre TOUCHDOWN_HEIGHT_M up.
+        let gear_clearance = self.true_height_agl() - TOUCHDOWN_HEIGHT_M;
+        self.vehicle
+            .step(dt, self.estimate_error, gear_clearance, Vec3::ZERO);
         let after = self.vehicle.state().pose.position;
         self.time_s += dt as f64;
         self.path_length_m += (after - before).length();
@@ -335,7 +340,10 @@ impl SimDrone {
             return;
         }
         // The ground is only touched on purpose, under a landing command.
-        if p.z < TOUCHDOWN_HEIGHT_M * 0.5 && !matches!(self.vehicle.command(), Command::Land) && !self.landed() {
+        if p.z < TOUCHDOWN_HEIGHT_M * 0.5
+            && !matches!(self.vehicle.command(), Command::Land)
+            && !self.landed()
+        {
             self.collision = Some(Collision {
                 time_s: self.time_s,
                 position: p,
@@ -418,8 +426,14 @@ impl Sensors for SimDrone {
             translation: t_left.transform_point(Vec3::new(b, 0.0, 0.0)),
         };
         let outs = self.renderer.render_many(&[
-            CameraView { intrinsics: intr, t_world_cam: t_left },
-            CameraView { intrinsics: intr, t_world_cam: t_right },
+            CameraView {
+                intrinsics: intr,
+                t_world_cam: t_left,
+            },
+            CameraView {
+                intrinsics: intr,
+                t_world_cam: t_right,
+            },
         ]);
         let mut it = outs.into_iter();
         let (Some(left), Some(right)) = (it.next(), it.next()) else {
@@ -449,7 +463,9 @@ impl Vehicle for SimDrone {
         }
         if let Command::Release = cmd {
             if self.release.is_some() {
-                return Err(VehicleError::Rejected("the package was already released".into()));
+                return Err(VehicleError::Rejected(
+                    "the package was already released".into(),
+                ));
             }
             // The package falls straight down onto whatever is below.
             let p = self.vehicle.state().pose.position;

@@ -69,21 +69,37 @@ pub struct OracleSegmenter {
 impl OracleSegmenter {
     /// An oracle over the drone's captures, corrupted by `confusion`.
     pub fn new(truth: GroundTruthFrames, confusion: ConfusionModel, seed: u64) -> Self {
-        Self { truth, confusion, seed }
+        Self {
+            truth,
+            confusion,
+            seed,
+        }
     }
 
     /// The name reports use.
     pub fn name(&self) -> &'static str {
-        if self.confusion.is_identity() { "oracle" } else { "oracle-noisy" }
+        if self.confusion.is_identity() {
+            "oracle"
+        } else {
+            "oracle-noisy"
+        }
     }
 
     /// The (possibly corrupted) true labels of `frame`.
     pub fn segment(&self, frame: &CameraFrame) -> Result<LabelMap, OracleError> {
-        let truth = self.truth.labels(frame.id).ok_or(OracleError::UnknownFrame(frame.id))?;
+        let truth = self
+            .truth
+            .labels(frame.id)
+            .ok_or(OracleError::UnknownFrame(frame.id))?;
         if self.confusion.is_identity() {
             return Ok(truth);
         }
-        Ok(corrupt(&truth, frame, &self.confusion, derive_seed(self.seed, "oracle") ^ frame.id))
+        Ok(corrupt(
+            &truth,
+            frame,
+            &self.confusion,
+            derive_seed(self.seed, "oracle") ^ frame.id,
+        ))
     }
 }
 
@@ -105,7 +121,9 @@ pub fn corrupt(truth: &LabelMap, frame: &CameraFrame, m: &ConfusionModel, seed: 
                     (luma < SHADOW_LUMA && blob(seed ^ 1, x, y) < m.shadow_roof_to_paved)
                         .then_some(AerialClass::Paved)
                 }
-                AerialClass::Tree if blob(seed ^ 2, x, y) < m.tree_grass_swap => Some(AerialClass::Grass),
+                AerialClass::Tree if blob(seed ^ 2, x, y) < m.tree_grass_swap => {
+                    Some(AerialClass::Grass)
+                }
                 AerialClass::Grass if blob(seed ^ 3, x, y) < m.tree_grass_swap * 0.3 => {
                     Some(AerialClass::Tree)
                 }

@@ -128,7 +128,10 @@ pub fn score(scene: &Scene, record: &EpisodeRecord) -> EpisodeScore {
 
 fn failure_reason(record: &EpisodeRecord, s: &EpisodeScore) -> Option<String> {
     if let Some(c) = &record.collision {
-        let what = c.object.map(|k| format!("{k:?}")).unwrap_or_else(|| "the ground".into());
+        let what = c
+            .object
+            .map(|k| format!("{k:?}"))
+            .unwrap_or_else(|| "the ground".into());
         return Some(format!("collision with {what} at t = {:.1} s", c.time_s));
     }
     if let Some(r) = &record.abort_reason {
@@ -137,10 +140,12 @@ fn failure_reason(record: &EpisodeRecord, s: &EpisodeScore) -> Option<String> {
     let Some(p) = s.release_point else {
         return Some(format!("no delivery within the {EPISODE_CAP_S:.0} s cap"));
     };
-    if let Some((t, _)) = record.release {
-        if t > EPISODE_CAP_S {
-            return Some(format!("released at t = {t:.1} s, after the {EPISODE_CAP_S:.0} s cap"));
-        }
+    if let Some((t, _)) = record.release
+        && t > EPISODE_CAP_S
+    {
+        return Some(format!(
+            "released at t = {t:.1} s, after the {EPISODE_CAP_S:.0} s cap"
+        ));
     }
     match record.target {
         DeliveryTarget::FrontDoor => match s.drop_error_m {

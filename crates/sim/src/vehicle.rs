@@ -61,9 +61,7 @@ impl VehicleConfig {
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!(
-                    "vehicle.{name} = {v}: must be a positive number"
-                ));
+                return Err(format!("vehicle.{name} = {v}: must be a positive number"));
             }
         }
         Ok(())
@@ -144,7 +142,7 @@ impl Multirotor {
         height_agl_m: f32,
         disturbance_mps: Vec3,
     ) {
-        if self.state.landed || !(dt > 0.0) {
+        if self.state.landed || dt.is_nan() || dt <= 0.0 {
             self.state.velocity = Vec3::ZERO;
             return;
         }
@@ -153,10 +151,13 @@ impl Multirotor {
         let (v_des, yaw_des) = match self.command {
             Command::Hover => (self.stop_velocity(), None),
             Command::Velocity { v_world, yaw_rate } => {
-                let yaw = self.state.pose.yaw + yaw_rate.clamp(-cfg.max_yaw_rate_rps, cfg.max_yaw_rate_rps) * dt;
+                let yaw = self.state.pose.yaw
+                    + yaw_rate.clamp(-cfg.max_yaw_rate_rps, cfg.max_yaw_rate_rps) * dt;
                 (clamp_norm(v_world, cfg.max_speed_mps), Some(yaw))
             }
-            Command::Position { p_world, yaw } => (self.position_velocity(p_world - p_est), Some(yaw)),
+            Command::Position { p_world, yaw } => {
+                (self.position_velocity(p_world - p_est), Some(yaw))
+            }
             Command::Land => {
                 let (hx, hy) = *self.land_hold_xy.get_or_insert((p_est.x, p_est.y));
                 let mut v = self.position_velocity(Vec3::new(hx - p_est.x, hy - p_est.y, 0.0));
@@ -178,7 +179,9 @@ impl Multirotor {
             self.state.pose.yaw = wrap_angle(self.state.pose.yaw + err.clamp(-max_step, max_step));
         }
 
-        if matches!(self.command, Command::Land) && height_agl_m - self.state.velocity.z.abs() * dt <= 0.0 {
+        if matches!(self.command, Command::Land)
+            && height_agl_m - self.state.velocity.z.abs() * dt <= 0.0
+        {
             self.state.landed = true;
             self.state.velocity = Vec3::ZERO;
         }
@@ -237,8 +240,14 @@ mod tests {
 
     #[test]
     fn speed_never_exceeds_the_limit() {
-        let mut m = Multirotor::new(VehicleConfig::default(), Pose::new(Vec3::new(0.0, 0.0, 20.0), 0.0));
-        m.set_command(Command::Velocity { v_world: Vec3::new(10.0, 10.0, -3.0), yaw_rate: 0.0 });
+        let mut m = Multirotor::new(
+            VehicleConfig::default(),
+            Pose::new(Vec3::new(0.0, 0.0, 20.0), 0.0),
+        );
+        m.set_command(Command::Velocity {
+            v_world: Vec3::new(10.0, 10.0, -3.0),
+            yaw_rate: 0.0,
+        });
         for _ in 0..200 {
             m.step(DT, Vec3::ZERO, 20.0, Vec3::ZERO);
             assert!(m.state().velocity.length() <= 0.5 + 1e-5);
@@ -247,19 +256,35 @@ mod tests {
 
     #[test]
     fn position_setpoint_is_reached_without_overshoot() {
-        let mut m = Multirotor::new(VehicleConfig::default(), Pose::new(Vec3::new(0.0, 0.0, 20.0), 0.0));
-        m.set_command(Command::Position { p_world: Vec3::new(5.0, 0.0, 20.0), yaw: 1.0 });
+        let mut m = Multirotor::new(
+            VehicleConfig::default(),
+            Pose::new(Vec3::new(0.0, 0.0, 20.0), 0.0),
+        );
+        m.set_command(Command::Position {
+            p_world: Vec3::new(5.0, 0.0, 20.0),
+            yaw: 1.0,
+        });
         let mut max_x = 0.0f32;
         for _ in 0..(30.0 / DT) as usize {
             m.step(DT, Vec3::ZERO, 20.0, Vec3::ZERO);
             max_x = max_x.max(m.state().pose.position.x);
         }
-        assert!((m.state().pose.position.x - 5.0).abs() < 0.02, "{:?}", m.state());
+        assert!(
+            (m.state().pose.position.x - 5.0).abs() < 0.02,
+            "{:?}",
+            m.state()
+        );
         assert!(max_x < 5.05, "overshoot to {max_x}");
         assert!((m.state().pose.yaw - 1.0).abs() < 1e-3);
         // 5 m at 0.5 m/s takes at least 10 s: the clock must reflect the limit.
-        let mut m2 = Multirotor::new(VehicleConfig::default(), Pose::new(Vec3::new(0.0, 0.0, 20.0), 0.0));
-        m2.set_command(Command::Position { p_world: Vec3::new(5.0, 0.0, 20.0), yaw: 0.0 });
+        let mut m2 = Multirotor::new(
+            VehicleConfig::default(),
+            Pose::new(Vec3::new(0.0, 0.0, 20.0), 0.0),
+        );
+        m2.set_command(Command::Position {
+            p_world: Vec3::new(5.0, 0.0, 20.0),
+            yaw: 0.0,
+        });
         fly(&mut m2, 9.5);
         assert!(m2.state().pose.position.x < 4.9);
     }
@@ -267,8 +292,14 @@ mod tests {
     #[test]
     fn controller_tracks_the_estimate_not_the_truth() {
         // Estimate is 1 m east of the truth: holding x_est = 0 puts the truth at -1.
-        let mut m = Multirotor::new(VehicleConfig::default(), Pose::new(Vec3::new(0.0, 0.0, 10.0), 0.0));
-        m.set_command(Command::Position { p_world: Vec3::new(0.0, 0.0, 10.0), yaw: 0.0 });
+        let mut m = Multirotor::new(
+            VehicleConfig::default(),
+            Pose::new(Vec3::new(0.0, 0.0, 10.0), 0.0),
+        );
+        m.set_command(Command::Position {
+            p_world: Vec3::new(0.0, 0.0, 10.0),
+            yaw: 0.0,
+        });
         for _ in 0..(20.0 / DT) as usize {
             m.step(DT, Vec3::new(1.0, 0.0, 0.0), 10.0, Vec3::ZERO);
         }
@@ -277,12 +308,18 @@ mod tests {
 
     #[test]
     fn landing_touches_down_and_stays() {
-        let mut m = Multirotor::new(VehicleConfig::default(), Pose::new(Vec3::new(3.0, 4.0, 2.0), 0.0));
+        let mut m = Multirotor::new(
+            VehicleConfig::default(),
+            Pose::new(Vec3::new(3.0, 4.0, 2.0), 0.0),
+        );
         m.set_command(Command::Land);
         fly(&mut m, 15.0);
         assert!(m.state().landed);
         let p = m.state().pose.position;
-        assert!((p.x - 3.0).abs() < 1e-3 && (p.y - 4.0).abs() < 1e-3 && p.z.abs() < 0.05, "{p}");
+        assert!(
+            (p.x - 3.0).abs() < 1e-3 && (p.y - 4.0).abs() < 1e-3 && p.z.abs() < 0.05,
+            "{p}"
+        );
     }
 
     #[test]
@@ -296,7 +333,10 @@ mod tests {
 
     #[test]
     fn bad_configs_are_named() {
-        let cfg = VehicleConfig { max_speed_mps: -1.0, ..Default::default() };
+        let cfg = VehicleConfig {
+            max_speed_mps: -1.0,
+            ..Default::default()
+        };
         assert!(cfg.validate().unwrap_err().contains("max_speed_mps"));
     }
 }

@@ -55,8 +55,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if let Some(n) = args.limit {
         eps.truncate(n);
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("could not create {}", args.out.display()))?;
-    let flight = if args.noiseless { FlightConfig::noiseless() } else { FlightConfig::default() };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("could not create {}", args.out.display()))?;
+    let flight = if args.noiseless {
+        FlightConfig::noiseless()
+    } else {
+        FlightConfig::default()
+    };
     // Scenes are built once per house and shared by that house's episodes.
     let mut houses: Vec<u64> = eps.iter().map(|e| e.house_seed).collect();
     houses.dedup();
@@ -67,17 +72,26 @@ pub fn run(args: &BenchArgs) -> Result<()> {
 
     let bar = ProgressBar::new(eps.len() as u64);
     bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} episodes  {elapsed} elapsed, ~{eta} left  {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} episodes  {elapsed} elapsed, ~{eta} left  {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let started = std::time::Instant::now();
     let results: Vec<Result<EpisodeResult>> = eps
         .par_iter()
         .map(|ep| {
-            let scene = scenes.get(&ep.house_seed).context("internal: scene not built")?.clone();
+            let scene = scenes
+                .get(&ep.house_seed)
+                .context("internal: scene not built")?
+                .clone();
             let recipient = scene.recipient();
-            let (front, side) = scene.house_axes(recipient).context("the recipient's house has no axes")?;
-            let half = scene.house_half_size(recipient).context("the recipient's house has no size")?;
+            let (front, side) = scene
+                .house_axes(recipient)
+                .context("the recipient's house has no axes")?;
+            let half = scene
+                .house_half_size(recipient)
+                .context("the recipient's house has no size")?;
             let spec = EpisodeSpec {
                 scene,
                 scene_label: format!("seed-{}", ep.house_seed),
@@ -100,13 +114,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let results: Vec<EpisodeResult> = results.into_iter().collect::<Result<_>>()?;
 
     let jsonl = args.out.join("results.jsonl");
-    let mut f = std::fs::File::create(&jsonl).with_context(|| format!("could not create {}", jsonl.display()))?;
+    let mut f = std::fs::File::create(&jsonl)
+        .with_context(|| format!("could not create {}", jsonl.display()))?;
     for r in &results {
         writeln!(f, "{}", serde_json::to_string(r)?)?;
     }
     let csv = args.out.join("results.csv");
-    let mut c = std::fs::File::create(&csv).with_context(|| format!("could not create {}", csv.display()))?;
-    writeln!(c, "scene,target,segmenter,seed,success,time_s,lot,region,release_clearance_m,min_clearance_m,collision,roof_on_recipient,failure")?;
+    let mut c = std::fs::File::create(&csv)
+        .with_context(|| format!("could not create {}", csv.display()))?;
+    writeln!(
+        c,
+        "scene,target,segmenter,seed,success,time_s,lot,region,release_clearance_m,min_clearance_m,collision,roof_on_recipient,failure"
+    )?;
     for r in &results {
         writeln!(
             c,
@@ -119,10 +138,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             r.time_s,
             r.lot.map(|l| format!("{l:?}")).unwrap_or_default(),
             r.region.map(|g| format!("{g:?}")).unwrap_or_default(),
-            r.release_clearance_m.map(|x| format!("{x:.3}")).unwrap_or_default(),
+            r.release_clearance_m
+                .map(|x| format!("{x:.3}"))
+                .unwrap_or_default(),
             r.min_clearance_m,
             r.collision,
-            r.roof_lot.map(|l| (l == LotRelation::Recipient).to_string()).unwrap_or_default(),
+            r.roof_lot
+                .map(|l| (l == LotRelation::Recipient).to_string())
+                .unwrap_or_default(),
             r.failure.clone().unwrap_or_default().replace('"', "'"),
         )?;
     }
@@ -136,7 +159,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         wall_s,
         rayon::current_num_threads()
     );
-    println!("{:<12} {:>8} {:>9} {:>8} {:>8} {:>8} {:>10} {:>10}", "target", "success", "rate", "mean s", "std s", "median", "collisions", "roof ok");
+    println!(
+        "{:<12} {:>8} {:>9} {:>8} {:>8} {:>8} {:>10} {:>10}",
+        "target", "success", "rate", "mean s", "std s", "median", "collisions", "roof ok"
+    );
     let mut summary = serde_json::Map::new();
     for t in &targets {
         let rs: Vec<&EpisodeResult> = results.iter().filter(|r| r.target == *t).collect();
@@ -148,10 +174,22 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let std = (times.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n.max(1) as f64).sqrt();
         let median = times.get(n / 2).copied().unwrap_or(f64::NAN);
         let coll = rs.iter().filter(|r| r.collision).count();
-        let roof_ok = rs.iter().filter(|r| r.roof_lot == Some(LotRelation::Recipient)).count();
+        let roof_ok = rs
+            .iter()
+            .filter(|r| r.roof_lot == Some(LotRelation::Recipient))
+            .count();
         println!(
             "{:<12} {:>4}/{:<3} {:>8.1}% {:>8.1} {:>8.1} {:>8.1} {:>10} {:>6}/{}",
-            t.name(), ok, n, 100.0 * ok as f64 / n.max(1) as f64, mean, std, median, coll, roof_ok, n
+            t.name(),
+            ok,
+            n,
+            100.0 * ok as f64 / n.max(1) as f64,
+            mean,
+            std,
+            median,
+            coll,
+            roof_ok,
+            n
         );
         summary.insert(
             t.name().into(),
@@ -160,7 +198,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
     }
     for r in results.iter().filter(|r| !r.success) {
-        println!("  failed: {} {} seed {}: {}", r.scene, r.target, r.seed, r.failure.as_deref().unwrap_or("?"));
+        println!(
+            "  failed: {} {} seed {}: {}",
+            r.scene,
+            r.target,
+            r.seed,
+            r.failure.as_deref().unwrap_or("?")
+        );
     }
     let sum_path = args.out.join("summary.json");
     let doc = serde_json::json!({
@@ -170,6 +214,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "per_target": summary,
     });
     std::fs::write(&sum_path, serde_json::to_string_pretty(&doc)?)?;
-    println!("wrote {}, {}, {}", jsonl.display(), csv.display(), sum_path.display());
+    println!(
+        "wrote {}, {}, {}",
+        jsonl.display(),
+        csv.display(),
+        sum_path.display()
+    );
     Ok(())
 }

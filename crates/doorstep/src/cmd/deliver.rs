@@ -59,7 +59,8 @@ pub struct DeliverArgs {
 }
 
 fn parse_target(s: &str) -> Result<DeliveryTarget, String> {
-    s.parse().map_err(|e: doorstep_core::ParseTargetError| e.to_string())
+    s.parse()
+        .map_err(|e: doorstep_core::ParseTargetError| e.to_string())
 }
 
 /// Runs `doorstep deliver`.
@@ -67,13 +68,18 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
     let source = SceneSource::from_args(args.seed, args.scene.as_deref())?;
     let scene = source.load()?;
     let (sx, sy) = parse_xy(&args.start).context("--start")?;
-    let mut flight = if args.noiseless { FlightConfig::noiseless() } else { FlightConfig::default() };
+    let mut flight = if args.noiseless {
+        FlightConfig::noiseless()
+    } else {
+        FlightConfig::default()
+    };
     if !args.noiseless {
         flight.wind_drift_m = args.wind;
     }
     let mission = match &args.mission_config {
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("could not read {}", p.display()))?;
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("could not read {}", p.display()))?;
             serde_json::from_str::<MissionConfig>(&text)
                 .with_context(|| format!("{}: not a valid mission configuration", p.display()))?
         }
@@ -100,21 +106,35 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
 
     let mut written = Vec::new();
     if !args.no_pictures {
-        std::fs::create_dir_all(&args.out).with_context(|| format!("could not create {}", args.out.display()))?;
+        std::fs::create_dir_all(&args.out)
+            .with_context(|| format!("could not create {}", args.out.display()))?;
         for (name, img) in pictures::plan_pictures(&episode.trace) {
             let p = args.out.join(name);
             save_png(&img, &p)?;
             written.push(p);
         }
-        let center = spec.scene.house_center(spec.scene.recipient()).unwrap_or(Vec2::ZERO);
-        let frame = MapFrame { center, metres_per_px: 0.1, size_px: 700 };
-        let map = pictures::trajectory_map(&spec.scene, &frame, &episode.trajectory, r.release_point.map(|p| (p.x, p.y)));
+        let center = spec
+            .scene
+            .house_center(spec.scene.recipient())
+            .unwrap_or(Vec2::ZERO);
+        let frame = MapFrame {
+            center,
+            metres_per_px: 0.1,
+            size_px: 700,
+        };
+        let map = pictures::trajectory_map(
+            &spec.scene,
+            &frame,
+            &episode.trajectory,
+            r.release_point.map(|p| (p.x, p.y)),
+        );
         let p = args.out.join("trajectory.png");
         save_png(&map, &p)?;
         written.push(p);
         if let Some(arrival) = episode.trace.snapshots.iter().find(|s| s.name == "arrival") {
             let (w, h) = arrival.frame.image.dimensions();
-            let seg = pictures::resample_labels(&arrival.labels, w as usize, h as usize).overlay(&arrival.frame.image, 0.5);
+            let seg = pictures::resample_labels(&arrival.labels, w as usize, h as usize)
+                .overlay(&arrival.frame.image, 0.5);
             let summary = pictures::side_by_side(&[&arrival.frame.image, &seg, &map], 512);
             let p = args.out.join("summary.png");
             save_png(&summary, &p)?;
@@ -151,13 +171,20 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
         println!("  lot / region  {l:?} / {g:?}");
     }
     if let Some(c) = r.release_clearance_m {
-        println!("  clearance     {c:.2} m at release, {:.2} m minimum on the way", r.min_clearance_m);
+        println!(
+            "  clearance     {c:.2} m at release, {:.2} m minimum on the way",
+            r.min_clearance_m
+        );
     }
     if let Some(d) = r.drop_error_m {
         println!("  drop error    {d:.2} m from the front-door drop point");
     }
     println!("  path          {:.1} m", r.path_length_m);
-    let phases: Vec<String> = r.phase_times_s.iter().map(|(p, t)| format!("{p:?} {t:.1}s")).collect();
+    let phases: Vec<String> = r
+        .phase_times_s
+        .iter()
+        .map(|(p, t)| format!("{p:?} {t:.1}s"))
+        .collect();
     println!("  phases        {}", phases.join(", "));
     if let Some(f) = &r.failure {
         println!("  failure       {f}");

@@ -41,7 +41,10 @@ pub struct SceneArgs {
 /// Runs `doorstep scene`.
 pub fn run(args: &SceneArgs) -> Result<()> {
     if !(args.height.is_finite() && args.height > 1.0 && args.height < 200.0) {
-        anyhow::bail!("--height {} is out of range: give a height between 1 and 200 m", args.height);
+        anyhow::bail!(
+            "--height {} is out of range: give a height between 1 and 200 m",
+            args.height
+        );
     }
     let offset = parse_xy(&args.offset).context("--offset")?;
     let sources: Vec<(SceneSource, PathBuf)> = match &args.seeds {
@@ -50,7 +53,10 @@ pub fn run(args: &SceneArgs) -> Result<()> {
             .map(|s| (SceneSource::Seed(s), args.out.join(format!("seed-{s}"))))
             .collect(),
         None => {
-            vec![(SceneSource::from_args(args.seed, args.scene.as_deref())?, args.out.clone())]
+            vec![(
+                SceneSource::from_args(args.seed, args.scene.as_deref())?,
+                args.out.clone(),
+            )]
         }
     };
     // Several scenes render in parallel (both cores); one scene renders its views
@@ -73,7 +79,12 @@ pub fn run(args: &SceneArgs) -> Result<()> {
 }
 
 /// Renders one scene's pictures into `dir` and returns the files written.
-pub fn render_scene(scene: &Scene, height_m: f32, offset: (f32, f32), dir: &Path) -> Result<Vec<PathBuf>> {
+pub fn render_scene(
+    scene: &Scene,
+    height_m: f32,
+    offset: (f32, f32),
+    dir: &Path,
+) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("could not create {}", dir.display()))?;
     let center = scene
         .house_center(scene.recipient())
@@ -104,7 +115,8 @@ pub fn render_scene(scene: &Scene, height_m: f32, offset: (f32, f32), dir: &Path
     };
     save("map.png", &top_down_map(scene, &frame))?;
     let json = dir.join("scene.json");
-    std::fs::write(&json, scene.to_json_pretty()).with_context(|| format!("could not write {}", json.display()))?;
+    std::fs::write(&json, scene.to_json_pretty())
+        .with_context(|| format!("could not write {}", json.display()))?;
     files.push(json);
     Ok(files)
 }
