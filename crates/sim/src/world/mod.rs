@@ -58,7 +58,7 @@ impl Scene {
                 path,
                 line: inner.line(),
                 column: inner.column(),
-                message: one_line(&inner.to_string()),
+                message: without_position(&inner),
             }
         })?;
         de.end().map_err(|e| SceneError::Parse {
@@ -66,7 +66,7 @@ impl Scene {
             path: ".".to_string(),
             line: e.line(),
             column: e.column(),
-            message: one_line(&e.to_string()),
+            message: without_position(&e),
         })?;
         scene.validate().map_err(|e| e.in_file(source))?;
         Ok(scene)
@@ -93,6 +93,14 @@ impl Scene {
     pub fn validate(&self) -> Result<(), SceneError> {
         validate::validate(self)
     }
+}
+
+/// serde_json's message without its trailing " at line L column C" (the
+/// error names the position itself), on one line.
+fn without_position(e: &serde_json::Error) -> String {
+    let full = e.to_string();
+    let suffix = format!(" at line {} column {}", e.line(), e.column());
+    one_line(full.strip_suffix(&suffix).unwrap_or(&full))
 }
 
 fn one_line(s: &str) -> String {

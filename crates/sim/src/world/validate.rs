@@ -42,7 +42,11 @@ fn finite(path: &str, v: f32) -> Result {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(bad(path, v, "must be a finite number"))
+        Err(bad(
+            path,
+            v,
+            "must be a finite number (32-bit: magnitude below 3.4e38)",
+        ))
     }
 }
 
