@@ -193,10 +193,11 @@ impl LabelMap {
 
     /// Sets the class at `(u, v)`; ignored outside the map.
     pub fn set(&mut self, u: usize, v: usize, class: AerialClass) {
-        if u < self.width && v < self.height {
-            if let Some(c) = self.data.get_mut(v * self.width + u) {
-                *c = class;
-            }
+        if u < self.width
+            && v < self.height
+            && let Some(c) = self.data.get_mut(v * self.width + u)
+        {
+            *c = class;
         }
     }
 

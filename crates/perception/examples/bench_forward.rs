@@ -1,4 +1,5 @@
 //! Times the U-Net forward pass at the sidecar's input size (random weights).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 use doorstep_perception::segment::{ModelSpec, Unet, UnetSegmenter, cpu_device};
 use std::time::Instant;
 

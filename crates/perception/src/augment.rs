@@ -228,6 +228,7 @@ pub fn gaussian_blur(plane: &mut [f32], width: usize, height: usize, sigma_px: f
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
     use rand::SeedableRng;

@@ -58,6 +58,7 @@ pub fn labels_from_argmax(width: usize, height: usize, idx: &[i64]) -> LabelMap 
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
 

@@ -163,6 +163,7 @@ pub fn save_png(img: &RgbImage, path: &Path) -> Result<(), PerceptionError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
 

@@ -105,7 +105,7 @@ impl TrainConfig {
         if self.steps == 0 || self.batch_size == 0 {
             return bad("steps and batch_size must be positive".into());
         }
-        if self.crop_px == 0 || self.crop_px % UNET_STRIDE != 0 {
+        if self.crop_px == 0 || !self.crop_px.is_multiple_of(UNET_STRIDE) {
             return bad(format!(
                 "crop_px {} must be a positive multiple of {UNET_STRIDE}",
                 self.crop_px
@@ -439,7 +439,7 @@ pub fn train_on_samples(
         }
         if out_of_time {
             if show_progress {
-                bar.println("time budget spent: stopping early".to_string());
+                bar.println("time budget spent: stopping early");
             }
             break;
         }
@@ -540,6 +540,7 @@ fn write_history(report: &TrainReport, out_dir: &Path) -> Result<(), PerceptionE
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
 

@@ -1,4 +1,5 @@
 //! Loading weights: round trip, and clear errors for every kind of mismatch.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
 

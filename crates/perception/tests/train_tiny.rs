@@ -1,5 +1,6 @@
 //! CI check of the training loop: a tiny network, a few steps on generated
 //! images; the loss must fall and the saved model must load and beat chance.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
 

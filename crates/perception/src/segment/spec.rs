@@ -86,7 +86,7 @@ impl ModelSpec {
             )));
         }
         for (what, side) in [("width", self.input_width), ("height", self.input_height)] {
-            if side == 0 || side > MAX_INPUT_SIDE || side as usize % UNET_STRIDE != 0 {
+            if side == 0 || side > MAX_INPUT_SIDE || !(side as usize).is_multiple_of(UNET_STRIDE) {
                 return Err(bad(format!(
                     "input {what} {side} must be a positive multiple of {UNET_STRIDE} up to {MAX_INPUT_SIDE}"
                 )));
@@ -135,6 +135,7 @@ impl ModelSpec {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
 
