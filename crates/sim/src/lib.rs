@@ -8,4 +8,5 @@
 
 pub mod generate;
 pub mod geometry;
+pub mod render;
 pub mod world;
