@@ -7,3 +7,4 @@
 //! sensors ([`vehicle`]), oracles, and the ground-truth scoring ([`scoring`]).
 
 pub mod geometry;
+pub mod osm;
