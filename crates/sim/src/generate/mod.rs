@@ -265,5 +265,6 @@ pub fn generate(seed: u64, params: &GeneratorParams) -> Scene {
         recipient: (per_side / 2) as LotId,
         street_trees,
         street_cars,
+        attribution: None,
     }
 }

@@ -16,11 +16,14 @@ pub mod features;
 pub mod polygon;
 pub mod projection;
 pub mod read;
+pub mod scene;
 pub mod select;
 
 use std::path::{Path, PathBuf};
 
 use glam::DVec2;
+
+use crate::world::Scene;
 
 pub use features::{
     Building, ElementKind, LandArea, LandCover, MapFeatures, SkipCounts, SkipReason, Street,
@@ -66,6 +69,15 @@ pub enum OsmError {
         path: PathBuf,
         /// What is missing.
         what: String,
+    },
+    /// The scene built for a house failed validation (a bug in the map
+    /// builder, not in the data: please report it with the house id).
+    #[error("the scene built for house {key} is invalid: {message}")]
+    InvalidScene {
+        /// The house.
+        key: String,
+        /// What validation said.
+        message: String,
     },
     /// No usable house matches the request.
     #[error(
@@ -297,6 +309,27 @@ impl OsmMap {
             ));
         }
         Ok((lat, lon))
+    }
+
+    /// The scene around one usable house (the recipient) and its neighbours
+    /// within [`NEIGHBOURHOOD_RADIUS_M`], with what OSM does not say drawn from
+    /// `seed` (see [`scene`]). The scene's origin is the house's footprint
+    /// centroid ([`OsmMap::scene_origin`]), it carries [`OSM_ATTRIBUTION`], and
+    /// it has passed [`Scene::validate`].
+    pub fn scene_for_house(&self, key: impl Into<HouseKey>, seed: u64) -> Result<Scene, OsmError> {
+        let index = self.house_index(key.into())?;
+        let scene = scene::build_scene(self, index, seed);
+        scene.validate().map_err(|e| OsmError::InvalidScene {
+            key: HouseKey::Index(index).to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(scene)
+    }
+
+    /// Where the scene of house `index` has its origin, in the map's local
+    /// frame: the house's footprint centroid (m).
+    pub fn scene_origin(&self, index: usize) -> Option<DVec2> {
+        self.houses.get(index).map(|h| h.centroid_m)
     }
 
     /// Projects a WGS84 point into the map's local frame (m).

@@ -31,8 +31,9 @@ use super::select::{DOOR_WIDTH_M, OsmHouse};
 use super::{NEIGHBOURHOOD_RADIUS_M, OSM_ATTRIBUTION, OsmMap};
 use crate::geometry::{Lighting, LotId};
 use crate::world::{
-    Bush, Car, Door, DoorKind, DoorPlacement, Footprint, House, Lot, PavedArea, PavedKind, Paving,
-    Roof, RoofKind, RoofMaterial, Scene, Street, Tree, WallMaterial, Window,
+    Bush, Car, Door, DoorKind, DoorPlacement, Footprint, House, Lot, ON_WALL_TOLERANCE_M,
+    PavedArea, PavedKind, Paving, Roof, RoofKind, RoofMaterial, Scene, Street, Tree, WallMaterial,
+    Window, wall_at,
 };
 
 /// Streets and trees this far beyond the neighbourhood radius still enter the scene (m).
@@ -75,7 +76,12 @@ pub fn footprint_in_scene(footprint_m: &[DVec2], origin_m: DVec2) -> Vec<Vec2> {
     ring_to_world(footprint_m, origin_m)
 }
 
-fn wall_height(levels: Option<f32>, height_m: Option<f32>, pitched: bool, rng: &mut ChaCha8Rng) -> f32 {
+fn wall_height(
+    levels: Option<f32>,
+    height_m: Option<f32>,
+    pitched: bool,
+    rng: &mut ChaCha8Rng,
+) -> f32 {
     let h = match (levels, height_m) {
         (_, Some(h)) => {
             if pitched {
@@ -288,18 +294,19 @@ pub fn build_scene(map: &OsmMap, index: usize, seed: u64) -> Scene {
     let mut street_geo = Vec::new();
     for s in features.streets.iter().filter(|s| s.drivable) {
         let mut run: Vec<DVec2> = Vec::new();
-        let flush = |run: &mut Vec<DVec2>, streets: &mut Vec<Street>, geo: &mut Vec<(Vec<DVec2>, f64)>| {
-            if run.len() >= 2 {
-                streets.push(Street {
-                    centerline: ring_to_world(run, origin),
-                    road_width_m: s.width_m as f32,
-                    verge_width_m: super::select::ROAD_VERGE_M as f32,
-                    sidewalk_width_m: 0.0,
-                });
-                geo.push((run.clone(), 0.5 * s.width_m));
-            }
-            run.clear();
-        };
+        let flush =
+            |run: &mut Vec<DVec2>, streets: &mut Vec<Street>, geo: &mut Vec<(Vec<DVec2>, f64)>| {
+                if run.len() >= 2 {
+                    streets.push(Street {
+                        centerline: ring_to_world(run, origin),
+                        road_width_m: s.width_m as f32,
+                        verge_width_m: super::select::ROAD_VERGE_M as f32,
+                        sidewalk_width_m: 0.0,
+                    });
+                    geo.push((run.clone(), 0.5 * s.width_m));
+                }
+                run.clear();
+            };
         for w in s.points.windows(2) {
             let (d, _) = polygon::point_segment(origin, w[0], w[1]);
             if d <= reach {
@@ -328,7 +335,10 @@ pub fn build_scene(map: &OsmMap, index: usize, seed: u64) -> Scene {
     let mut placed: Vec<Vec<DVec2>> = Vec::new();
     for b in &others {
         // Mapping errors can leave overlapping outlines: keep the first.
-        if placed.iter().any(|q| polygon::polygons_overlap(q, &b.footprint)) {
+        if placed
+            .iter()
+            .any(|q| polygon::polygons_overlap(q, &b.footprint))
+        {
             continue;
         }
         if members
@@ -338,7 +348,8 @@ pub fn build_scene(map: &OsmMap, index: usize, seed: u64) -> Scene {
             continue;
         }
         placed.push(b.footprint.clone());
-        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(scene_seed, &format!("building-{}", b.osm_id)));
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(derive_seed(scene_seed, &format!("building-{}", b.osm_id)));
         let shape = super::read::tag(&b.tags, "roof:shape");
         let roof = roof_for(shape, &mut rng);
         let levels = b
@@ -382,7 +393,8 @@ pub fn build_scene(map: &OsmMap, index: usize, seed: u64) -> Scene {
         if i == index {
             recipient_lot = lots.len() as LotId;
         }
-        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(scene_seed, &format!("house-{}", h.osm_id)));
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(derive_seed(scene_seed, &format!("house-{}", h.osm_id)));
         lots.push(house_lot(h, origin, &area, &mut rng));
     }
 
@@ -407,7 +419,9 @@ pub fn build_scene(map: &OsmMap, index: usize, seed: u64) -> Scene {
         while y <= hi.y {
             let mut x = lo.x;
             while x <= hi.x {
-                let jitter = DVec2::new(rng.random_range(-0.35..0.35), rng.random_range(-0.35..0.35)) * WOOD_TREE_SPACING_M;
+                let jitter =
+                    DVec2::new(rng.random_range(-0.35..0.35), rng.random_range(-0.35..0.35))
+                        * WOOD_TREE_SPACING_M;
                 let p = DVec2::new(x, y) + jitter;
                 if p.distance(origin) <= reach && polygon::contains_point(&w.ring, p) {
                     tree_points.push(p);
@@ -439,7 +453,9 @@ pub fn build_scene(map: &OsmMap, index: usize, seed: u64) -> Scene {
         .unwrap_or("osm");
     Scene {
         name: format!("osm {stem} house {} (seed {seed})", recipient.osm_id),
-        lighting: lighting(&mut ChaCha8Rng::seed_from_u64(derive_seed(scene_seed, "light"))),
+        lighting: lighting(&mut ChaCha8Rng::seed_from_u64(derive_seed(
+            scene_seed, "light",
+        ))),
         streets,
         lots,
         recipient: recipient_lot,
@@ -477,7 +493,11 @@ fn house_lot(h: &OsmHouse, origin: DVec2, area: &Area<'_>, rng: &mut ChaCha8Rng)
         });
     }
     let mut windows = windows(&fp, door_pos, wall_height_m);
-    windows.retain(|w| doors.iter().all(|d| d.position.distance(w.position) > 0.5 * (d.width_m + w.width_m) + 0.3));
+    windows.retain(|w| {
+        doors
+            .iter()
+            .all(|d| d.position.distance(w.position) > 0.5 * (d.width_m + w.width_m) + 0.3)
+    });
 
     let paving = match rng.random_range(0..3) {
         0 => Paving::Asphalt,
@@ -530,7 +550,10 @@ fn house_lot(h: &OsmHouse, origin: DVec2, area: &Area<'_>, rng: &mut ChaCha8Rng)
         let out = DVec2::new(e.y, -e.x);
         let radius = rng.random_range(0.4..0.8);
         let p = a + e * rng.random_range(0.2..0.8) * len + out * (radius + 0.3);
-        let blocked = area.paved.iter().any(|q| polygon::distance_to_polygon(q, p) < radius + 0.2)
+        let blocked = area
+            .paved
+            .iter()
+            .any(|q| polygon::distance_to_polygon(q, p) < radius + 0.2)
             || area
                 .buildings
                 .iter()
@@ -562,24 +585,46 @@ fn house_lot(h: &OsmHouse, origin: DVec2, area: &Area<'_>, rng: &mut ChaCha8Rng)
         }
     }
 
+    let mut house = House {
+        facing_rad: normal.y.atan2(normal.x),
+        footprint: Footprint::Polygon { points: fp },
+        wall_height_m,
+        roof,
+        wall_material: if rng.random_bool(0.8) {
+            WallMaterial::Siding
+        } else {
+            WallMaterial::Brick
+        },
+        wall_color: None,
+        garage: None,
+        porch: None,
+        doors,
+        windows,
+    };
+    // Openings the scene model would not find on one wall (a vertex of a
+    // short jog within the on-wall tolerance, say) are dropped; the front
+    // door is kept whatever happens, and validation reports it if it is off.
+    // (The same test as the scene validation: the opening's centre and both
+    // ends lie on outside walls facing one way.)
+    let fits = |p: Vec2, width_m: f32, h: &House| {
+        wall_at(h, p).is_some_and(|w| {
+            let half = 0.5 * width_m;
+            [p - w.along * half, p + w.along * half]
+                .iter()
+                .all(|e| wall_at(h, *e).is_some_and(|we| we.normal.dot(w.normal) > 0.99))
+        })
+    };
+    let probe = house.clone();
+    house
+        .windows
+        .retain(|w| fits(w.position, w.width_m, &probe));
+    house
+        .doors
+        .retain(|d| d.kind == DoorKind::Front || fits(d.position, d.width_m, &probe));
+
     Lot {
         boundary: ring_to_world(&plan.lot, origin),
-        house: House {
-            facing_rad: normal.y.atan2(normal.x),
-            footprint: Footprint::Polygon { points: fp },
-            wall_height_m,
-            roof,
-            wall_material: if rng.random_bool(0.8) {
-                WallMaterial::Siding
-            } else {
-                WallMaterial::Brick
-            },
-            wall_color: None,
-            garage: None,
-            porch: None,
-            doors,
-            windows,
-        },
+        house,
         paved,
         flower_beds: Vec::new(),
         trees,

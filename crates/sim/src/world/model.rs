@@ -32,6 +32,11 @@ pub struct Scene {
     /// Cars parked on the street.
     #[serde(default)]
     pub street_cars: Vec<Car>,
+    /// Data attribution that every picture rendered from this scene must show
+    /// (e.g. `(c) OpenStreetMap contributors, ODbL` for scenes built from
+    /// OpenStreetMap); `None` for generated scenes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attribution: Option<String>,
 }
 
 /// A street: a road along a centre line, then a grass verge and a sidewalk on
