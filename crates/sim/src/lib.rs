@@ -9,4 +9,5 @@
 pub mod generate;
 pub mod geometry;
 pub mod osm;
+pub mod render;
 pub mod world;
