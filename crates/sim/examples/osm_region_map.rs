@@ -1,5 +1,5 @@
 //! Writes a top-down ground-truth map of a scene built from an OpenStreetMap
-//! extract: `cargo run -p doorstep-sim --example osm_region_map -- FILE.osm.pbf HOUSE SEED OUT.png`
+//! extract: `cargo run -p doorstep-sim --example osm_region_map -- FILE.osm.pbf HOUSE SEED OUT.png [AERIAL.png]`
 //! (HOUSE: an index from `doorstep osm list`, or way/ID). Map data (c)
 //! OpenStreetMap contributors, ODbL.
 
@@ -54,6 +54,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         image::Rgb(col)
     });
     img.save(&out)?;
+    if let Some(aerial) = args.next() {
+        // The aerial view from 60 m straight above the house.
+        let renderer = doorstep_sim::render::Renderer::new(&scene.build_geometry());
+        let pose = doorstep_core::Pose::new(glam::Vec3::new(0.0, 0.0, 60.0), 0.0);
+        let view = doorstep_sim::render::CameraView::down(&pose);
+        renderer.render_parallel(&view).rgb.save(&aerial)?;
+        println!("wrote {aerial}");
+    }
     println!(
         "wrote {out} ({})",
         scene.attribution.as_deref().unwrap_or("")

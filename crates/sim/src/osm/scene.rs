@@ -31,9 +31,8 @@ use super::select::{DOOR_WIDTH_M, OsmHouse};
 use super::{NEIGHBOURHOOD_RADIUS_M, OSM_ATTRIBUTION, OsmMap};
 use crate::geometry::{Lighting, LotId};
 use crate::world::{
-    Bush, Car, Door, DoorKind, DoorPlacement, Footprint, House, Lot, ON_WALL_TOLERANCE_M,
-    PavedArea, PavedKind, Paving, Roof, RoofKind, RoofMaterial, Scene, Street, Tree, WallMaterial,
-    Window, wall_at,
+    Bush, Car, Door, DoorKind, DoorPlacement, Footprint, House, Lot, PavedArea, PavedKind, Paving,
+    Roof, RoofKind, RoofMaterial, Scene, Street, Tree, WallMaterial, Window, wall_at,
 };
 
 /// Streets and trees this far beyond the neighbourhood radius still enter the scene (m).
