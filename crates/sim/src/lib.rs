@@ -8,5 +8,6 @@
 
 pub mod generate;
 pub mod geometry;
+pub mod osm;
 pub mod render;
 pub mod world;
