@@ -332,6 +332,7 @@ impl LotPlan {
         };
         let mut walks: Vec<R> = Vec::new();
         let mut porch = None;
+        let mut porch_rect: Option<R> = None;
         let half_door = 0.5 * p.door_w;
         let (door_x, door_y, recess) = match p.placement {
             DoorPlacement::PlainSight | DoorPlacement::Porch | DoorPlacement::RecessedL => {
@@ -374,6 +375,12 @@ impl LotPlan {
                     let rise = 2.0
                         * (0.5 * depth + crate::world::PORCH_ROOF_OVERHANG_M)
                         * 12f32.to_radians().tan();
+                    porch_rect = Some(R {
+                        x0: cx - hw,
+                        x1: cx + hw,
+                        y0: y,
+                        y1: y + depth,
+                    });
                     porch = Some(Porch {
                         center: fr.p(cx, y + 0.5 * depth),
                         half_depth_m: 0.5 * depth,
@@ -514,9 +521,7 @@ impl LotPlan {
         // Things on the ground: keep clear of paving and the house.
         let mut keep_out: Vec<R> = walks.iter().map(|w| w.grow(0.3)).collect();
         keep_out.push(drive.grow(0.3));
-        if let Some(pp) = house.porch {
-            let _ = pp;
-        }
+        keep_out.extend(porch_rect.map(|r| r.grow(0.3)));
         let front_line = p.front_wing.map_or(main.y1, |fw| fw.y1);
         let body: Vec<R> = std::iter::once(main)
             .chain(p.front_wing)

@@ -244,7 +244,7 @@ impl Scene {
             build_car(&mut b, c, None, &mut rng);
         }
         for (i, lot) in self.lots.iter().enumerate() {
-            build_lot(&mut b, self, lot, i as LotId);
+            build_lot(&mut b, lot, i as LotId);
         }
         b.geo
     }
@@ -316,7 +316,7 @@ fn clip_halfplane(poly: &[Vec2], n: Vec2, d: f32) -> Vec<Vec2> {
     out
 }
 
-fn build_lot(b: &mut Builder, scene: &Scene, lot: &Lot, id: LotId) {
+fn build_lot(b: &mut Builder, lot: &Lot, id: LotId) {
     let lid = Some(id);
     let house = &lot.house;
     let mut rng = lot_rng(id, "lot-materials");
@@ -392,7 +392,6 @@ fn build_lot(b: &mut Builder, scene: &Scene, lot: &Lot, id: LotId) {
     for fence in &lot.fences {
         build_fence(b, fence, lid, &mut rng);
     }
-    let _ = scene;
 }
 
 fn roof_material(kind: RoofMaterial) -> (MaterialKind, &'static [[f32; 3]]) {
@@ -480,7 +479,6 @@ fn build_house(b: &mut Builder, house: &House, id: LotId, rng: &mut ChaCha8Rng) 
                     .collect();
                 cuts.sort_by(|x, y| x.0.total_cmp(&y.0));
                 let mut start = 0.0;
-                let total = a2.distance(c2);
                 for (t0, t1, ni) in cuts {
                     let p0 = a2 + along * start;
                     let p1 = a2 + along * t0.max(start);
@@ -561,7 +559,6 @@ fn build_house(b: &mut Builder, house: &House, id: LotId, rng: &mut ChaCha8Rng) 
                     h,
                     wall_s,
                 );
-                let _ = total;
             }
         }
         let rect = match (&house.footprint, part.is_garage) {
