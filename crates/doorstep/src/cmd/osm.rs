@@ -30,6 +30,23 @@ pub enum OsmCommand {
         #[arg(long)]
         limit: Option<usize>,
     },
+    /// Show one usable house (lot, door, driveway) and optionally write its scene.
+    Show {
+        /// The .osm.pbf file.
+        file: PathBuf,
+        /// House index from `doorstep osm list`, or its OSM id as way/ID.
+        #[arg(long)]
+        house: Option<String>,
+        /// Pick the usable house nearest to LAT,LON (degrees).
+        #[arg(long, value_name = "LAT,LON", allow_hyphen_values = true)]
+        near: Option<String>,
+        /// Seed for what OSM does not say (heights, roofs, clutter, light).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Write the scene JSON here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// Loads an extract, with the file named in any error.
@@ -55,7 +72,9 @@ pub fn pick_house(map: &OsmMap, house: Option<&str>, near: Option<&str>) -> anyh
             Ok(i)
         }
         (Some(_), Some(_)) => anyhow::bail!("give either --house or --near, not both"),
-        (None, None) => anyhow::bail!("say which house: --house N (see `doorstep osm list FILE`) or --near LAT,LON"),
+        (None, None) => anyhow::bail!(
+            "say which house: --house N (see `doorstep osm list FILE`) or --near LAT,LON"
+        ),
     }
 }
 
@@ -63,7 +82,66 @@ pub fn pick_house(map: &OsmMap, house: Option<&str>, near: Option<&str>) -> anyh
 pub fn run(args: &OsmArgs) -> anyhow::Result<()> {
     match &args.command {
         OsmCommand::List { file, limit } => list(file, *limit),
+        OsmCommand::Show {
+            file,
+            house,
+            near,
+            seed,
+            out,
+        } => show(
+            file,
+            house.as_deref(),
+            near.as_deref(),
+            *seed,
+            out.as_deref(),
+        ),
     }
+}
+
+fn show(
+    file: &Path,
+    house: Option<&str>,
+    near: Option<&str>,
+    seed: u64,
+    out: Option<&Path>,
+) -> anyhow::Result<()> {
+    let map = load_map(file)?;
+    let i = pick_house(&map, house, near)?;
+    let h = &map.houses()[i];
+    let p = &h.plan;
+    println!(
+        "house {i}: OSM way {} (building={}), map data {OSM_ATTRIBUTION}",
+        h.osm_id, h.building_tag
+    );
+    println!(
+        "  at {:.6},{:.6}; footprint {:.1} m2, {} vertices",
+        h.lat_deg,
+        h.lon_deg,
+        h.area_m2,
+        h.footprint_m.len()
+    );
+    println!(
+        "  lot {:.0} m2 (front yard {:.0} m2, back yard {:.0} m2); front door on wall {} facing {:.0} deg from east, {:.1} m from the street",
+        doorstep_sim::osm::polygon::signed_area(&p.lot),
+        p.front_yard_m2,
+        p.back_yard_m2,
+        p.door_wall,
+        p.door_normal.y.atan2(p.door_normal.x).to_degrees(),
+        p.street_distance_m
+    );
+    let scene = map.scene_for_house(i, seed)?;
+    println!(
+        "  scene: {} lots, {} streets, recipient lot {}",
+        scene.lots.len(),
+        scene.streets.len(),
+        scene.recipient()
+    );
+    if let Some(out) = out {
+        std::fs::write(out, scene.to_json_pretty())
+            .with_context(|| format!("writing {}", out.display()))?;
+        println!("wrote {}", out.display());
+    }
+    Ok(())
 }
 
 fn list(file: &Path, limit: Option<usize>) -> anyhow::Result<()> {
@@ -109,7 +187,10 @@ fn list(file: &Path, limit: Option<usize>) -> anyhow::Result<()> {
         println!("  {count:6}  {:<26} {}", reason.key(), reason.describe());
     }
     if map.skipped_other().total() > 0 {
-        println!("skipped {} streets and land areas:", map.skipped_other().total());
+        println!(
+            "skipped {} streets and land areas:",
+            map.skipped_other().total()
+        );
         for (reason, count) in map.skipped_other().iter() {
             println!("  {count:6}  {:<26} {}", reason.key(), reason.describe());
         }

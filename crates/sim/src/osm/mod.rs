@@ -44,12 +44,12 @@ pub const NEIGHBOURHOOD_RADIUS_M: f64 = 60.0;
 #[derive(Debug, thiserror::Error)]
 pub enum OsmError {
     /// The file could not be read.
-    #[error("cannot read OpenStreetMap file {path}: {source}")]
+    #[error("cannot read OpenStreetMap file {path}: {message}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
+        /// What the operating system said.
+        message: String,
     },
     /// The file is not a valid `.osm.pbf` (truncated, corrupt, or another format).
     #[error(
@@ -150,9 +150,9 @@ impl OsmMap {
     /// Reads and prepares an `.osm.pbf` extract. The whole file is decoded into
     /// memory: fine for a town, not for a country.
     pub fn load(path: &Path) -> Result<OsmMap, OsmError> {
-        let bytes = std::fs::read(path).map_err(|source| OsmError::Io {
+        let bytes = std::fs::read(path).map_err(|e| OsmError::Io {
             path: path.to_path_buf(),
-            source,
+            message: e.to_string(),
         })?;
         Self::from_bytes(bytes, path)
     }
