@@ -18,18 +18,21 @@ fn every_usable_house_builds_a_valid_scene() {
     let map = map();
     let t0 = std::time::Instant::now();
     let mut lots = 0;
-    for i in 0..map.houses().len() {
-        let scene = map
-            .scene_for_house(i, 1)
-            .unwrap_or_else(|e| panic!("house {i}: {e}"));
-        lots += scene.lots.len();
-        assert_eq!(scene.attribution.as_deref(), Some(OSM_ATTRIBUTION));
+    let mut scenes = 0;
+    for seed in 1..=3u64 {
+        for i in 0..map.houses().len() {
+            let scene = map
+                .scene_for_house(i, seed)
+                .unwrap_or_else(|e| panic!("house {i} seed {seed}: {e}"));
+            lots += scene.lots.len();
+            scenes += 1;
+            assert_eq!(scene.attribution.as_deref(), Some(OSM_ATTRIBUTION));
+        }
     }
     eprintln!(
-        "{} scenes, {:.1} lots each, {:.1} ms per scene",
-        map.houses().len(),
-        lots as f64 / map.houses().len() as f64,
-        t0.elapsed().as_secs_f64() * 1e3 / map.houses().len() as f64
+        "{scenes} scenes, {:.1} lots each, {:.1} ms per scene",
+        lots as f64 / scenes as f64,
+        t0.elapsed().as_secs_f64() * 1e3 / scenes as f64
     );
 }
 

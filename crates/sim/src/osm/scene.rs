@@ -9,7 +9,8 @@
 //!
 //! What OSM gives is used as given: footprints, streets (drivable ones become
 //! scene streets, with their tagged or typical width, no sidewalk), trees
-//! (`natural=tree` nodes), wood areas (filled with trees on a jittered grid),
+//! (`natural=tree` nodes), wood areas (filled with trees on a jittered grid,
+//! except on house lots, which are yards: the wood begins at their boundary),
 //! `building:levels`, `height` and `roof:shape`. What OSM does not say is drawn
 //! from the seed: wall heights (one or two storeys), roof shape, pitch and
 //! material, paving, a parked car, bushes along the walls, a yard tree or
@@ -430,17 +431,22 @@ pub fn build_scene(map: &OsmMap, index: usize, seed: u64) -> Scene {
             y += WOOD_TREE_SPACING_M;
         }
     }
+    let n_mapped_trees = tree_points.len();
     let mut street_trees = Vec::new();
-    for p in tree_points {
+    let house_lots = lots.len() - members.len()..lots.len();
+    for (k, p) in tree_points.into_iter().enumerate() {
         let t = tree(to_world(p, origin), &mut rng);
         if !area.tree_fits(p, t.canopy_radius_m as f64) {
             continue;
         }
         let owner = lots
-            .iter_mut()
-            .find(|l| crate::world::plane::point_in_polygon(t.position, &l.boundary));
+            .iter()
+            .position(|l| crate::world::plane::point_in_polygon(t.position, &l.boundary));
         match owner {
-            Some(l) => l.trees.push(t),
+            // A lot is a yard: a wood mapped across it begins at its boundary
+            // (OSM tree nodes stand where they are mapped).
+            Some(l) if k >= n_mapped_trees && house_lots.contains(&l) => {}
+            Some(l) => lots[l].trees.push(t),
             None => street_trees.push(t),
         }
     }
