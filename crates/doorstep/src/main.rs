@@ -1,1 +1,41 @@
-fn main() {}
+//! `doorstep`: marker-free drone delivery to the front door, the front paved
+//! area, the front yard or the back yard, and the simulator that proves it.
+
+use clap::{Parser, Subcommand};
+
+mod cmd;
+
+/// Marker-free drone package delivery, after Kannan & Min, with its own
+/// neighborhood simulator.
+#[derive(Parser, Debug)]
+#[command(name = "doorstep", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Commands,
+}
+
+#[derive(Subcommand, Debug)]
+enum Commands {
+    /// Render a dataset (`dataset aerial`: labelled aerial images for the segmenter).
+    Dataset(cmd::dataset::DatasetArgs),
+    /// Train a model (`train segmenter`: the aerial U-Net).
+    Train(cmd::train::TrainArgs),
+    /// Evaluate a model (`eval segmenter`: Table I on held-out test scenes).
+    Eval(cmd::eval::EvalArgs),
+    /// Segment an aerial photo with the learned segmenter.
+    Segment(cmd::segment::SegmentArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Commands::Dataset(a) => cmd::dataset::run(a),
+        Commands::Train(a) => cmd::train::run(a),
+        Commands::Eval(a) => cmd::eval::run(a),
+        Commands::Segment(a) => cmd::segment::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -6,6 +6,7 @@
 //! ([`geometry`]), the ray-cast renderer ([`render`]), vehicle dynamics and
 //! sensors ([`vehicle`]), oracles, and the ground-truth scoring ([`scoring`]).
 
+pub mod dataset;
 pub mod generate;
 pub mod geometry;
 pub mod render;

@@ -206,13 +206,67 @@ impl UnetSegmenter {
         ))
     }
 
+    /// Segments a photo whose ground sample distance is `gsd_m` (m per pixel):
+    /// it is resized so that a network pixel covers the training scale
+    /// ([`ModelSpec::reference_gsd_m`]), the fully convolutional network runs at
+    /// that size (rounded to a multiple of [`UNET_STRIDE`], at most
+    /// [`spec::MAX_INPUT_SIDE`]), and the labels come back at the photo's size.
+    pub fn segment_image_at_gsd(
+        &self,
+        img: &RgbImage,
+        gsd_m: f32,
+    ) -> Result<LabelMap, PerceptionError> {
+        if img.width() == 0 || img.height() == 0 {
+            return Err(PerceptionError::BadFrame(
+                "the image has no pixels".to_string(),
+            ));
+        }
+        if !(gsd_m.is_finite() && gsd_m > 0.0) {
+            return Err(PerceptionError::BadFrame(format!(
+                "ground sample distance {gsd_m} m/px must be positive"
+            )));
+        }
+        let k = gsd_m / self.spec.reference_gsd_m;
+        let side = |n: u32| {
+            let s = (n as f32 * k / UNET_STRIDE as f32).round() as u32 * UNET_STRIDE as u32;
+            s.clamp(UNET_STRIDE as u32, spec::MAX_INPUT_SIDE)
+        };
+        let (w, h) = (side(img.width()), side(img.height()));
+        let input = resize_rgb(img, w, h);
+        let labels = self
+            .predict_sized(&[rgb_to_planar(&input)], w as usize, h as usize)?
+            .into_iter()
+            .next()
+            .ok_or_else(|| PerceptionError::Network("no output for one input".to_string()))?;
+        Ok(resize_labels_nearest(
+            &labels,
+            img.width() as usize,
+            img.height() as usize,
+        ))
+    }
+
     /// Runs the network on planar inputs already at the network size
     /// (see [`rgb_to_planar`]) and returns one label map per input, at the network size.
     pub fn predict_batch(&self, inputs: &[Vec<f32>]) -> Result<Vec<LabelMap>, PerceptionError> {
-        let (w, h) = (
+        self.predict_sized(
+            inputs,
             self.spec.input_width as usize,
             self.spec.input_height as usize,
-        );
+        )
+    }
+
+    /// Runs the network on `w x h` planar inputs (multiples of [`UNET_STRIDE`]).
+    pub fn predict_sized(
+        &self,
+        inputs: &[Vec<f32>],
+        w: usize,
+        h: usize,
+    ) -> Result<Vec<LabelMap>, PerceptionError> {
+        if w == 0 || h == 0 || !w.is_multiple_of(UNET_STRIDE) || !h.is_multiple_of(UNET_STRIDE) {
+            return Err(PerceptionError::BadFrame(format!(
+                "network input {w}x{h} must be a positive multiple of {UNET_STRIDE}"
+            )));
+        }
         let per = 3 * w * h;
         if let Some(bad) = inputs.iter().find(|x| x.len() != per) {
             return Err(PerceptionError::BadFrame(format!(

@@ -20,6 +20,14 @@ pub const RGB_CHANNELS: usize = 3;
 /// gigabytes of activations).
 pub const MAX_INPUT_SIDE: u32 = 2048;
 
+/// Ground sample distance of the training views: a 90 deg camera at 25 m (the
+/// middle of the 20-30 m band) sees 50 m across 256 pixels.
+pub const DEFAULT_REFERENCE_GSD_M: f32 = 50.0 / 256.0;
+
+fn default_reference_gsd_m() -> f32 {
+    DEFAULT_REFERENCE_GSD_M
+}
+
 /// The sidecar JSON.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelSpec {
@@ -35,6 +43,10 @@ pub struct ModelSpec {
     pub base_channels: usize,
     /// Channels of the full-resolution skip branch.
     pub full_res_channels: usize,
+    /// Ground sample distance the network was trained at (m per network pixel);
+    /// [`super::UnetSegmenter::segment_image_at_gsd`] rescales photos to it.
+    #[serde(default = "default_reference_gsd_m")]
+    pub reference_gsd_m: f32,
     /// How these weights were made (command line, data, steps, validation score).
     #[serde(default)]
     pub provenance: String,
@@ -58,6 +70,7 @@ impl ModelSpec {
                 .collect(),
             base_channels,
             full_res_channels,
+            reference_gsd_m: DEFAULT_REFERENCE_GSD_M,
             provenance: String::new(),
         }
     }
@@ -91,6 +104,12 @@ impl ModelSpec {
                     "input {what} {side} must be a positive multiple of {UNET_STRIDE} up to {MAX_INPUT_SIDE}"
                 )));
             }
+        }
+        if !(self.reference_gsd_m.is_finite() && self.reference_gsd_m > 0.0) {
+            return Err(bad(format!(
+                "reference_gsd_m {} must be a positive number of metres",
+                self.reference_gsd_m
+            )));
         }
         if self.base_channels == 0 {
             return Err(bad("base_channels must be positive".to_string()));

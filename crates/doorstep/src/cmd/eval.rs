@@ -1,0 +1,117 @@
+//! `doorstep eval segmenter`: the paper's Table I on held-out test scenes.
+
+use anyhow::Context;
+use clap::{Args, Subcommand};
+use doorstep_core::dataset::Split;
+use doorstep_perception::UnetSegmenter;
+use doorstep_perception::data::Dataset;
+use doorstep_perception::eval::evaluate;
+use doorstep_perception::plots::{plot_confusion, save_png, triptych};
+use std::path::PathBuf;
+
+/// Arguments of `doorstep eval`.
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// What to evaluate.
+    #[command(subcommand)]
+    pub what: EvalWhat,
+}
+
+/// The evaluable models.
+#[derive(Subcommand, Debug)]
+pub enum EvalWhat {
+    /// The aerial segmenter, on a dataset split.
+    Segmenter(EvalSegmenterArgs),
+}
+
+/// Arguments of `doorstep eval segmenter`.
+#[derive(Args, Debug)]
+pub struct EvalSegmenterArgs {
+    /// Dataset directory (with `manifest.json`).
+    #[arg(long, default_value = "data/aerial")]
+    pub data: PathBuf,
+    /// Model directory (default: the weights compiled into this binary).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Split to score: test (held out), val or train.
+    #[arg(long, default_value = "test")]
+    pub split: String,
+    /// Lowest camera height included (m).
+    #[arg(long, default_value_t = 20.0)]
+    pub min_height: f32,
+    /// Highest camera height included (m).
+    #[arg(long, default_value_t = 30.0)]
+    pub max_height: f32,
+    /// Where the confusion matrix and the triptychs go.
+    #[arg(long, default_value = "out/eval-segmenter")]
+    pub out: PathBuf,
+    /// Number of input/truth/prediction triptychs written.
+    #[arg(long, default_value_t = 6)]
+    pub triptychs: usize,
+    /// Threads for inference (1 = the per-core time the issue asks for).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `doorstep eval`.
+pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
+    match &args.what {
+        EvalWhat::Segmenter(a) => run_segmenter(a),
+    }
+}
+
+fn run_segmenter(a: &EvalSegmenterArgs) -> anyhow::Result<()> {
+    let split = match a.split.as_str() {
+        "test" => Split::Test,
+        "val" => Split::Val,
+        "train" => Split::Train,
+        other => anyhow::bail!("unknown split {other:?}: use test, val or train"),
+    };
+    super::train::set_threads(Some(a.threads))?;
+    let seg = match &a.model {
+        Some(dir) => UnetSegmenter::load(dir)?,
+        None => UnetSegmenter::load_default()?,
+    };
+    let dataset = Dataset::open(&a.data).context("opening the evaluation data")?;
+    let samples = dataset.load_split(split, |s| {
+        s.height_m >= a.min_height && s.height_m <= a.max_height
+    })?;
+    let (report, preds) = evaluate(&seg, &samples)?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    plot_confusion(&a.out.join("confusion.png"), &report.confusion)?;
+    let step = (samples.len() / a.triptychs.max(1)).max(1);
+    for (k, i) in (0..samples.len())
+        .step_by(step)
+        .take(a.triptychs)
+        .enumerate()
+    {
+        let t = triptych(&samples[i].image, &samples[i].labels, &preds[i]);
+        save_png(&t, &a.out.join(format!("triptych_{k}.png")))?;
+    }
+    let json = serde_json::to_string_pretty(&report)?;
+    std::fs::write(a.out.join("report.json"), &json).context("writing report.json")?;
+    if a.json {
+        let mut v = serde_json::to_value(&report)?;
+        if let Some(o) = v.as_object_mut() {
+            o.remove("confusion");
+        }
+        println!("{}", serde_json::to_string(&v)?);
+    } else {
+        println!(
+            "segmenter {} on the {} split, heights {}-{} m\n{}",
+            seg.spec().provenance,
+            split.name(),
+            a.min_height,
+            a.max_height,
+            report.table()
+        );
+        println!(
+            "confusion matrix, triptychs and report.json in {}",
+            a.out.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,6 @@
+//! The subcommands, one file each.
+
+pub mod dataset;
+pub mod eval;
+pub mod segment;
+pub mod train;

@@ -1,0 +1,138 @@
+//! End to end through the binary: render a tiny aerial dataset with the
+//! simulator, train a tiny U-Net on it for a few steps (the loss must fall),
+//! evaluate it (`--json`), and segment one of its images with `doorstep segment`.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn doorstep(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_doorstep"))
+        .args(args)
+        .output()
+        .expect("run doorstep");
+    assert!(
+        out.status.success(),
+        "doorstep {args:?} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("doorstep-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn dataset_train_eval_segment_round_trip() {
+    let root = temp("segmenter");
+    let data = root.join("data");
+    let model = root.join("model");
+    doorstep(&[
+        "dataset",
+        "aerial",
+        "--seeds",
+        "3001..3004",
+        "--out",
+        s(&data),
+        "--image-px",
+        "64",
+        "--suns",
+        "1",
+        "--views",
+        "3",
+        "--val-fraction",
+        "0.25",
+        "--test-fraction",
+        "0.25",
+    ]);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(manifest["samples"].as_array().unwrap().len(), 12);
+    assert_eq!(manifest["seeds"]["test"]["first"], 3004);
+
+    let cfg = root.join("tiny.json");
+    std::fs::write(
+        &cfg,
+        r#"{"steps": 40, "batch_size": 4, "crop_px": 48, "input_px": 64, "base_channels": 4,
+            "full_res_channels": 4, "learning_rate": 0.01, "warmup_steps": 4, "val_every": 20,
+            "log_every": 5}"#,
+    )
+    .unwrap();
+    doorstep(&[
+        "train",
+        "segmenter",
+        "--data",
+        s(&data),
+        "--out",
+        s(&model),
+        "--config",
+        s(&cfg),
+    ]);
+    let history: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(model.join("history.json")).unwrap())
+            .unwrap();
+    let losses: Vec<f64> = history["train"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["loss"].as_f64().unwrap())
+        .collect();
+    let (first, last) = (losses[0], *losses.last().unwrap());
+    assert!(last < 0.8 * first, "loss did not fall: {losses:?}");
+    assert!(model.join("loss.png").exists() && model.join("iou.png").exists());
+
+    let eval_out = root.join("eval");
+    let json = doorstep(&[
+        "eval",
+        "segmenter",
+        "--data",
+        s(&data),
+        "--model",
+        s(&model),
+        "--out",
+        s(&eval_out),
+        "--min-height",
+        "0",
+        "--max-height",
+        "100",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+    for key in ["iou", "mean_iou", "pixel_accuracy", "ms_per_frame", "seeds"] {
+        assert!(v.get(key).is_some(), "{key} missing from {json}");
+    }
+    assert_eq!(v["seeds"], serde_json::json!([3004]));
+    let acc = v["pixel_accuracy"].as_f64().unwrap();
+    assert!(acc > 0.0 && acc <= 1.0);
+    assert!(eval_out.join("confusion.png").exists());
+    assert!(eval_out.join("triptych_0.png").exists());
+
+    let image = data.join(manifest["samples"][0]["image"].as_str().unwrap());
+    let seg_out = root.join("seg");
+    doorstep(&[
+        "segment",
+        "--image",
+        s(&image),
+        "--height",
+        "25",
+        "--hfov",
+        "90",
+        "--out",
+        s(&seg_out),
+        "--model",
+        s(&model),
+    ]);
+    for f in ["mask.png", "overlay.png", "labels.png", "summary.json"] {
+        assert!(seg_out.join(f).exists(), "{f} missing");
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
