@@ -9,5 +9,6 @@
 pub mod dataset;
 pub mod generate;
 pub mod geometry;
+pub mod osm;
 pub mod render;
 pub mod world;
