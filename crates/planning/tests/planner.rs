@@ -67,7 +67,7 @@ fn every_region_lands_on_the_recipients_side_for_every_facing() {
         ] {
             let p = plan(&s, target);
             assert_eq!(p.roof_choice, RoofChoice::UnderDrone, "{name}");
-            assert_eq!(p.front.method, FrontMethod::StreetNormal, "{name}");
+            assert_eq!(p.front.method, FrontMethod::RoadNormal, "{name}");
             let (_, front_img) = s.axes();
             let err = p.front.front_px.angle_to(front_img).abs().to_degrees();
             assert!(err < 2.0, "{name} {target}: front off by {err} deg");
@@ -283,4 +283,45 @@ fn the_tracker_keeps_the_roof_while_flying_to_the_back_yard() {
     for c in roof_house {
         assert!(c.x.abs() < 1.0, "tracked roof centred at {c}");
     }
+}
+
+#[test]
+fn a_front_door_delivery_falls_back_to_the_front_yard_when_the_paths_are_lined() {
+    let s = Scene::new(SceneSpec {
+        lined_paths: true,
+        ..Default::default()
+    });
+    let paved = plan(&s, DeliveryTarget::FrontPaved);
+    assert!(matches!(
+        paved.safe_spot(),
+        Err(DescentError::NoSafeSpot(_))
+    ));
+    let door = plan(&s, DeliveryTarget::FrontDoor);
+    assert_eq!(
+        door.region.kind,
+        doorstep_planning::descent::RegionKind::FrontYard
+    );
+    let spot = door.safe_spot().unwrap();
+    let h = s.to_house(spot.center_px);
+    assert!(
+        h.y > HOUSE_HALF.y && h.y < SIDEWALK.0 && h.x.abs() < LOT_HALF_WIDTH,
+        "{h}"
+    );
+    assert!(brute_force_clearance_m(&s, spot.center_px) >= 2.5);
+    // Without the fallback the door delivery reports the paved area's NoSafeSpot.
+    let cfg = DescentConfig {
+        front_door_yard_fallback: false,
+        ..DescentConfig::default()
+    };
+    let view = AerialView {
+        labels: &s.labels,
+        intrinsics: s.intrinsics,
+        height_m: s.spec.height_m,
+        t_world_cam: s.t_world_cam,
+    };
+    let strict = DescentPlanner::new(cfg)
+        .unwrap()
+        .plan(&view, DeliveryTarget::FrontDoor, &mut RoofTracker::new())
+        .unwrap();
+    assert!(strict.safe_spot().is_err());
 }

@@ -28,20 +28,23 @@ pub struct DescentConfig {
     /// pixels lie within this distance of a roof pixel (m): the eaves, a wall
     /// seen at an angle or a label error may leave a thin gap.
     pub touch_gap_m: f32,
-    /// Width of the bins of the paved-area projection profile used to find the
-    /// street line (m).
-    pub street_bin_m: f32,
-    /// A profile bin is street-like (a long band parallel to the street: road or
-    /// sidewalk) when it holds at least this fraction of the peak bin's pixels.
-    pub street_band_fraction: f32,
-    /// ... and when it runs at least this long across the view (m): a driveway
-    /// band is a few metres long, a road or sidewalk crosses the image.
-    pub street_min_length_m: f32,
+    /// Paved pixels at least this far from anything not paved are road (m): a
+    /// road is 7.5-10 m wide, driveways, walkways and sidewalks are narrower.
+    pub road_core_half_width_m: f32,
+    /// ... in a part that reaches the image border and spans at least this
+    /// much (m; a wide driveway's core is a blob of a few metres).
+    pub road_min_length_m: f32,
     /// The front regions stop this far before the first street-like band (m).
     pub street_margin_m: f32,
-    /// The street normal is snapped to the roof's nearest footprint axis when
-    /// they differ by at most this much (deg); 0 disables snapping.
+    /// The road normal is snapped to the roof's nearest footprint axis when
+    /// they differ by at most this much (deg); 0 disables snapping (the coarse
+    /// fallbacks always snap).
     pub axis_snap_max_deg: f32,
+    /// The regions extend this far beyond the roof's sides, across `v_front` (m).
+    pub lateral_margin_m: f32,
+    /// For a front-door delivery, descend in the front yard when the front
+    /// paved area has no safe spot (both lead to the front door).
+    pub front_door_yard_fallback: bool,
     /// Yards are only searched up to this distance from the recipient's roof (m).
     pub max_yard_distance_m: f32,
     /// The front paved area is only searched up to this distance from the
@@ -65,11 +68,12 @@ impl Default for DescentConfig {
             min_segment_area_m2: 0.5,
             connectivity: Connectivity::Four,
             touch_gap_m: 0.75,
-            street_bin_m: 1.0,
-            street_band_fraction: 0.5,
-            street_min_length_m: 12.0,
+            road_core_half_width_m: 3.0,
+            road_min_length_m: 12.0,
             street_margin_m: 0.5,
             axis_snap_max_deg: 20.0,
+            lateral_margin_m: 1.0,
+            front_door_yard_fallback: true,
             max_yard_distance_m: 25.0,
             max_front_paved_distance_m: 15.0,
             track_min_overlap: 0.2,
@@ -84,7 +88,8 @@ impl DescentConfig {
     pub fn validate(&self) -> Result<(), DescentError> {
         let positive = [
             ("clearance_m", self.clearance_m),
-            ("street_bin_m", self.street_bin_m),
+            ("road_core_half_width_m", self.road_core_half_width_m),
+            ("road_min_length_m", self.road_min_length_m),
             ("max_yard_distance_m", self.max_yard_distance_m),
             (
                 "max_front_paved_distance_m",
@@ -105,7 +110,7 @@ impl DescentConfig {
             ("min_segment_area_m2", self.min_segment_area_m2),
             ("touch_gap_m", self.touch_gap_m),
             ("street_margin_m", self.street_margin_m),
-            ("street_min_length_m", self.street_min_length_m),
+            ("lateral_margin_m", self.lateral_margin_m),
             ("axis_snap_max_deg", self.axis_snap_max_deg),
         ];
         for (field, x) in non_negative {
@@ -116,10 +121,7 @@ impl DescentConfig {
                 });
             }
         }
-        let fractions = [
-            ("street_band_fraction", self.street_band_fraction),
-            ("track_min_overlap", self.track_min_overlap),
-        ];
+        let fractions = [("track_min_overlap", self.track_min_overlap)];
         for (field, x) in fractions {
             if !(x.is_finite() && x > 0.0 && x <= 1.0) {
                 return Err(DescentError::InvalidConfig {

@@ -9,48 +9,62 @@
 //!   the geometry wants the opposite direction, from the house toward the paved
 //!   area that leads to the street. We follow the geometry, not the printed sign.
 //! * **The centroid.** The paved segment that reaches the border is mostly the
-//!   street (and the sidewalks and the neighbours' driveways joined to it). It
-//!   runs along the image, so its centroid can lie far to the side of the house;
-//!   `c_paved - c_roof` is then skewed by as much as 45 degrees.
+//!   street, the sidewalks and the neighbours' driveways joined to them. It runs
+//!   along the image, so its centroid can lie far to the side of the house, and
+//!   where the road is separated from the sidewalk by a verge, the segment is
+//!   only the driveways and the sidewalk, whose centroid says little.
 //!
-//! We therefore fit the street line instead ([`FrontMethod::StreetNormal`]): the
-//! paved segment's pixels are projected onto each candidate direction `n` (1 deg
-//! steps, refined to 0.1 deg), and the direction whose projection profile is most
-//! concentrated (largest sum of squared bin counts) is the street's normal: a
-//! long straight band collapses into a few bins only when viewed along its
-//! normal. The front vector is that normal, signed toward the densest band (the
-//! road), and finally snapped to the nearest axis of the roof's minimum-area
-//! rectangle when within [`DescentConfig::axis_snap_max_deg`], because a house
-//! faces along one of its own axes even when set at an angle to the street.
+//! What we do instead, in order of preference:
 //!
-//! Fallbacks, with lower confidence: the largest border-touching paved segment
-//! when none touches the roof ([`FrontMethod::LargestBorderPaved`]), and the
-//! direction from the roof centroid to a paved segment's centroid when no paved
-//! segment reaches the border ([`FrontMethod::PavedCentroid`]). With no paved
+//! 1. [`FrontMethod::RoadNormal`]: find the **road** itself, the paved pixels at
+//!    least [`DescentConfig::road_core_half_width_m`] from anything that is not
+//!    paved (a road is 7.5-10 m wide, a driveway or sidewalk much narrower), in
+//!    parts that reach the image border and run at least
+//!    [`DescentConfig::road_min_length_m`]. The front is the normal of the
+//!    road's principal axis (fitted to all its core pixels, so a wide driveway
+//!    joining it does not tilt it), pointing from the roof toward the road.
+//! 2. [`FrontMethod::PavedExit`]: no road in view; the paper's segment (paved,
+//!    touching the roof within [`DescentConfig::touch_gap_m`], reaching the
+//!    border): the direction from the roof centroid to where it leaves the image.
+//! 3. [`FrontMethod::LargestBorderPaved`]: the same with the largest
+//!    border-touching paved segment when none touches the roof.
+//! 4. [`FrontMethod::PavedCentroid`]: no paved segment reaches the border: the
+//!    direction from the roof centroid to the paved segment touching the roof
+//!    (or the largest), i.e. Eq. 2 with the geometric sign.
+//!
+//! In every case the vector is then snapped to the nearest axis of the roof's
+//! minimum-area rectangle when within [`DescentConfig::axis_snap_max_deg`] (for
+//! the road normal) or always (for the weaker fallbacks): a house faces along
+//! one of its own axes, even when set at an angle to the street. With no paved
 //! pixel at all there is no estimate ([`DescentError::NoPavedArea`]).
+//!
+//! The estimate also locates the **street band**: walking out from the facade
+//! along the front vector, the first band in which nearly every pixel across
+//! the house's width and a few metres either side is paved (the sidewalk,
+//! else the road; trees and cars over it are not counted). The front regions
+//! stop before it.
 //!
 //! All vectors are in image coordinates (pixels, `u` right, `v` down).
 
-use super::components::{Components, Segment};
+use super::components::{Components, Connectivity, Segment, connected_components};
 use super::config::DescentConfig;
-use super::edt::DistanceField;
+use super::edt::{DistanceField, PixelSpacing, distance_transform};
 use super::error::DescentError;
-use glam::Vec2;
+use super::mask::PixelMask;
+use glam::{DVec2, Vec2};
 use serde::{Deserialize, Serialize};
 
 /// How the front vector was estimated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FrontMethod {
-    /// Normal of the street line fitted to the paved segment that touches the
-    /// roof and the image border (Eq. 2, as the paper intends it).
-    StreetNormal,
-    /// Fallback: no paved segment touches both; the street line of the largest
-    /// border-touching paved segment.
+    /// Normal of the nearest road seen in the image.
+    RoadNormal,
+    /// Toward where the paved segment touching the roof leaves the image.
+    PavedExit,
+    /// Toward where the largest border-touching paved segment leaves the image.
     LargestBorderPaved,
-    /// Fallback: no paved segment reaches the border; the direction from the roof
-    /// centroid to the centroid of the paved segment touching the roof (or the
-    /// largest one).
+    /// Toward the centroid of a paved segment (no paved area reaches the border).
     PavedCentroid,
 }
 
@@ -61,50 +75,55 @@ pub struct FrontEstimate {
     pub front_px: Vec2,
     /// The roof centroid `c_roof` (image coordinates).
     pub roof_centroid_px: Vec2,
-    /// Where the estimate points to: on the street line in front of the roof, or
-    /// the paved centroid for [`FrontMethod::PavedCentroid`] (image coordinates).
+    /// The point the estimate was aimed at: the nearest road point, the exit
+    /// point or the paved centroid (image coordinates).
     pub paved_anchor_px: Vec2,
     /// Which method gave the estimate.
     pub method: FrontMethod,
-    /// 0 (a guess) to 1 (a clear, straight street).
+    /// 0 (a guess) to 1 (a clearly seen road).
     pub confidence: f32,
-    /// The paved segment used, as an index into the paved [`Components`].
+    /// The paved segment that touches the roof and the border (Eq. 2's), or the
+    /// one the fallback used, as an index into the paved [`Components`].
     pub paved_segment: Option<usize>,
     /// Distance along `front_px` from the roof centroid to the near edge of the
-    /// first street-like band (road or sidewalk) in front of the roof (pixels).
+    /// street band (sidewalk or road) in front of the house (pixels).
     pub street_offset_px: Option<f32>,
     /// Whether `front_px` was snapped to an axis of the roof's rectangle.
     pub snapped_to_roof_axis: bool,
 }
 
-/// Most pixels the street fit looks at (subsampled evenly beyond that).
-const MAX_FIT_PIXELS: usize = 20_000;
-/// Coarse search: this many directions over [0, pi).
-const COARSE_STEPS: usize = 180;
-/// Refinement: +-1 coarse step, in this many sub-steps each side.
-const REFINE_STEPS: usize = 10;
-/// Confidence multipliers of the fallbacks.
-const LARGEST_BORDER_CONFIDENCE: f32 = 0.5;
-const PAVED_CENTROID_CONFIDENCE: f32 = 0.25;
-/// Confidence scale when the street was out of view and the driveway decided.
-const FLIPPED_AXIS_CONFIDENCE: f32 = 0.3;
-/// Below this |cos| between the exit direction and the street normal the exit
-/// says nothing about the sign, and the profile's peak decides.
-const MIN_EXIT_ALIGNMENT: f32 = 0.2;
+/// Confidence of each method (the road normal's is scaled by how elongated
+/// the fitted road patch is).
+const ROAD_CONFIDENCE: f32 = 1.0;
+const PAVED_EXIT_CONFIDENCE: f32 = 0.5;
+const LARGEST_BORDER_CONFIDENCE: f32 = 0.3;
+const PAVED_CENTROID_CONFIDENCE: f32 = 0.2;
+/// A street band row is paved over at least this fraction of its visible,
+/// unobstructed pixels ...
+const STREET_BAND_PAVED_FRACTION: f32 = 0.9;
+/// ... across the house's width plus this much on each side (m): a sidewalk or
+/// road crosses the whole lot, a wide driveway does not.
+const STREET_BAND_SIDE_EXTENSION_M: f32 = 4.0;
+/// ... and at least this fraction of the row lies inside the image.
+const STREET_BAND_MIN_VISIBLE: f32 = 0.5;
+/// Thickness of the rows of the street-band search (m).
+const STREET_BAND_STEP_M: f32 = 0.5;
 
 /// Estimates the front of the house (Eq. 2, corrected; see the module docs).
 ///
 /// `roof` is the recipient's roof segment; `roof_distance_m` the distance from
 /// every pixel to it; `paved` the paved segments; `m_per_px` the ground size of
-/// a pixel.
+/// a pixel; `obstacles` the obstacle mask (they may hide the sidewalk).
 pub fn estimate_front(
     roof: &Segment,
     roof_distance_m: &DistanceField,
     paved: &Components,
+    obstacles: &PixelMask,
     m_per_px: f32,
     config: &DescentConfig,
 ) -> Result<FrontEstimate, DescentError> {
     let c_roof = roof.centroid_px;
+    let (w, h) = (paved.width(), paved.height());
     let m_per_px = if m_per_px.is_finite() && m_per_px > 0.0 {
         m_per_px
     } else {
@@ -126,143 +145,210 @@ pub fn estimate_front(
                 .count()
         })
         .collect();
-    let touching_border = paved
+    let contact_of = |i: usize| contact.get(i).copied().unwrap_or(0);
+    // Eq. 2's segment: touches the roof and reaches the border.
+    let eq2_segment = paved
         .segments
         .iter()
         .enumerate()
-        .filter(|(i, s)| s.touches_border && contact.get(*i).copied().unwrap_or(0) > 0)
-        .max_by_key(|(i, s)| (contact.get(*i).copied().unwrap_or(0), s.area_px()))
+        .filter(|(i, s)| s.touches_border && contact_of(*i) > 0)
+        .max_by_key(|(i, s)| (contact_of(*i), s.area_px()))
         .map(|(i, _)| i);
-    let (index, method) = if let Some(i) = touching_border {
-        (i, FrontMethod::StreetNormal)
-    } else if let Some(i) = largest(paved, |s| s.touches_border) {
-        (i, FrontMethod::LargestBorderPaved)
-    } else {
-        let touching = paved
+    let all_paved = PixelMask::from_fn(w, h, |u, v| paved.segment_at(u, v).is_some());
+    if all_paved.is_empty() {
+        return Err(DescentError::NoPavedArea);
+    }
+    let axis = roof_rectangle_axis(roof);
+
+    let (raw_front, anchor, method, confidence, segment) =
+        if let Some((n, anchor, elongation)) = road_normal(&all_paved, c_roof, m_per_px, config) {
+            (
+                n,
+                anchor,
+                FrontMethod::RoadNormal,
+                ROAD_CONFIDENCE * elongation,
+                eq2_segment,
+            )
+        } else if let Some((d, anchor)) = eq2_segment
+            .and_then(|i| paved.segments.get(i))
+            .and_then(|s| exit_point(s, w, h, c_roof))
+        {
+            (
+                d,
+                anchor,
+                FrontMethod::PavedExit,
+                PAVED_EXIT_CONFIDENCE,
+                eq2_segment,
+            )
+        } else if let Some((i, (d, anchor))) = paved
             .segments
             .iter()
             .enumerate()
-            .filter(|(i, _)| contact.get(*i).copied().unwrap_or(0) > 0)
-            .max_by_key(|(i, s)| (contact.get(*i).copied().unwrap_or(0), s.area_px()))
-            .map(|(i, _)| i);
-        let i = touching
-            .or_else(|| largest(paved, |_| true))
-            .ok_or(DescentError::NoPavedArea)?;
-        let c_paved = paved.segments.get(i).map_or(c_roof, |s| s.centroid_px);
-        // Eq. 2 with the geometric sign: from the roof toward the paved area.
-        let d = c_paved - c_roof;
-        let (front_px, confidence) = if d.length() > 1e-3 {
-            (d.normalize(), PAVED_CENTROID_CONFIDENCE)
+            .filter(|(_, s)| s.touches_border)
+            .find_map(|(i, s)| exit_point(s, w, h, c_roof).map(|e| (i, e)))
+        {
+            (
+                d,
+                anchor,
+                FrontMethod::LargestBorderPaved,
+                LARGEST_BORDER_CONFIDENCE,
+                Some(i),
+            )
         } else {
-            (Vec2::Y, 0.0)
-        };
-        return Ok(FrontEstimate {
-            front_px,
-            roof_centroid_px: c_roof,
-            paved_anchor_px: c_paved,
-            method: FrontMethod::PavedCentroid,
-            confidence,
-            paved_segment: Some(i),
-            street_offset_px: None,
-            snapped_to_roof_axis: false,
-        });
-    };
-    let Some(seg) = paved.segments.get(index) else {
-        return Err(DescentError::NoPavedArea);
-    };
-    let stride = seg.pixels.len().div_ceil(MAX_FIT_PIXELS).max(1);
-    let pts: Vec<Vec2> = seg
-        .pixels
-        .iter()
-        .step_by(stride)
-        .map(|p| p.center() - c_roof)
-        .collect();
-    let bin_px = (config.street_bin_m / m_per_px).max(1.0);
-    let profile = StreetProfile {
-        pts: &pts,
-        bin_px,
-        weight: stride as u32,
-    };
-    let (theta, best_score) = profile.best_direction();
-    let ortho_score = profile.score(theta + std::f32::consts::FRAC_PI_2);
-    let normal = Vec2::from_angle(theta);
-    // Where the segment leaves the image: toward the street (the paper's
-    // "extends to the boundary of the image").
-    let exit = exit_direction(seg, paved.width(), paved.height(), c_roof);
-    // When the street itself is out of view the profile is dominated by the
-    // driveway, whose concentrated direction is *across* it: the exit direction
-    // decides between the fitted normal and its perpendicular, and the sign.
-    let (mut front_px, axis_flipped) = match exit {
-        Some(e) if e.dot(normal.perp()).abs() > e.dot(normal).abs() => {
-            let p = normal.perp();
-            (if e.dot(p) >= 0.0 { p } else { -p }, true)
-        }
-        Some(e) if e.dot(normal).abs() >= MIN_EXIT_ALIGNMENT => (
-            if e.dot(normal) >= 0.0 {
-                normal
+            let i = paved
+                .segments
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| contact_of(*i) > 0)
+                .max_by_key(|(i, s)| (contact_of(*i), s.area_px()))
+                .map(|(i, _)| i)
+                .unwrap_or(0);
+            let c_paved = paved.segments.get(i).map_or(c_roof, |s| s.centroid_px);
+            // Eq. 2 with the geometric sign: from the roof toward the paved area.
+            let d = c_paved - c_roof;
+            if d.length() > 1e-3 {
+                (
+                    d.normalize(),
+                    c_paved,
+                    FrontMethod::PavedCentroid,
+                    PAVED_CENTROID_CONFIDENCE,
+                    Some(i),
+                )
             } else {
-                -normal
-            },
-            false,
-        ),
-        _ => {
-            // Sign: the densest band (the road) is in front.
-            let (peak_s, _) = profile.peak(normal);
-            (if peak_s >= 0.0 { normal } else { -normal }, false)
+                (Vec2::Y, c_paved, FrontMethod::PavedCentroid, 0.0, Some(i))
+            }
+        };
+    // Snap to the roof's own axes: within the configured angle for a fitted
+    // road normal, always for the coarse fallbacks.
+    let max_snap_cos = match method {
+        FrontMethod::RoadNormal if config.axis_snap_max_deg > 0.0 => {
+            Some(config.axis_snap_max_deg.to_radians().cos())
         }
+        FrontMethod::RoadNormal => None,
+        _ => Some(f32::NEG_INFINITY),
     };
-    let mut snapped = false;
-    if config.axis_snap_max_deg > 0.0
-        && let Some(axis) = roof_rectangle_axis(roof)
-    {
-        let perp = axis.perp();
-        let fitted = front_px;
-        let best = [axis, -axis, perp, -perp]
-            .into_iter()
-            .max_by(|a, b| a.dot(fitted).total_cmp(&b.dot(fitted)))
-            .unwrap_or(fitted);
-        if best.dot(fitted) >= config.axis_snap_max_deg.to_radians().cos() {
-            front_px = best;
-            snapped = true;
+    let (front_px, snapped) = match (axis, max_snap_cos) {
+        (Some(a), Some(min_cos)) => {
+            let best = [a, -a, a.perp(), -a.perp()]
+                .into_iter()
+                .max_by(|x, y| x.dot(raw_front).total_cmp(&y.dot(raw_front)))
+                .unwrap_or(raw_front);
+            if best.dot(raw_front) >= min_cos {
+                (best, true)
+            } else {
+                (raw_front, false)
+            }
         }
-    }
-    let (peak_s, peak_count) = profile.peak(front_px);
-    let roof_front_s = roof
-        .pixels
-        .iter()
-        .map(|p| (p.center() - c_roof).dot(front_px))
-        .fold(f32::NEG_INFINITY, f32::max);
-    // A street-like band is as full as the peak's fraction and also long: a
-    // driveway or walkway band is a few metres, a road or sidewalk crosses the view.
-    let min_band_px = (config.street_band_fraction * peak_count as f32)
-        .max(config.street_min_length_m / m_per_px * bin_px);
-    let street_offset_px = profile.first_band_beyond(front_px, roof_front_s, min_band_px);
-    let sharpness = if best_score > 0.0 {
-        (1.0 - ortho_score / best_score).clamp(0.0, 1.0) as f32
-    } else {
-        0.0
+        _ => (raw_front, false),
     };
-    let confidence = match (method, axis_flipped) {
-        (_, true) => FLIPPED_AXIS_CONFIDENCE * exit.map_or(0.0, |e| e.dot(front_px).abs()),
-        (FrontMethod::StreetNormal, false) => sharpness,
-        _ => sharpness * LARGEST_BORDER_CONFIDENCE,
-    };
+    let street_offset_px = street_band_offset(roof, &all_paved, obstacles, front_px, m_per_px);
     Ok(FrontEstimate {
         front_px,
         roof_centroid_px: c_roof,
-        paved_anchor_px: c_roof + front_px * peak_s,
+        paved_anchor_px: anchor,
         method,
-        confidence,
-        paved_segment: Some(index),
+        confidence: confidence.clamp(0.0, 1.0),
+        paved_segment: segment,
         street_offset_px,
         snapped_to_roof_axis: snapped,
     })
 }
 
+/// The road's unit normal toward it from `c_roof`, the nearest road core point,
+/// and how elongated the fitted patch is (0..1); `None` when no road is in view.
+fn road_normal(
+    paved: &PixelMask,
+    c_roof: Vec2,
+    m_per_px: f32,
+    config: &DescentConfig,
+) -> Option<(Vec2, Vec2, f32)> {
+    let (w, h) = (paved.width(), paved.height());
+    let not_paved = PixelMask::from_fn(w, h, |u, v| !paved.get(u, v));
+    let spacing = PixelSpacing {
+        along_u: m_per_px as f64,
+        along_v: m_per_px as f64,
+    };
+    let inner = distance_transform(&not_paved, spacing);
+    let core = PixelMask::from_fn(w, h, |u, v| {
+        inner
+            .get(u, v)
+            .is_some_and(|d| d >= config.road_core_half_width_m)
+    });
+    let parts = connected_components(&core, Connectivity::Eight, 1);
+    // Road parts reach the border and run on: a wide driveway's core is a blob
+    // of a few metres.
+    let min_len_px = config.road_min_length_m / m_per_px;
+    let road: Vec<Vec2> = parts
+        .segments
+        .iter()
+        .filter(|s| {
+            let b = s.bbox;
+            let diag = ((b.u_max - b.u_min) as f32).hypot((b.v_max - b.v_min) as f32);
+            s.touches_border && diag >= min_len_px
+        })
+        .flat_map(|s| s.pixels.iter().map(|p| p.center()))
+        .collect();
+    let nearest = road.iter().copied().min_by(|a, b| {
+        a.distance_squared(c_roof)
+            .total_cmp(&b.distance_squared(c_roof))
+    })?;
+    let to_road = nearest - c_roof;
+    if to_road.length() < 1e-3 {
+        return None;
+    }
+    // Principal axis of the road's core pixels: the street's direction is the
+    // dominant one even where a wide driveway joins it.
+    let pts: Vec<DVec2> = road.iter().map(|p| p.as_dvec2()).collect();
+    let n = pts.len().max(1) as f64;
+    let mean = pts.iter().copied().sum::<DVec2>() / n;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in &pts {
+        let d = *p - mean;
+        sxx += d.x * d.x;
+        sxy += d.x * d.y;
+        syy += d.y * d.y;
+    }
+    let tr = sxx + syy;
+    let det = sxx * syy - sxy * sxy;
+    let disc = (tr * tr / 4.0 - det).max(0.0).sqrt();
+    let (l1, l2) = (tr / 2.0 + disc, tr / 2.0 - disc);
+    let elongation = if l1 > 0.0 {
+        (1.0 - l2 / l1) as f32
+    } else {
+        0.0
+    };
+    let dir = if sxy.abs() > 1e-12 {
+        DVec2::new(l1 - syy, sxy).normalize()
+    } else if sxx >= syy {
+        DVec2::X
+    } else {
+        DVec2::Y
+    }
+    .as_vec2();
+    let normal = if elongation > 0.5 {
+        dir.perp()
+    } else {
+        to_road.normalize()
+    };
+    // Toward the road: the side where its core pixels lie.
+    let mean_v = mean.as_vec2() - c_roof;
+    let toward = if mean_v.dot(normal).abs() > 1e-3 {
+        mean_v
+    } else {
+        to_road
+    };
+    let normal = if normal.dot(toward) >= 0.0 {
+        normal
+    } else {
+        -normal
+    };
+    Some((normal, nearest, elongation))
+}
+
 /// Unit direction from `c_roof` to the mean of the segment's pixels on the
-/// image border; `None` when it does not touch the border.
-fn exit_direction(seg: &Segment, width: usize, height: usize, c_roof: Vec2) -> Option<Vec2> {
-    let mut sum = glam::DVec2::ZERO;
+/// image border, and that point; `None` when it does not touch the border.
+fn exit_point(seg: &Segment, width: usize, height: usize, c_roof: Vec2) -> Option<(Vec2, Vec2)> {
+    let mut sum = DVec2::ZERO;
     let mut n = 0usize;
     for p in &seg.pixels {
         let (u, v) = (p.u as usize, p.v as usize);
@@ -274,98 +360,74 @@ fn exit_direction(seg: &Segment, width: usize, height: usize, c_roof: Vec2) -> O
     if n == 0 {
         return None;
     }
-    let d = (sum / n as f64).as_vec2() - c_roof;
-    (d.length() > 1e-3).then(|| d.normalize())
+    let exit = (sum / n as f64).as_vec2();
+    let d = exit - c_roof;
+    (d.length() > 1e-3).then(|| (d.normalize(), exit))
 }
 
-fn largest(paved: &Components, pred: impl Fn(&Segment) -> bool) -> Option<usize> {
-    // Segments are sorted largest first.
-    paved.segments.iter().position(pred)
-}
-
-/// Projection profiles of a point set (relative to the roof centroid).
-struct StreetProfile<'a> {
-    pts: &'a [Vec2],
-    bin_px: f32,
-    /// Pixels each point stands for (the subsampling stride).
-    weight: u32,
-}
-
-impl StreetProfile<'_> {
-    fn histogram(&self, n: Vec2) -> (Vec<u32>, f32) {
-        let s_min = self
-            .pts
-            .iter()
-            .map(|p| p.dot(n))
-            .fold(f32::INFINITY, f32::min);
-        if !s_min.is_finite() {
-            return (Vec::new(), 0.0);
-        }
-        let mut bins: Vec<u32> = Vec::new();
-        for p in self.pts {
-            let k = ((p.dot(n) - s_min) / self.bin_px) as usize;
-            if k >= bins.len() {
-                bins.resize(k + 1, 0);
-            }
-            if let Some(b) = bins.get_mut(k) {
-                *b += self.weight;
-            }
-        }
-        (bins, s_min)
+/// Distance along `front` from the roof centroid to the first band, beyond the
+/// facade, that is paved across nearly the whole width of the house and some
+/// metres to either side.
+fn street_band_offset(
+    roof: &Segment,
+    paved: &PixelMask,
+    obstacles: &PixelMask,
+    front: Vec2,
+    m_per_px: f32,
+) -> Option<f32> {
+    let c = roof.centroid_px;
+    let side = front.perp();
+    let (mut s_max, mut t_min, mut t_max) = (f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
+    for p in &roof.pixels {
+        let d = p.center() - c;
+        s_max = s_max.max(d.dot(front));
+        t_min = t_min.min(d.dot(side));
+        t_max = t_max.max(d.dot(side));
     }
-
-    /// Concentration of the projection onto the direction at angle `theta`.
-    fn score(&self, theta: f32) -> f64 {
-        self.histogram(Vec2::from_angle(theta))
-            .0
-            .iter()
-            .map(|&c| (c as f64) * (c as f64))
-            .sum()
+    if !(s_max.is_finite() && t_max >= t_min) {
+        return None;
     }
-
-    fn best_direction(&self) -> (f32, f64) {
-        let step = std::f32::consts::PI / COARSE_STEPS as f32;
-        let mut best = (0.0f32, f64::NEG_INFINITY);
-        for k in 0..COARSE_STEPS {
-            let t = k as f32 * step;
-            let s = self.score(t);
-            if s > best.1 {
-                best = (t, s);
+    let (t_min, t_max) = (
+        t_min - STREET_BAND_SIDE_EXTENSION_M / m_per_px,
+        t_max + STREET_BAND_SIDE_EXTENSION_M / m_per_px,
+    );
+    let step = (STREET_BAND_STEP_M / m_per_px).max(1.0);
+    let width_px = t_max - t_min + 1.0;
+    let (w, h) = (paved.width(), paved.height());
+    let mut total: Vec<u32> = Vec::new();
+    let mut on: Vec<u32> = Vec::new();
+    for v in 0..h {
+        for u in 0..w {
+            let d = Vec2::new(u as f32 + 0.5, v as f32 + 0.5) - c;
+            let (s, t) = (d.dot(front), d.dot(side));
+            if s <= s_max || t < t_min || t > t_max {
+                continue;
             }
-        }
-        let coarse = best.0;
-        let fine = step / REFINE_STEPS as f32;
-        for k in 0..=(2 * REFINE_STEPS) {
-            let t = coarse - step + k as f32 * fine;
-            let s = self.score(t);
-            if s > best.1 {
-                best = (t, s);
+            let k = ((s - s_max) / step) as usize;
+            if k >= total.len() {
+                total.resize(k + 1, 0);
+                on.resize(k + 1, 0);
+            }
+            // Trees, cars and the like may stand over the sidewalk or the road:
+            // they count neither way.
+            let is_paved = paved.get(u, v);
+            if !is_paved && obstacles.get(u, v) {
+                continue;
+            }
+            if let (Some(a), Some(b)) = (total.get_mut(k), on.get_mut(k)) {
+                *a += 1;
+                if is_paved {
+                    *b += 1;
+                }
             }
         }
-        best
     }
-
-    /// Centre of the fullest bin along `n` and its count.
-    fn peak(&self, n: Vec2) -> (f32, u32) {
-        let (bins, s_min) = self.histogram(n);
-        let (k, c) = bins
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))
-            .map_or((0, 0), |(k, &c)| (k, c));
-        (s_min + (k as f32 + 0.5) * self.bin_px, c)
-    }
-
-    /// Near edge of the first bin with at least `need` pixels lying wholly
-    /// beyond `s_from` along `n`.
-    fn first_band_beyond(&self, n: Vec2, s_from: f32, need: f32) -> Option<f32> {
-        let (bins, s_min) = self.histogram(n);
-        let need = need.max(1.0);
-        bins.iter().enumerate().find_map(|(k, &c)| {
-            let lo = s_min + k as f32 * self.bin_px;
-            (lo >= s_from && c as f32 >= need).then_some(lo)
-        })
-    }
+    let full_row = width_px * step;
+    total.iter().zip(&on).enumerate().find_map(|(k, (&n, &p))| {
+        let visible = n as f32 >= STREET_BAND_MIN_VISIBLE * full_row;
+        (visible && p as f32 >= STREET_BAND_PAVED_FRACTION * n as f32)
+            .then_some(s_max + k as f32 * step)
+    })
 }
 
 /// Unit direction of one side of the roof's minimum-area bounding rectangle
@@ -493,7 +555,7 @@ mod tests {
         };
         let d = distance_transform(&roof.to_mask(m.width(), m.height()), s);
         let paved = class_segments(m, AerialClass::Paved, Connectivity::Four, 4);
-        estimate_front(roof, &d, &paved, 0.25, &cfg).unwrap()
+        estimate_front(roof, &d, &paved, &PixelMask::obstacles(m), 0.25, &cfg).unwrap()
     }
 
     /// 200x200 px at 0.25 m/px (50 m across), house rotated so that its front
@@ -522,7 +584,7 @@ mod tests {
         ] {
             let (m, want) = rotated_scene(angle);
             let f = estimate(&m);
-            assert_eq!(f.method, FrontMethod::StreetNormal, "{name}");
+            assert_eq!(f.method, FrontMethod::RoadNormal, "{name}");
             let err_deg = f.front_px.angle_to(want).to_degrees().abs();
             assert!(
                 err_deg < 2.0,
@@ -542,6 +604,33 @@ mod tests {
             );
             assert!(f.confidence > 0.3, "{name}: {}", f.confidence);
         }
+    }
+
+    #[test]
+    fn a_wide_driveway_and_a_tree_over_the_sidewalk_do_not_mislead() {
+        // Front toward +v. A 7 m wide paved pad (its own road-like core) joins
+        // the street; a tree canopy hides part of the sidewalk.
+        let (base, want) = rotated_scene(std::f32::consts::FRAC_PI_2);
+        let m = LabelMap::from_fn(200, 200, |u, v| {
+            let q = (Vec2::new(u as f32 + 0.5, v as f32 + 0.5) - Vec2::splat(100.0)) * 0.25;
+            // For this facing house coordinates are the image axes (see rotated_scene).
+            if (q.x + 3.0).abs() <= 3.5 && (5.0..=12.0).contains(&q.y) {
+                AerialClass::Paved
+            } else if (q - Vec2::new(-6.0, 12.5)).length() <= 2.5 {
+                AerialClass::Tree
+            } else {
+                base.get(u, v).unwrap()
+            }
+        });
+        let f = estimate(&m);
+        assert_eq!(f.method, FrontMethod::RoadNormal);
+        assert!(
+            f.front_px.angle_to(want).abs().to_degrees() < 2.0,
+            "{:?}",
+            f.front_px
+        );
+        let off_m = f.street_offset_px.unwrap() * 0.25;
+        assert!((off_m - 12.0).abs() < 1.0, "street offset {off_m} m");
     }
 
     #[test]
@@ -573,11 +662,12 @@ mod tests {
 
     #[test]
     fn fallbacks_when_no_paved_segment_touches_the_roof_and_the_border() {
-        // Street at the bottom, not joined to the roof: largest border paved.
+        // A 2 m sidewalk at the bottom, not joined to the roof, no road in
+        // view: largest border paved.
         let m = LabelMap::from_fn(100, 100, |u, v| {
             if (30..70).contains(&u) && (30..60).contains(&v) {
                 AerialClass::Roof
-            } else if v >= 85 {
+            } else if v >= 92 {
                 AerialClass::Paved
             } else {
                 AerialClass::Grass
@@ -620,6 +710,7 @@ mod tests {
                 &roofs.segments[0],
                 &d,
                 &paved,
+                &PixelMask::obstacles(&m),
                 1.0,
                 &DescentConfig::default()
             ),

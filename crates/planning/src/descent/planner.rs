@@ -251,13 +251,20 @@ impl DescentPlanner {
 
         // Eq. 2.
         let paved = class_segments(labels, AerialClass::Paved, cfg.connectivity, min_area_px);
-        let front = estimate_front(&roof, &roof_distance_m, &paved, m_per_px_mean, cfg)?;
+        let obstacles = PixelMask::obstacles(labels);
+        let front = estimate_front(
+            &roof,
+            &roof_distance_m,
+            &paved,
+            &obstacles,
+            m_per_px_mean,
+            cfg,
+        )?;
 
         // Eqs. 3-5.
         let yards = split_grass(labels, front.roof_centroid_px, front.front_px);
 
-        // Descent region.
-        let kind = RegionKind::for_target(target);
+        // Descent region(s), and the safe spot in it (Eq. 7).
         let house = HouseContext {
             labels,
             roof: &roof,
@@ -269,7 +276,41 @@ impl DescentPlanner {
             m_per_px: m_per_px_mean,
             min_area_px,
         };
-        let region = descent_region(kind, &house, cfg);
+        let clearance = clearance_map(labels, &intrinsics, view.height_m);
+        let mut kinds = vec![RegionKind::for_target(target)];
+        if target == DeliveryTarget::FrontDoor && cfg.front_door_yard_fallback {
+            kinds.push(RegionKind::FrontYard);
+        }
+        let mut chosen: Option<(DescentRegion, Result<SafeSpot, NoSafeSpot>)> = None;
+        for kind in kinds {
+            let region = descent_region(kind, &house, cfg);
+            let spot = match find_safe_spot(
+                &region,
+                &clearance,
+                &roof_distance_m,
+                &camera,
+                p_drone_px,
+                cfg,
+            ) {
+                Ok(s) => Ok(s),
+                Err(DescentError::NoSafeSpot(n)) => Err(n),
+                Err(e) => return Err(e),
+            };
+            let found = spot.is_ok();
+            // Keep the first region's answer unless a later one has a spot.
+            if chosen.is_none() || found {
+                chosen = Some((region, spot));
+            }
+            if found {
+                break;
+            }
+        }
+        let Some((region, safe_spot)) = chosen else {
+            return Err(DescentError::InvalidInput(
+                "no descent region for the target".into(),
+            ));
+        };
+        let kind = region.kind;
 
         // Eq. 6 and the stop test.
         let over_region = is_over_region(&region.mask, p_drone_px);
@@ -287,21 +328,6 @@ impl DescentPlanner {
                             + 2) as f32;
                 motion_toward(p_drone_px, goal, MotionGoal::ExpectedSide, &intrinsics)
             }
-        };
-
-        // Eq. 7 and the safe spot.
-        let clearance = clearance_map(labels, &intrinsics, view.height_m);
-        let safe_spot = match find_safe_spot(
-            &region,
-            &clearance,
-            &roof_distance_m,
-            &camera,
-            p_drone_px,
-            cfg,
-        ) {
-            Ok(s) => Ok(s),
-            Err(DescentError::NoSafeSpot(n)) => Err(n),
-            Err(e) => return Err(e),
         };
         Ok(DescentPlan {
             target,

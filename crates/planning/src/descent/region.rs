@@ -12,6 +12,10 @@
 //!   Voronoi cell of the roof: the property line between two houses is roughly
 //!   half-way between them), and within [`DescentConfig::max_yard_distance_m`]
 //!   of the roof. This keeps the neighbour's lawn out.
+//! * **Within the house's width.** Lot lines are not always half-way between
+//!   roofs (a narrow house on a wide lot, a garage on one side), but the lot is
+//!   at least as wide as the house: every region is limited to the roof's extent
+//!   across `v_front`, plus [`DescentConfig::lateral_margin_m`] on each side.
 //! * **Front yard**: grass classified front by Eq. 5, lying wholly in front of
 //!   the facade line (the roof's farthest extent along `v_front`, so lawns beside
 //!   the house, the side yards, are excluded), and short of the first
@@ -21,7 +25,7 @@
 //! * **Back yard**: grass classified back by Eq. 5, wholly behind the roof's rear
 //!   extent.
 //! * **Front paved area**: paved pixels of the paved segment that touches the roof
-//!   (Eq. 2's segment; any paved pixel when the orientation fell back), on the
+//!   (Eq. 2's segment; any paved pixel when there is none), on the
 //!   front half-plane of Eq. 5, within
 //!   [`DescentConfig::max_front_paved_distance_m`] of the roof and short of the
 //!   first street-like band: the driveway and walkway, not the street.
@@ -144,34 +148,51 @@ pub fn descent_region(
             .unwrap_or(f32::INFINITY);
         d <= max_m && d <= o
     };
+    // Eq. 2's segment when there is one (it joins the house to the street);
+    // any paved pixel otherwise.
     let paved_segment = match house.front.method {
-        FrontMethod::StreetNormal | FrontMethod::PavedCentroid => house.front.paved_segment,
         FrontMethod::LargestBorderPaved => None,
+        _ => house.front.paved_segment,
     };
-    let mask = PixelMask::from_fn(w, h, |u, v| match kind {
-        RegionKind::FrontYard => {
-            let s = s_of(u, v);
-            house.yards.front.get(u, v)
-                && s > roof_front_s
-                && s < street_limit_s
-                && ours(u, v, config.max_yard_distance_m)
-        }
-        RegionKind::BackYard => {
-            house.yards.back.get(u, v)
-                && s_of(u, v) < roof_back_s
-                && ours(u, v, config.max_yard_distance_m)
-        }
-        RegionKind::FrontPaved => {
-            let s = s_of(u, v);
-            let in_segment = match paved_segment {
-                Some(i) => house.paved.segment_at(u, v) == Some(i),
-                None => labels.get(u, v) == Some(AerialClass::Paved),
-            };
-            in_segment
-                && s >= 0.0
-                && s < street_limit_s
-                && ours(u, v, config.max_front_paved_distance_m)
-        }
+    let side = f.perp();
+    let (mut t_min, mut t_max) = (f32::INFINITY, f32::NEG_INFINITY);
+    for p in &house.roof.pixels {
+        let t = (p.center() - c).dot(side);
+        t_min = t_min.min(t);
+        t_max = t_max.max(t);
+    }
+    let lateral_px = config.lateral_margin_m / m_per_px;
+    let within_width = |u: usize, v: usize| {
+        let t = (Vec2::new(u as f32 + 0.5, v as f32 + 0.5) - c).dot(side);
+        t >= t_min - lateral_px && t <= t_max + lateral_px
+    };
+    let mask = PixelMask::from_fn(w, h, |u, v| {
+        within_width(u, v)
+            && match kind {
+                RegionKind::FrontYard => {
+                    let s = s_of(u, v);
+                    house.yards.front.get(u, v)
+                        && s > roof_front_s
+                        && s < street_limit_s
+                        && ours(u, v, config.max_yard_distance_m)
+                }
+                RegionKind::BackYard => {
+                    house.yards.back.get(u, v)
+                        && s_of(u, v) < roof_back_s
+                        && ours(u, v, config.max_yard_distance_m)
+                }
+                RegionKind::FrontPaved => {
+                    let s = s_of(u, v);
+                    let in_segment = match paved_segment {
+                        Some(i) => house.paved.segment_at(u, v) == Some(i),
+                        None => labels.get(u, v) == Some(AerialClass::Paved),
+                    };
+                    in_segment
+                        && s >= 0.0
+                        && s < street_limit_s
+                        && ours(u, v, config.max_front_paved_distance_m)
+                }
+            }
     });
     let parts = connected_components(&mask, config.connectivity, house.min_area_px);
     let mut clean = PixelMask::new(w, h);

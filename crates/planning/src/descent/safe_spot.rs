@@ -11,9 +11,9 @@
 //!   other), with Eq. 7's metres per pixel (`h / f_x` along `u`, `h / f_y` along
 //!   `v`) as the spacing. The image border counts as an obstacle: what lies
 //!   beyond it is unknown, so a spot near the edge is not trusted. Distances
-//!   are between pixel centres, so half a pixel diagonal is subtracted: the
-//!   clearance is a lower bound on the distance to any point of any obstacle
-//!   pixel.
+//!   are between pixel centres, as the paper measures them in the image (the
+//!   true edge of an obstacle may be up to half a pixel nearer, a few
+//!   centimetres, well inside the 2.5 m that covers the 2 m drift).
 //! * the **spot** is the region pixel nearest the recipient's roof footprint among
 //!   those whose clearance is at least `clearance_m + wind_margin_m` (a little
 //!   extra against drift when the region offers it), else at least
@@ -40,13 +40,12 @@ pub fn ground_spacing(intrinsics: &Intrinsics, height_m: f32) -> PixelSpacing {
     }
 }
 
-/// The clearance map: for every pixel, a lower bound on the ground distance (m)
-/// to the nearest obstacle pixel or the image border (see the module docs).
+/// The clearance map: for every pixel, the ground distance (m, between pixel
+/// centres) to the nearest obstacle pixel or the image border (see the module
+/// docs).
 pub fn clearance_map(labels: &LabelMap, intrinsics: &Intrinsics, height_m: f32) -> DistanceField {
     let spacing = ground_spacing(intrinsics, height_m);
-    let half_diag = 0.5 * spacing.along_u.hypot(spacing.along_v) as f32;
-    let obstacles = PixelMask::obstacles(labels);
-    distance_transform_with_border(&obstacles, spacing).map(|d| (d - half_diag).max(0.0))
+    distance_transform_with_border(&PixelMask::obstacles(labels), spacing)
 }
 
 /// A safe place to descend.
@@ -56,7 +55,7 @@ pub struct SafeSpot {
     pub pixel: Pixel,
     /// Its centre (image coordinates).
     pub center_px: Vec2,
-    /// Its clearance to the nearest obstacle or the image border (m, lower bound).
+    /// Its clearance to the nearest obstacle or the image border (m).
     pub clearance_m: f32,
     /// Ground distance from it to the recipient's roof (m).
     pub roof_distance_m: f32,
@@ -168,12 +167,11 @@ mod tests {
         m.set(50, 50, AerialClass::Tree);
         let cam = camera(100, 100, 100.0, 10.0);
         let c = clearance_map(&m, &cam.intrinsics, 10.0);
-        let half_diag = 0.5 * 0.1 * 2f32.sqrt();
-        assert!((c.get(50, 70).unwrap() - (2.0 - half_diag)).abs() < 1e-5);
-        assert!((c.get(53, 54).unwrap() - (0.5 - half_diag)).abs() < 1e-5);
+        assert!((c.get(50, 70).unwrap() - 2.0).abs() < 1e-5);
+        assert!((c.get(53, 54).unwrap() - 0.5).abs() < 1e-5);
         assert_eq!(c.get(50, 50), Some(0.0));
         // Near the border the border is the nearest "obstacle".
-        assert!((c.get(3, 20).unwrap() - (0.4 - half_diag)).abs() < 1e-5);
+        assert!((c.get(3, 20).unwrap() - 0.4).abs() < 1e-5);
     }
 
     #[test]

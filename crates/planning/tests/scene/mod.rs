@@ -34,6 +34,8 @@ pub struct SceneSpec {
     pub cluttered_back: bool,
     /// A car on the driveway next to the house.
     pub car_on_driveway: bool,
+    /// Bushes every 2 m along both edges of the driveway and the walkway.
+    pub lined_paths: bool,
 }
 
 impl Default for SceneSpec {
@@ -45,6 +47,7 @@ impl Default for SceneSpec {
             drone_house_m: Vec2::ZERO,
             cluttered_back: false,
             car_on_driveway: false,
+            lined_paths: false,
         }
     }
 }
@@ -63,6 +66,12 @@ pub fn class_at(spec: &SceneSpec, p: Vec2) -> AerialClass {
     }
     if spec.car_on_driveway && (p.x - 3.5).abs() <= 1.0 && (5.5..=10.0).contains(&p.y) {
         return Car;
+    }
+    if spec.lined_paths && (HOUSE_HALF.y..SIDEWALK.0).contains(&p.y) && p.y.rem_euclid(2.0) < 0.5 {
+        let edges = [3.5 - 1.75, 3.5 + 1.75, -1.5 - 0.6, -1.5 + 0.6];
+        if edges.iter().any(|&e| (p.x - e).abs() < 0.25) {
+            return Vegetation;
+        }
     }
     if xs.iter().any(|&x| drive(x) || walk(x))
         || (SIDEWALK.0..=SIDEWALK.1).contains(&p.y)
