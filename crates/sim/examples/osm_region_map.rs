@@ -53,13 +53,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         image::Rgb(col)
     });
+    let mut img = img;
+    doorstep_sim::osm::stamp_attribution(&mut img, scene.attribution.as_deref());
     img.save(&out)?;
     if let Some(aerial) = args.next() {
         // The aerial view from 60 m straight above the house.
         let renderer = doorstep_sim::render::Renderer::new(&scene.build_geometry());
         let pose = doorstep_core::Pose::new(glam::Vec3::new(0.0, 0.0, 60.0), 0.0);
         let view = doorstep_sim::render::CameraView::down(&pose);
-        renderer.render_parallel(&view).rgb.save(&aerial)?;
+        let mut rgb = renderer.render_parallel(&view).rgb;
+        doorstep_sim::osm::stamp_attribution(&mut rgb, scene.attribution.as_deref());
+        rgb.save(&aerial)?;
         println!("wrote {aerial}");
     }
     println!(

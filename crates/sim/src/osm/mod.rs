@@ -10,7 +10,8 @@
 //! house and its neighbours within [`NEIGHBOURHOOD_RADIUS_M`] into a scene.
 //!
 //! Map data is (c) OpenStreetMap contributors, ODbL 1.0: every scene built
-//! from it carries [`OSM_ATTRIBUTION`].
+//! from it carries [`OSM_ATTRIBUTION`] in [`Scene::attribution`], and
+//! [`stamp_attribution`] writes it onto any picture rendered from it.
 
 pub mod features;
 pub mod polygon;
@@ -18,6 +19,7 @@ pub mod projection;
 pub mod read;
 pub mod scene;
 pub mod select;
+pub mod stamp;
 
 use std::path::{Path, PathBuf};
 
@@ -31,6 +33,7 @@ pub use features::{
 };
 pub use projection::LocalFrame;
 pub use select::{HousePlan, OsmHouse};
+pub use stamp::stamp_attribution;
 
 /// The attribution that OpenStreetMap's licence requires wherever its data, or
 /// a picture made from it, is shown.
