@@ -376,11 +376,13 @@ fn cast_ray_hits_the_ground_at_the_right_distance_and_agrees_with_brute_force() 
     let r = Renderer::new(&geo);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut prim_hits = 0;
-    for _ in 0..3000 {
+    for k in 0..6000 {
+        // Half the rays start far outside the neighborhood, some below ground.
+        let far = if k % 2 == 0 { 1.0 } else { 4.0 };
         let o = Vec3::new(
-            rng.random_range(-40.0..40.0),
-            rng.random_range(-45.0..45.0),
-            rng.random_range(0.5..30.0),
+            rng.random_range(-40.0..40.0) * far,
+            rng.random_range(-45.0..45.0) * far,
+            rng.random_range(-1.0..30.0),
         );
         let d = Vec3::new(
             rng.random_range(-1.0..1.0),

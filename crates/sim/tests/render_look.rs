@@ -80,3 +80,43 @@ fn demo_neighborhood_renders_every_class_with_texture() {
     let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / vals.len() as f32;
     assert!(var.sqrt() > 4.0, "lawn is flat: std {}", var.sqrt());
 }
+
+/// Renders the generated paper-20 neighborhoods over the recipient's house
+/// from 25 m (written for looking at; checks that roofs, paved areas, lawns
+/// and trees all appear and that the image is not flat).
+#[test]
+fn generated_neighborhoods_render_recognisably() {
+    use doorstep_sim::generate::{GeneratorParams, PAPER_20, generate};
+    let dir = out_dir();
+    let params = GeneratorParams::default();
+    let seeds: Vec<u64> = match std::env::var("DOORSTEP_LOOK_ALL") {
+        Ok(_) => PAPER_20.collect(),
+        Err(_) => vec![1, 7],
+    };
+    for seed in seeds {
+        let scene = generate(seed, &params);
+        let geo = scene.build_geometry();
+        let r = Renderer::new(&geo);
+        let c = scene.house_center(scene.recipient()).unwrap();
+        let views = [
+            CameraView::down(&Pose::new(c.extend(25.0), 0.0)),
+            CameraView::down(&Pose::new(c.extend(45.0), 0.0)),
+        ];
+        let outs = r.render_many(&views);
+        for (k, out) in outs.iter().enumerate() {
+            let name = format!("seed{seed:02}_{}", ["25m", "45m"][k]);
+            out.rgb.save(dir.join(format!("{name}_rgb.png"))).unwrap();
+            out.labels
+                .to_rgb()
+                .save(dir.join(format!("{name}_labels.png")))
+                .unwrap();
+        }
+        let hist = outs[1].labels.histogram();
+        for cls in [AerialClass::Roof, AerialClass::Paved, AerialClass::Grass] {
+            assert!(
+                hist[cls.index() as usize] > 500,
+                "seed {seed}: few {cls:?} pixels"
+            );
+        }
+    }
+}

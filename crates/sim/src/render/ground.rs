@@ -48,8 +48,53 @@ pub struct GroundIndex {
     ny: usize,
     /// CSR offsets, `nx * ny + 1` entries.
     offsets: Vec<u32>,
-    /// Patch indices per cell, best first.
+    /// Patch indices per cell, best first; lists stop at the first patch
+    /// that covers the whole cell (nothing below it can win there).
     items: Vec<u32>,
+    /// Whether the first patch of a cell covers all of it (no test needed).
+    sure: Vec<bool>,
+}
+
+/// Whether segments `ab` and `cd` intersect or touch.
+fn segments_touch(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
+    let orient = |p: Vec2, q: Vec2, r: Vec2| (q - p).perp_dot(r - p);
+    let (d1, d2) = (orient(c, d, a), orient(c, d, b));
+    let (d3, d4) = (orient(a, b, c), orient(a, b, d));
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
+        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
+    {
+        return true;
+    }
+    let on = |p: Vec2, q: Vec2, r: Vec2, o: f32| {
+        o == 0.0
+            && r.x >= p.x.min(q.x)
+            && r.x <= p.x.max(q.x)
+            && r.y >= p.y.min(q.y)
+            && r.y <= p.y.max(q.y)
+    };
+    on(c, d, a, d1) || on(c, d, b, d2) || on(a, b, c, d3) || on(a, b, d, d4)
+}
+
+/// Whether the polygon contains the whole axis-aligned rectangle `[lo, hi]`:
+/// its corners are inside and no polygon edge reaches into it.
+fn covers_rect(poly: &[Vec2], lo: Vec2, hi: Vec2) -> bool {
+    let corners = [lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)];
+    if !corners.iter().all(|&c| point_in_polygon(c, poly)) {
+        return false;
+    }
+    let n = poly.len();
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        if a.cmpge(lo).all() && a.cmple(hi).all() {
+            return false;
+        }
+        for k in 0..4 {
+            if segments_touch(a, b, corners[k], corners[(k + 1) % 4]) {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 /// Even-odd point-in-polygon test (crossing number).
@@ -96,6 +141,7 @@ impl GroundIndex {
                 ny: 0,
                 offsets: vec![0],
                 items: Vec::new(),
+                sure: Vec::new(),
             };
         }
         let size = (hi - lo).max(Vec2::splat(1e-3));
@@ -128,8 +174,18 @@ impl GroundIndex {
         }
         let mut offsets = Vec::with_capacity(nx * ny + 1);
         let mut items = Vec::new();
+        let mut sure = vec![false; nx * ny];
         offsets.push(0u32);
-        for c in cells {
+        for (ci, mut c) in cells.into_iter().enumerate() {
+            let cell_lo = lo + Vec2::new((ci % nx) as f32, (ci / nx) as f32) * cell_m;
+            let cell_hi = cell_lo + Vec2::splat(cell_m);
+            if let Some(k) = c
+                .iter()
+                .position(|&i| covers_rect(&prepared[i as usize].polygon, cell_lo, cell_hi))
+            {
+                c.truncate(k + 1);
+                sure[ci] = k == 0;
+            }
             items.extend_from_slice(&c);
             offsets.push(items.len() as u32);
         }
@@ -141,6 +197,7 @@ impl GroundIndex {
             ny,
             offsets,
             items,
+            sure,
         }
     }
 
@@ -157,6 +214,9 @@ impl GroundIndex {
         }
         let c = y * self.nx + x;
         let (a, b) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
+        if self.sure[c] {
+            return Some(self.items[a] as usize);
+        }
         self.items[a..b].iter().map(|&i| i as usize).find(|&i| {
             let q = &self.patches[i];
             p.x >= q.lo.x
@@ -282,6 +342,35 @@ mod tests {
         assert_eq!(idx.lookup(Vec2::new(15.0, 20.0)), Some(0)); // in the L's notch
         assert_eq!(idx.lookup(Vec2::new(7.0, 20.0)), Some(2));
         assert_eq!(idx.lookup(Vec2::new(80.0, 0.0)), None);
+        // Most cells of the big base patch are known without a polygon test.
+        assert!(idx.sure.iter().filter(|&&s| s).count() > idx.sure.len() / 2);
+    }
+
+    #[test]
+    fn rectangle_cover_test() {
+        let sq = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(10.0, 0.0),
+            Vec2::new(10.0, 10.0),
+            Vec2::new(0.0, 10.0),
+        ];
+        assert!(covers_rect(&sq, Vec2::new(1.0, 1.0), Vec2::new(3.0, 3.0)));
+        assert!(!covers_rect(&sq, Vec2::new(9.0, 1.0), Vec2::new(11.0, 3.0)));
+        // A notch whose vertex pokes into the cell while the corners stay inside.
+        let notched = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(10.0, 0.0),
+            Vec2::new(10.0, 10.0),
+            Vec2::new(2.0, 10.0),
+            Vec2::new(2.0, 2.5),
+            Vec2::new(1.5, 10.0),
+            Vec2::new(0.0, 10.0),
+        ];
+        assert!(!covers_rect(
+            &notched,
+            Vec2::new(1.0, 1.0),
+            Vec2::new(3.0, 3.0)
+        ));
     }
 
     #[test]

@@ -24,6 +24,7 @@ pub mod ground;
 pub mod noise;
 pub mod primitive;
 pub mod shade;
+pub mod sungrid;
 
 use crate::geometry::{MaterialKind, ObjectId, Surface, WorldGeometry};
 use doorstep_core::{
@@ -38,6 +39,7 @@ use parry3d::query::Ray;
 use primitive::{Compiled, T_EPSILON_M};
 use rayon::prelude::*;
 use shade::{Light, ShadePoint, TexFrame};
+use sungrid::SunGrid;
 
 /// Object id stored for pixels that see the sky.
 pub const NO_OBJECT: u32 = u32::MAX;
@@ -52,14 +54,18 @@ const AABB_MARGIN_M: f32 = 1e-3;
 const SHADOW_BIAS_M: f32 = 2e-3;
 /// Below this |cos| between ray and surface the texture footprint stops growing.
 const MIN_FOOTPRINT_COS: f32 = 0.2;
+/// Scale of the noise that breaks up canopy outlines (1/m).
+const CANOPY_EDGE_FREQ_PER_M: f32 = 1.3;
+/// Relative chord depth below which a grazing ray may miss a canopy.
+const CANOPY_EDGE_DEPTH: f32 = 0.9;
 /// Scale of the canopy gap noise for shadow rays (1/m).
 const CANOPY_GAP_FREQ_PER_M: f32 = 1.6;
 /// Gap threshold at zero chord length; longer chords through a canopy block more.
-const CANOPY_GAP_THRESHOLD: f32 = 0.5;
+const CANOPY_GAP_THRESHOLD: f32 = 0.45;
 /// Chord length (m) over which the gap threshold rises to its maximum.
 const CANOPY_OPAQUE_CHORD_M: f32 = 3.0;
 /// Maximum gap threshold (the noise must exceed it for light to pass).
-const CANOPY_GAP_THRESHOLD_MAX: f32 = 0.78;
+const CANOPY_GAP_THRESHOLD_MAX: f32 = 0.72;
 
 /// A pinhole camera: intrinsics and pose (`T_world_cam`, OpenCV camera axes).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -226,9 +232,13 @@ pub struct Renderer {
     geometry: WorldGeometry,
     prims: Vec<Compiled>,
     surfaces: Vec<Surface>,
+    /// Per primitive: a foliage ellipsoid (ragged silhouette, dappled shadow).
+    foliage: Vec<bool>,
     bvh: Bvh,
     ground: GroundIndex,
     light: Light,
+    /// Shadow-ray candidates (`None` when the sun is too low or down).
+    sun_grid: Option<SunGrid>,
     skipped: usize,
 }
 
@@ -256,6 +266,13 @@ impl Renderer {
             }
         }
         let skipped = geometry.primitives.len() - prims.len();
+        let foliage = prims
+            .iter()
+            .zip(&surfaces)
+            .map(|(c, s)| {
+                matches!(c, Compiled::Ellipsoid { .. }) && s.material.kind == MaterialKind::Foliage
+            })
+            .collect();
         let leaves: Vec<Aabb> = prims
             .iter()
             .map(|c| {
@@ -267,13 +284,22 @@ impl Renderer {
             })
             .collect();
         let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &leaves);
+        let light = Light::new(&geometry.lighting);
+        let boxes: Vec<(Vec3, Vec3)> = leaves.iter().map(|a| (a.mins, a.maxs)).collect();
+        let sun_grid = if light.sun_up {
+            SunGrid::new(&boxes, light.to_sun)
+        } else {
+            None
+        };
         Renderer {
             geometry: geometry.clone(),
             prims,
             surfaces,
+            foliage,
             bvh,
             ground: GroundIndex::new(&geometry.ground),
-            light: Light::new(&geometry.lighting),
+            light,
+            sun_grid,
             skipped,
         }
     }
@@ -383,8 +409,8 @@ impl Renderer {
         let d = dir / len;
         let mut best: Option<Hit> = ground_t(origin, d, max_dist).map(|t| Hit::Ground { t });
         let mut best_t = ground_t(origin, d, max_dist).unwrap_or(max_dist);
-        for (i, c) in self.prims.iter().enumerate() {
-            if let Some(t) = c.intersect(origin, d, T_EPSILON_M, best_t) {
+        for i in 0..self.prims.len() {
+            if let Some(t) = self.hit_prim(i, origin, d, best_t) {
                 best_t = t;
                 best = Some(Hit::Prim { i: i as u32, t });
             }
@@ -406,21 +432,51 @@ impl Renderer {
             .fold(max_dist, f32::min)
     }
 
-    /// Nearest hit along a unit ray.
+    /// Nearest hit along a unit ray: the parry3d BVH for the primitives,
+    /// analytically for the ground plane.
     #[inline]
     fn trace(&self, o: Vec3, d: Vec3, max_dist: f32) -> Option<Hit> {
         let tg = ground_t(o, d, max_dist);
         let limit = tg.unwrap_or(max_dist);
         let ray = Ray::new(o, d);
-        let prims = &self.prims;
-        let hit = self.bvh.cast_ray(&ray, limit, |i, best| {
-            prims[i as usize].intersect(o, d, T_EPSILON_M, best)
-        });
+        let hit = self
+            .bvh
+            .cast_ray(&ray, limit, |i, best| self.hit_prim(i as usize, o, d, best));
         match (hit, tg) {
             (Some((i, t)), _) => Some(Hit::Prim { i, t }),
             (None, Some(t)) => Some(Hit::Ground { t }),
             (None, None) => None,
         }
+    }
+
+    /// First crossing of primitive `i` by the ray within `(eps, t_max)`.
+    /// Foliage ellipsoids get a ragged silhouette: a ray that only grazes
+    /// the canopy (short chord) passes through where a noise says "gap", so
+    /// the outline breaks into lobes (labels follow, as they use the same ray).
+    #[inline]
+    fn hit_prim(&self, i: usize, o: Vec3, d: Vec3, t_max: f32) -> Option<f32> {
+        let c = &self.prims[i];
+        if !self.foliage[i] {
+            return c.intersect(o, d, T_EPSILON_M, t_max);
+        }
+        let (tn, tf) = c.span(o, d)?;
+        let t = if tn > T_EPSILON_M { tn } else { tf };
+        if !(t > T_EPSILON_M && t < t_max) {
+            return None;
+        }
+        // Only rays entering from outside are thinned (from inside, the exit).
+        if let (true, Compiled::Ellipsoid { radii, .. }) = (tn > T_EPSILON_M, c) {
+            let depth = (tf - tn) / (2.0 * radii.min_element());
+            let q = o + d * tn;
+            let n = noise::value3(
+                q * CANOPY_EDGE_FREQ_PER_M,
+                self.surfaces[i].material.seed ^ 0x0ed9_e5a1,
+            );
+            if depth < CANOPY_EDGE_DEPTH * n {
+                return None;
+            }
+        }
+        Some(t)
     }
 
     /// Point, facing normal, surface and texture frame of a hit.
@@ -490,6 +546,22 @@ impl Renderer {
             return 0.0;
         }
         let s = self.light.to_sun;
+        if let (Some(grid), true) = (&self.sun_grid, p.z >= 0.0) {
+            let blocked = grid
+                .candidates(p)
+                .iter()
+                .any(|&i| self.blocks_sun(i as usize, p, s));
+            return if blocked { 0.0 } else { 1.0 };
+        }
+        self.sun_visibility_bvh(p)
+    }
+
+    /// [`Renderer::sun_visibility`] through the BVH (any point).
+    fn sun_visibility_bvh(&self, p: Vec3) -> f32 {
+        if !self.light.sun_up {
+            return 0.0;
+        }
+        let s = self.light.to_sun;
         let ray = Ray::new(p, s);
         let blocked = self.bvh.cast_ray(&ray, f32::MAX, |i, _| {
             self.blocks_sun(i as usize, p, s)
@@ -509,7 +581,7 @@ impl Renderer {
             return false;
         }
         let surf = &self.surfaces[i];
-        if matches!(c, Compiled::Ellipsoid { .. }) && surf.material.kind == MaterialKind::Foliage {
+        if self.foliage[i] {
             let entry = tn.max(0.0);
             let chord = tf - entry;
             let q = o + s * entry;
@@ -648,6 +720,45 @@ impl Buffers {
             },
             object: self.object,
             lot: self.lot,
+        }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+    use crate::geometry::Lighting;
+
+    #[test]
+    fn sun_grid_shadows_match_the_bvh_shadows() {
+        for (elev, az) in [(50f32, 2.3f32), (20.0, 0.4), (75.0, -2.0), (12.0, 3.5)] {
+            let lighting = Lighting {
+                sun_elevation_rad: elev.to_radians(),
+                sun_azimuth_rad: az,
+                ..Lighting::default()
+            };
+            let geo = demo::demo_geometry(6, 3, lighting);
+            let r = Renderer::new(&geo);
+            assert!(r.sun_grid.is_some());
+            let mut shadowed = 0;
+            for i in 0..20_000u32 {
+                let h = noise::mix32(i);
+                let p = Vec3::new(
+                    noise::unit(h) * 90.0 - 45.0,
+                    noise::unit(noise::mix32(h)) * 100.0 - 50.0,
+                    if i % 3 == 0 {
+                        0.0
+                    } else {
+                        noise::unit(noise::mix32(h ^ 7)) * 8.0
+                    },
+                );
+                let a = r.sun_visibility(p);
+                let b = r.sun_visibility_bvh(p);
+                assert_eq!(a, b, "at {p} (elevation {elev})");
+                shadowed += (a == 0.0) as u32;
+            }
+            assert!(shadowed > 500, "elevation {elev}: {shadowed} shadowed");
         }
     }
 }

@@ -45,7 +45,21 @@ pub fn unit(h: u32) -> f32 {
     (h >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
-/// Quintic-free smoothstep fade used for interpolation weights.
+/// `floor` without a libm call (the baseline x86-64 target has no SSE4.1
+/// rounding instruction); exact for |x| < 2^31.
+#[inline(always)]
+pub fn fast_floor(x: f32) -> f32 {
+    let i = x as i32 as f32;
+    if i > x { i - 1.0 } else { i }
+}
+
+/// `round` (half away from zero is not needed: ties go up) without libm.
+#[inline(always)]
+pub fn fast_round(x: f32) -> f32 {
+    fast_floor(x + 0.5)
+}
+
+/// Cubic smoothstep fade used for interpolation weights.
 #[inline(always)]
 fn fade(t: f32) -> f32 {
     t * t * (3.0 - 2.0 * t)
@@ -54,8 +68,8 @@ fn fade(t: f32) -> f32 {
 /// 2D value noise in `[0, 1]`, lattice period 1.
 #[inline]
 pub fn value2(p: Vec2, seed: u32) -> f32 {
-    let fx = p.x.floor();
-    let fy = p.y.floor();
+    let fx = fast_floor(p.x);
+    let fy = fast_floor(p.y);
     let (ix, iy) = (fx as i32, fy as i32);
     let tx = fade(p.x - fx);
     let ty = fade(p.y - fy);
@@ -71,7 +85,7 @@ pub fn value2(p: Vec2, seed: u32) -> f32 {
 /// 3D value noise in `[0, 1]`, lattice period 1.
 #[inline]
 pub fn value3(p: Vec3, seed: u32) -> f32 {
-    let f = p.floor();
+    let f = Vec3::new(fast_floor(p.x), fast_floor(p.y), fast_floor(p.z));
     let (ix, iy, iz) = (f.x as i32, f.y as i32, f.z as i32);
     let t = p - f;
     let (tx, ty, tz) = (fade(t.x), fade(t.y), fade(t.z));
@@ -161,6 +175,17 @@ mod tests {
             value2(Vec2::new(0.5, 0.5), 1),
             value2(Vec2::new(0.5, 0.5), 2)
         );
+    }
+
+    #[test]
+    fn fast_floor_matches_floor() {
+        for i in -2000..2000 {
+            let x = i as f32 * 0.0137;
+            assert_eq!(fast_floor(x), x.floor(), "{x}");
+            assert_eq!(fast_round(x + 0.3), (x + 0.3 + 0.5).floor());
+        }
+        assert_eq!(fast_floor(-1.0), -1.0);
+        assert_eq!(fast_floor(3.0), 3.0);
     }
 
     #[test]

@@ -17,10 +17,12 @@
 //! materials, exposure, a soft shoulder tone curve and sRGB encoding.
 
 use super::noise::{
-    fbm2_filtered, fbm3_filtered, hash2, hash3, mix32, octave_weight, unit, value2, value3,
+    fast_floor, fast_round, fbm2_filtered, fbm3_filtered, hash2, hash3, mix32, octave_weight, unit,
+    value2, value3,
 };
 use crate::geometry::{Lighting, Material, MaterialKind};
 use glam::{Vec2, Vec3};
+use std::sync::LazyLock;
 
 /// Linear radiance below which the tone curve is the identity.
 const TONE_SHOULDER_START: f32 = 0.8;
@@ -32,6 +34,45 @@ const SKY_FLOOR_FRACTION: f32 = 0.35;
 const OBJECT_BRIGHTNESS_JITTER: f32 = 0.08;
 /// Strength of the per-object hue variation (+-, per channel).
 const OBJECT_HUE_JITTER: f32 = 0.05;
+
+/// Size of a leaf clump in tree canopies and bushes (m).
+const CLUMP_M: f32 = 1.1;
+
+/// Approximate 3D Worley noise over a jittered lattice (the 8 lattice cells
+/// nearest to `p`): distances to the nearest and second-nearest feature
+/// points and the nearest point itself (lattice units).
+fn worley3(p: Vec3, seed: u32) -> (f32, f32, Vec3) {
+    let f = Vec3::new(fast_floor(p.x), fast_floor(p.y), fast_floor(p.z));
+    let t = p - f;
+    // The lower corner of the 2x2x2 block around p.
+    let lo = f - Vec3::new(
+        (t.x < 0.5) as u32 as f32,
+        (t.y < 0.5) as u32 as f32,
+        (t.z < 0.5) as u32 as f32,
+    );
+    let mut d1 = f32::INFINITY;
+    let mut d2 = f32::INFINITY;
+    let mut best = p;
+    for k in 0..8u32 {
+        let c = lo + Vec3::new((k & 1) as f32, ((k >> 1) & 1) as f32, ((k >> 2) & 1) as f32);
+        let h = hash3(c.x as i32, c.y as i32, c.z as i32, seed);
+        let j = Vec3::new(
+            unit(h),
+            unit(mix32(h ^ 0x68e3_1da4)),
+            unit(mix32(h ^ 0xb529_7a4d)),
+        );
+        let q = c + Vec3::splat(0.15) + j * 0.7;
+        let d = (q - p).length_squared();
+        if d < d1 {
+            d2 = d1;
+            d1 = d;
+            best = q;
+        } else if d < d2 {
+            d2 = d;
+        }
+    }
+    (d1.sqrt(), d2.sqrt(), best)
+}
 
 /// Where and how a surface is seen.
 #[derive(Debug, Clone, Copy)]
@@ -89,9 +130,13 @@ pub struct SurfaceLook {
 /// far camera sees thin joints as a faint line rather than a random one).
 #[inline]
 pub fn line_coverage(x: f32, period: f32, width: f32, footprint: f32) -> f32 {
-    let d = (x / period - (x / period).round()).abs() * period;
+    let d = (x / period - fast_round(x / period)).abs() * period;
     let w = width.max(footprint);
-    if d < 0.5 * w { width / w } else { 0.0 }
+    let sampled = if d < 0.5 * w { width / w } else { 0.0 };
+    // Lines closer together than a few pixels would alias into moire
+    // stripes: fade them to their average coverage.
+    let k = octave_weight(period, 1.5 * footprint);
+    sampled * k + (width / period) * (1.0 - k)
 }
 
 #[inline(always)]
@@ -166,11 +211,11 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
             const ROW_M: f32 = 0.143;
             const TAB_M: f32 = 0.333;
             let rs = s / ROW_M;
-            let row = rs.floor();
+            let row = fast_floor(rs);
             let ri = row as i32;
             let offset = 0.5 * (ri & 1) as f32 + 0.25 * unit(hash2(ri, 7, seed));
             let hs = h / TAB_M + offset;
-            let tab = hs.floor();
+            let tab = fast_floor(hs);
             let tv = unit(hash2(ri, tab as i32, seed)) - 0.5;
             let tab_w = octave_weight(TAB_M, fp);
             let mut v = 1.0 + 0.34 * tv * tab_w;
@@ -211,7 +256,7 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
             let fine = fbm2_filtered(xy * 9.0, 3, fp * 9.0, seed ^ 41);
             let patches = fbm2_filtered(xy * 0.12, 3, fp * 0.12, seed ^ 42);
             let agg = {
-                let cell = (xy * 22.0).floor();
+                let cell = (xy * 22.0).map(fast_floor);
                 let h = unit(hash2(cell.x as i32, cell.y as i32, seed ^ 43));
                 let w = octave_weight(1.0 / 22.0, fp);
                 lerp(0.035, if h > 0.965 { 1.0 } else { 0.0 }, w)
@@ -230,7 +275,7 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
             let slab = 1.5 + 1.5 * unit(mix32(seed ^ 51));
             let joints =
                 line_coverage(uv.x, slab, 0.015, fp).max(line_coverage(uv.y, slab, 0.015, fp));
-            let cell = (uv / slab).floor();
+            let cell = (uv / slab).map(fast_floor);
             let tint = unit(hash2(cell.x as i32, cell.y as i32, seed ^ 52)) - 0.5;
             let grain = fbm2_filtered(uv * 7.0, 3, fp * 7.0, seed ^ 53);
             let stain_n = fbm2_filtered(uv * 0.45, 4, fp * 0.45, seed ^ 54);
@@ -245,9 +290,9 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
             let uv = ground_uv(sp);
             const BRICK_U_M: f32 = 0.2;
             const BRICK_V_M: f32 = 0.1;
-            let row = (uv.y / BRICK_V_M).floor();
+            let row = fast_floor(uv.y / BRICK_V_M);
             let u = uv.x / BRICK_U_M + 0.5 * ((row as i32) & 1) as f32;
-            let col = u.floor();
+            let col = fast_floor(u);
             let tint = unit(hash2(col as i32, row as i32, seed ^ 61)) - 0.5;
             let gaps = line_coverage(uv.y, BRICK_V_M, 0.008, fp).max(line_coverage(
                 u * BRICK_U_M,
@@ -266,7 +311,7 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
             let clumps = fbm2_filtered(xy * 1.4, 3, fp * 1.4, seed ^ 72);
             let blades = fbm2_filtered(xy * 18.0, 2, fp * 18.0, seed ^ 73);
             let stripe_w = 0.8 + 0.4 * unit(mix32(seed ^ 74));
-            let stripe = if ((uv.y / stripe_w).floor() as i32) & 1 == 0 {
+            let stripe = if (fast_floor(uv.y / stripe_w) as i32) & 1 == 0 {
                 1.0
             } else {
                 -1.0
@@ -297,27 +342,31 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
         }
         MaterialKind::Foliage => {
             let p = sp.p;
-            // Leaf clumps: deep crevices between them are self-shadowed.
-            let clump = fbm3_filtered(p * 1.7, 3, fp * 1.7, seed ^ 101);
-            let leaves = fbm3_filtered(p * 9.0, 2, fp * 9.0, seed ^ 102);
-            let c = ((clump - 0.3) * 1.8).clamp(0.0, 1.0);
-            out.occlusion = 0.3 + 0.7 * c;
-            // Normal wobble from clumps (three decorrelated noises).
-            let w = octave_weight(0.6, fp);
-            let wob = Vec3::new(
-                value3(p * 1.9, seed ^ 103) - 0.5,
-                value3(p * 1.9, seed ^ 104) - 0.5,
-                value3(p * 1.9, seed ^ 105) - 0.5,
-            );
-            out.normal = (sp.n + 1.3 * w * wob).normalize_or(sp.n);
-            if out.normal.dot(sp.to_eye) < 0.0 {
-                out.normal = sp.n;
-            }
-            let hue = fbm3_filtered(p * 0.35, 2, fp * 0.35, seed ^ 106) - 0.5;
+            // Leaf clumps as cells of a 3D Worley pattern: each clump has its
+            // own normal (lit on the sun side, dark on the other) and the
+            // crevices between clumps are deep shade (self-shadowing).
+            let w = octave_weight(CLUMP_M, fp);
+            // Domain warp so clumps are irregular, not scales.
+            let warp = value3(p * 0.6, seed ^ 107) - 0.5;
+            let pc = p / CLUMP_M + Vec3::splat(0.9 * warp);
+            let (f1, f2, centre) = worley3(pc, seed ^ 101);
+            let bulge = (pc - centre).normalize_or(sp.n);
+            let n = (sp.n + bulge * (0.6 * w)).normalize_or(sp.n);
+            out.normal = if n.dot(sp.to_eye) > 0.05 { n } else { sp.n };
+            let depth_var = value3(p * 0.45, seed ^ 108);
+            let c = ((f2 - f1) * (1.5 + 3.0 * depth_var)).clamp(0.0, 1.0);
+            let crevice = c * c * (3.0 - 2.0 * c);
+            out.occlusion = lerp(0.8, 0.35 + 0.65 * crevice, w);
+            let leaves = fbm3_filtered(p * 4.0, 3, fp * 4.0, seed ^ 102);
+            let cid = centre * 8.0;
+            let clump_tint =
+                unit(hash3(cid.x as i32, cid.y as i32, cid.z as i32, seed ^ 103)) - 0.5;
+            let hue =
+                fbm3_filtered(p * 0.35, 2, fp * 0.35, seed ^ 106) - 0.5 + 0.5 * clump_tint * w;
             out.albedo = base
-                * (0.7 + 0.6 * leaves)
-                * (0.75 + 0.5 * c)
-                * Vec3::new(1.0 + 0.5 * hue, 1.0 + 0.15 * hue, 1.0 - 0.3 * hue);
+                * (0.65 + 0.7 * leaves)
+                * (0.8 + 0.4 * crevice * w + 0.2 * (1.0 - w))
+                * Vec3::new(1.0 + 0.6 * hue, 1.0 + 0.2 * hue, 1.0 - 0.3 * hue);
         }
         MaterialKind::CarPaint => {
             let dirt = fbm3_filtered(sp.p * 2.0, 2, fp * 2.0, seed ^ 111);
@@ -345,9 +394,9 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
             let (f, _) = face_coords(sp);
             const B_U: f32 = 0.215;
             const B_V: f32 = 0.075;
-            let row = (sp.p.z / B_V).floor();
+            let row = fast_floor(sp.p.z / B_V);
             let u = f.x / B_U + 0.5 * ((row as i32) & 1) as f32;
-            let tint = unit(hash2(u.floor() as i32, row as i32, seed ^ 131)) - 0.5;
+            let tint = unit(hash2(fast_floor(u) as i32, row as i32, seed ^ 131)) - 0.5;
             let mortar =
                 line_coverage(sp.p.z, B_V, 0.01, fp).max(line_coverage(u * B_U, B_U, 0.01, fp));
             let brick = base * (1.0 + 0.3 * tint * octave_weight(B_V, fp));
@@ -393,7 +442,7 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
         MaterialKind::Wood => {
             let (f, _) = face_coords(sp);
             const BOARD_M: f32 = 0.14;
-            let board = (f.x / BOARD_M).floor();
+            let board = fast_floor(f.x / BOARD_M);
             let tint = unit(hash3(board as i32, 0, 3, seed ^ 161)) - 0.5;
             let gaps = line_coverage(f.x, BOARD_M, 0.01, fp);
             let grain = fbm2_filtered(
@@ -490,7 +539,25 @@ pub fn tone(x: f32) -> f32 {
     }
 }
 
-/// Linear (0..1) to 8-bit sRGB.
+/// Entries of the tone-mapped-linear -> sRGB table (error below half a level).
+const SRGB_LUT_SIZE: usize = 8192;
+
+/// Linear 0..1 -> 8-bit sRGB, tabulated (the exact `powf` per channel per
+/// pixel was 5 % of a frame).
+static SRGB_LUT: LazyLock<Vec<u8>> = LazyLock::new(|| {
+    (0..SRGB_LUT_SIZE)
+        .map(|i| linear_to_srgb8(i as f32 / (SRGB_LUT_SIZE - 1) as f32))
+        .collect()
+});
+
+/// Linear 0..1 to 8-bit sRGB via the table.
+#[inline]
+pub fn linear_to_srgb8_fast(x: f32) -> u8 {
+    let i = (x.clamp(0.0, 1.0) * (SRGB_LUT_SIZE - 1) as f32 + 0.5) as usize;
+    SRGB_LUT.get(i).copied().unwrap_or(255)
+}
+
+/// Linear (0..1) to 8-bit sRGB (exact formula).
 #[inline]
 pub fn linear_to_srgb8(x: f32) -> u8 {
     let x = x.clamp(0.0, 1.0);
@@ -502,13 +569,22 @@ pub fn linear_to_srgb8(x: f32) -> u8 {
     (s * 255.0 + 0.5) as u8
 }
 
-/// Tone-maps and encodes a linear radiance.
+/// Camera colour response: saturation kept (aerial cameras render muted
+/// colours; the scene albedos are a little vivid for them).
+const CAMERA_SATURATION: f32 = 0.82;
+/// Camera exposure on top of the scene's own.
+const CAMERA_EXPOSURE: f32 = 0.92;
+
+/// Applies the camera response, tone-maps and encodes a linear radiance.
 #[inline]
 pub fn encode(c: Vec3) -> [u8; 3] {
+    let c = c * CAMERA_EXPOSURE;
+    let luma = c.dot(Vec3::new(0.2126, 0.7152, 0.0722));
+    let c = (Vec3::splat(luma) + (c - Vec3::splat(luma)) * CAMERA_SATURATION).max(Vec3::ZERO);
     [
-        linear_to_srgb8(tone(c.x)),
-        linear_to_srgb8(tone(c.y)),
-        linear_to_srgb8(tone(c.z)),
+        linear_to_srgb8_fast(tone(c.x)),
+        linear_to_srgb8_fast(tone(c.y)),
+        linear_to_srgb8_fast(tone(c.z)),
     ]
 }
 
@@ -530,6 +606,11 @@ mod tests {
         assert_eq!(linear_to_srgb8(0.0), 0);
         assert_eq!(linear_to_srgb8(1.0), 255);
         assert_eq!(linear_to_srgb8(0.18), 118); // 18 % grey -> sRGB 0.461
+        for i in 0..=1000 {
+            let x = i as f32 / 1000.0;
+            let d = linear_to_srgb8(x) as i32 - linear_to_srgb8_fast(x) as i32;
+            assert!(d.abs() <= 1, "{x}");
+        }
     }
 
     #[test]
@@ -540,6 +621,27 @@ mod tests {
         let c = line_coverage(3.0, 1.5, 0.015, 0.075);
         assert!((c - 0.2).abs() < 1e-6);
         assert_eq!(line_coverage(3.5, 1.5, 0.015, 0.075), 0.0);
+        // Lines a pixel apart become their mean coverage (no moire).
+        let m = line_coverage(0.0, 0.1, 0.01, 0.1);
+        assert!((m - 0.1).abs() < 1e-6);
+        assert!((line_coverage(0.05, 0.1, 0.01, 0.1) - 0.1).abs() < 1e-6);
+    }
+
+    #[test]
+    fn worley_finds_the_nearest_feature() {
+        for i in 0..500 {
+            let p = Vec3::new(
+                i as f32 * 0.173,
+                (i % 13) as f32 * 0.41,
+                (i % 7) as f32 * 0.29,
+            );
+            let (f1, f2, c) = worley3(p, 3);
+            assert!(f1 <= f2 && f1 >= 0.0);
+            assert!(((c - p).length() - f1).abs() < 1e-4);
+            // Feature points are within 0.15..0.85 of their cell, so the
+            // nearest is never farther than the farthest corner of the 2x2x2 block.
+            assert!(f1 < 3f32.sqrt());
+        }
     }
 
     #[test]
