@@ -6,7 +6,9 @@
 //! ([`geometry`]), the ray-cast renderer ([`render`]), vehicle dynamics and
 //! sensors ([`vehicle`]), oracles, and the ground-truth scoring ([`scoring`]).
 
+pub mod dataset;
 pub mod generate;
 pub mod geometry;
+pub mod osm;
 pub mod render;
 pub mod world;
