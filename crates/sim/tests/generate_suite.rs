@@ -241,3 +241,88 @@ fn paper20_doc_is_current() {
         "docs/paper-20.md is stale: regenerate it with `cargo run -p doorstep-sim --example paper20_table`"
     );
 }
+
+#[test]
+fn generator_params_validate_and_bad_ones_never_panic() {
+    assert!(GeneratorParams::default().validate().is_ok());
+    let bad = [
+        GeneratorParams {
+            lot_width_m: [26.0, 16.0],
+            ..Default::default()
+        },
+        GeneratorParams {
+            p_fence: 1.5,
+            ..Default::default()
+        },
+        GeneratorParams {
+            door_placement_weights: [0.0; 4],
+            ..Default::default()
+        },
+        GeneratorParams {
+            road_width_m: [f32::NAN, 8.0],
+            ..Default::default()
+        },
+        GeneratorParams {
+            lots_per_side: 0,
+            ..Default::default()
+        },
+        GeneratorParams {
+            front_facing_rad: Some(f32::INFINITY),
+            ..Default::default()
+        },
+        GeneratorParams {
+            house_width_m: [-3.0, 40.0],
+            wall_height_m: [0.0, 0.0],
+            ..Default::default()
+        },
+    ];
+    for p in &bad {
+        let err = p.validate().unwrap_err();
+        assert!(
+            err.to_string().starts_with("generator parameter `"),
+            "{err}"
+        );
+        // generate clamps instead of panicking.
+        let _ = generate(4, p);
+    }
+    // Params round-trip through JSON and a file may leave fields out.
+    let p: GeneratorParams = serde_json::from_str(r#"{"p_front_cluttered": 1.0}"#).unwrap();
+    assert_eq!(p.p_front_cluttered, 1.0);
+    assert_eq!(p.lot_width_m, GeneratorParams::default().lot_width_m);
+}
+
+#[test]
+fn clutter_and_door_parameters_steer_the_generator() {
+    let count = |params: &GeneratorParams, want: FrontClutter| {
+        (1..=30u64)
+            .filter(|s| {
+                let sc = generate(*s, params);
+                summarize(&sc, sc.recipient()).unwrap().clutter == want
+            })
+            .count()
+    };
+    let cluttered = GeneratorParams {
+        p_front_cluttered: 1.0,
+        ..Default::default()
+    };
+    let open = GeneratorParams {
+        p_front_cluttered: 0.0,
+        p_car_open_front: 0.0,
+        ..Default::default()
+    };
+    assert_eq!(count(&open, FrontClutter::Open), 30);
+    assert!(count(&cluttered, FrontClutter::Open) == 0);
+    for (i, p) in DoorPlacement::ALL.iter().enumerate() {
+        let mut w = [0.0; 4];
+        w[i] = 1.0;
+        let params = GeneratorParams {
+            door_placement_weights: w,
+            ..Default::default()
+        };
+        for seed in 1..=10 {
+            let s = generate(seed, &params);
+            assert_eq!(s.front_door(s.recipient()).unwrap().placement, Some(*p));
+            s.validate().unwrap();
+        }
+    }
+}

@@ -109,6 +109,10 @@ impl R {
             y1: self.y1 + m,
         }
     }
+    /// Whether the interiors of two rectangles overlap.
+    fn overlaps(&self, o: &R) -> bool {
+        self.x0 < o.x1 && o.x0 < self.x1 && self.y0 < o.y1 && o.y0 < self.y1
+    }
     /// Distance from a point (0 inside).
     fn dist(&self, x: f32, y: f32) -> f32 {
         let dx = (self.x0 - x).max(x - self.x1).max(0.0);
@@ -571,13 +575,20 @@ impl LotPlan {
                 y0,
                 y1: y0 + 1.0,
             };
-            if x1 - x0 > 1.5
-                && keep_out.iter().all(|k| k.dist(r.c().0, r.c().1) > r.hw())
-                && p.front_wing.is_none()
-            {
+            if x1 - x0 > 1.5 && keep_out.iter().all(|k| !k.overlaps(&r)) && p.front_wing.is_none() {
                 flower_beds.push(FlowerBed {
                     polygon: fr.rect(r.x0, r.x1, r.y0, r.y1),
                 });
+                // Low plants in the bed.
+                let (_, cy) = r.c();
+                for _ in 0..rng.random_range(2..=4) {
+                    let pr = rng.random_range(0.2f32..0.4);
+                    bushes.push(Bush {
+                        position: fr.p(rng.random_range(r.x0 + pr..r.x1 - pr), cy),
+                        radius_m: pr,
+                        height_m: rng.random_range(0.3..0.6),
+                    });
+                }
             }
         }
 

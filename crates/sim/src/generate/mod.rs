@@ -25,7 +25,7 @@ mod lot;
 mod params;
 mod summary;
 
-pub use params::{GeneratorParams, Range};
+pub use params::{GenerateError, GeneratorParams, Range};
 pub use summary::{FrontClutter, LotSummary, paper20_table, summarize};
 
 use doorstep_core::rng::derive_seed;

@@ -92,3 +92,98 @@ impl GeneratorParams {
         self.door_placement_weights[i]
     }
 }
+
+/// A generator parameter that cannot work.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("generator parameter `{field}` = {value}: {problem}")]
+pub struct GenerateError {
+    /// The field.
+    pub field: &'static str,
+    /// Its value, as text.
+    pub value: String,
+    /// What is wrong and what to do.
+    pub problem: String,
+}
+
+impl GeneratorParams {
+    /// Checks ranges and probabilities. [`super::generate`] never panics on
+    /// bad parameters (it clamps them), but a caller loading parameters from
+    /// a file should reject them with this message instead.
+    pub fn validate(&self) -> Result<(), GenerateError> {
+        let ranges: [(&'static str, Range, f32); 8] = [
+            ("lot_width_m", self.lot_width_m, 8.0),
+            ("lot_depth_m", self.lot_depth_m, 10.0),
+            ("house_width_m", self.house_width_m, 5.0),
+            ("house_depth_m", self.house_depth_m, 6.0),
+            ("wall_height_m", self.wall_height_m, 2.5),
+            ("front_setback_m", self.front_setback_m, 5.0),
+            ("road_width_m", self.road_width_m, 4.0),
+            ("back_trees", self.back_trees, 0.0),
+        ];
+        for (field, r, min) in ranges {
+            if !(r[0].is_finite() && r[1].is_finite() && r[0] <= r[1] && r[0] >= min) {
+                return Err(GenerateError {
+                    field,
+                    value: format!("[{}, {}]", r[0], r[1]),
+                    problem: format!(
+                        "must be a finite [min, max] with min <= max and min >= {min}"
+                    ),
+                });
+            }
+        }
+        let probs = [
+            ("p_l_shape", self.p_l_shape),
+            ("p_front_cluttered", self.p_front_cluttered),
+            ("p_car_open_front", self.p_car_open_front),
+            ("p_fence", self.p_fence),
+        ];
+        for (field, p) in probs {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(GenerateError {
+                    field,
+                    value: p.to_string(),
+                    problem: "a probability must be in 0..1".into(),
+                });
+            }
+        }
+        let weights: [(&'static str, &[f32]); 2] = [
+            ("door_placement_weights", &self.door_placement_weights),
+            ("roof_weights", &self.roof_weights),
+        ];
+        for (field, w) in weights {
+            if w.iter().any(|x| !x.is_finite() || *x < 0.0) || w.iter().sum::<f32>() <= 0.0 {
+                return Err(GenerateError {
+                    field,
+                    value: format!("{w:?}"),
+                    problem: "weights must be finite, not negative, and not all zero".into(),
+                });
+            }
+        }
+        if !(self.street_cars_per_lot.is_finite() && self.street_cars_per_lot >= 0.0) {
+            return Err(GenerateError {
+                field: "street_cars_per_lot",
+                value: self.street_cars_per_lot.to_string(),
+                problem: "must be a finite number >= 0".into(),
+            });
+        }
+        if self.lots_per_side == 0 {
+            return Err(GenerateError {
+                field: "lots_per_side",
+                value: "0".into(),
+                problem:
+                    "need at least one lot per side (odd numbers keep the recipient in the middle)"
+                        .into(),
+            });
+        }
+        if let Some(a) = self.front_facing_rad
+            && !a.is_finite()
+        {
+            return Err(GenerateError {
+                field: "front_facing_rad",
+                value: a.to_string(),
+                problem: "must be finite (or absent to draw it from the seed)".into(),
+            });
+        }
+        Ok(())
+    }
+}

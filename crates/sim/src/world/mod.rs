@@ -14,6 +14,32 @@
 //! numbers, overlapping houses, a door off its wall, a recipient out of range)
 //! by [`Scene::validate`].
 //!
+//! ## The file format
+//!
+//! JSON, field names as in the structs below; units in the names (`_m`,
+//! `_rad`, `_deg`), points as `[x, y]` (world ENU metres). Optional fields
+//! (`street_trees`, `paved`, `trees`, `garage`, colours, `recess_m`, ...) may be
+//! left out; unknown fields are errors (so a misspelt field is reported, not
+//! ignored). A house's front faces `facing_rad`; its wings, garage and porch
+//! are rectangles on the house axes (`half_depth_m` along the front,
+//! `half_width_m` along the side); doors and windows are placed by a point on
+//! their wall line and the wall (and so the outward normal) is found from it.
+//! `crates/sim/tests/fixtures/one_house.json` is a small hand-written example:
+//!
+//! ```json
+//! { "name": "one house", "lighting": { "sun_azimuth_rad": 2.3, ... },
+//!   "streets": [{ "centerline": [[-60, 0], [60, 0]], "road_width_m": 8, "sidewalk_width_m": 2 }],
+//!   "lots": [{ "boundary": [[-10, 6], [10, 6], [10, 40], [-10, 40]],
+//!              "house": { "facing_rad": -1.5707964,
+//!                         "footprint": { "type": "wings", "wings": [{ "center": [0, 20], "half_depth_m": 5, "half_width_m": 6 }] },
+//!                         "wall_height_m": 3, "roof": { "kind": "gable", "pitch_deg": 30, "overhang_m": 0.5 },
+//!                         "doors": [{ "kind": "front", "placement": "plain-sight", "position": [0, 15], "width_m": 1, "height_m": 2.1 }] } }],
+//!   "recipient": 0 }
+//! ```
+//!
+//! An OSM outline uses `"footprint": { "type": "polygon", "points": [[x, y], ...] }`
+//! (flat roof, or a tent roof to the centroid for `gable`/`hip`).
+//!
 //! ```
 //! use doorstep_sim::generate::{generate, GeneratorParams};
 //! use doorstep_sim::world::{Region, Scene};
