@@ -24,6 +24,8 @@ enum Commands {
     Eval(cmd::eval::EvalArgs),
     /// Segment an aerial photo with the learned segmenter.
     Segment(cmd::segment::SegmentArgs),
+    /// Look inside an OpenStreetMap extract (`osm list FILE`: the usable houses and what was skipped).
+    Osm(cmd::osm::OsmArgs),
 }
 
 fn main() {
@@ -33,6 +35,7 @@ fn main() {
         Commands::Train(a) => cmd::train::run(a),
         Commands::Eval(a) => cmd::eval::run(a),
         Commands::Segment(a) => cmd::segment::run(a),
+        Commands::Osm(a) => cmd::osm::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

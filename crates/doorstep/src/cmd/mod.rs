@@ -2,5 +2,6 @@
 
 pub mod dataset;
 pub mod eval;
+pub mod osm;
 pub mod segment;
 pub mod train;
