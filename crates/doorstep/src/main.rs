@@ -22,6 +22,16 @@ enum Commands {
     Deliver(cmd::deliver::DeliverArgs),
     /// Run a benchmark suite of deliveries and report success rates and times.
     Bench(cmd::bench::BenchArgs),
+    /// Render a dataset (`dataset aerial`: labelled aerial images for the segmenter).
+    Dataset(cmd::dataset::DatasetArgs),
+    /// Train a model (`train segmenter`: the aerial U-Net).
+    Train(cmd::train::TrainArgs),
+    /// Evaluate a model (`eval segmenter`: Table I on held-out test scenes).
+    Eval(cmd::eval::EvalArgs),
+    /// Segment an aerial photo with the learned segmenter.
+    Segment(cmd::segment::SegmentArgs),
+    /// Look inside an OpenStreetMap extract (`osm list FILE`: the usable houses and what was skipped).
+    Osm(cmd::osm::OsmArgs),
 }
 
 fn main() {
@@ -30,6 +40,11 @@ fn main() {
         Commands::Scene(a) => cmd::scene::run(a),
         Commands::Deliver(a) => cmd::deliver::run(a),
         Commands::Bench(a) => cmd::bench::run(a),
+        Commands::Dataset(a) => cmd::dataset::run(a),
+        Commands::Train(a) => cmd::train::run(a),
+        Commands::Eval(a) => cmd::eval::run(a),
+        Commands::Segment(a) => cmd::segment::run(a),
+        Commands::Osm(a) => cmd::osm::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
