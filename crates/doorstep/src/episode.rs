@@ -6,7 +6,7 @@ use doorstep_autonomy::{Mission, MissionConfig, MissionOutcome, MissionTrace, Ph
 use doorstep_core::{
     CameraFrame, Command, DeliveryTarget, LabelMap, Pose, T_BODY_DOWNCAM, Vec2, Vec3, Vehicle,
 };
-use doorstep_perception::{PerceptionError, Segmenter};
+use doorstep_perception::{PerceptionError, Segmenter, UnetSegmenter};
 use doorstep_sim::flight::{FlightConfig, SimDrone, TrajectorySample};
 use doorstep_sim::oracle::{ConfusionModel, OracleSegmenter};
 use doorstep_sim::render::{CameraView, Renderer};
@@ -19,6 +19,9 @@ use std::sync::Arc;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum SegmenterKind {
+    /// The learned U-Net shipped with doorstep (`models/segmenter`, trained by
+    /// `doorstep train segmenter`).
+    Unet,
     /// Ground-truth labels from the simulator (an oracle: reports say so).
     Oracle,
     /// Ground truth corrupted by the paper's error modes (shadows, trees/grass).
@@ -186,6 +189,10 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
     let true_start = drone.true_pose().position;
 
     let segmenter: Box<dyn Segmenter + Send> = match spec.segmenter {
+        SegmenterKind::Unet => Box::new(
+            UnetSegmenter::load_default()
+                .context("loading the shipped segmenter (or run with --segmenter oracle)")?,
+        ),
         SegmenterKind::Oracle => Box::new(OracleAdapter(OracleSegmenter::new(
             drone.ground_truth(),
             ConfusionModel::default(),
