@@ -523,15 +523,18 @@ pub fn select_houses(
     features: &MapFeatures,
     unproject: impl Fn(DVec2) -> (f64, f64),
 ) -> (Vec<OsmHouse>, SkipCounts) {
+    use rayon::prelude::*;
     let ctx = Context { features };
+    // Each house is laid out independently (in parallel); the results are
+    // gathered in building order, so the outcome does not depend on threads.
+    let plans: Vec<Result<HousePlan, SkipReason>> = (0..features.buildings.len())
+        .into_par_iter()
+        .map(|i| house_candidate(&features.buildings[i]).and_then(|()| plan_house(&ctx, i)))
+        .collect();
     let mut skips = SkipCounts::default();
     let mut houses = Vec::new();
-    for (i, b) in features.buildings.iter().enumerate() {
-        if let Err(r) = house_candidate(b) {
-            skips.add(r);
-            continue;
-        }
-        match plan_house(&ctx, i) {
+    for ((i, b), planned) in features.buildings.iter().enumerate().zip(plans) {
+        match planned {
             Ok(plan) => {
                 let (lat_deg, lon_deg) = unproject(b.centroid);
                 let address = match (
