@@ -4,10 +4,11 @@
 //! pixel, the distance to the closest roof or obstacle pixel. The paper measures
 //! it per obstacle from the drone; we compute it for the whole image at once with
 //! the exact separable algorithm of Felzenszwalb and Huttenlocher ("Distance
-//! Transforms of Sampled Functions", 2012): a 1D squared-distance transform along
-//! every row, then along every column, each as the lower envelope of parabolas
-//! rooted at the samples. The result is exact (not a chamfer approximation) and
-//! takes `O(W H)` time.
+//! Transforms of Sampled Functions", 2012): a 1D transform along every column
+//! (on a binary mask simply the distance to the column's nearest set pixel, two
+//! sweeps in memory order), then the 1D squared-distance transform along every
+//! row as the lower envelope of parabolas rooted at the samples. The result is
+//! exact (not a chamfer approximation) and takes `O(W H)` time.
 //!
 //! The pixel spacing may differ between the axes (metres per pixel along `u` and
 //! `v`), so a downward camera with `fx != fy` still gets exact metric distances
@@ -142,42 +143,58 @@ fn lower_envelope_1d(
 
 /// Exact squared Euclidean distances (in `spacing` units squared) from every
 /// pixel to the nearest set pixel.
+///
+/// The first pass (along `v`) works on the binary mask, where the 1D transform
+/// is just the distance to the nearest set pixel of the column: two sweeps over
+/// the rows, in memory order. The second pass (along `u`) is the lower
+/// envelope of parabolas on each contiguous row.
 pub fn squared_distance_transform(mask: &PixelMask, spacing: PixelSpacing) -> Vec<f64> {
+    const NONE: u32 = u32::MAX;
     let (w, h) = (mask.width(), mask.height());
-    let mut grid: Vec<f64> = mask
+    if w == 0 || h == 0 {
+        return Vec::new();
+    }
+    // Column distances in pixels (NONE: no set pixel in the column).
+    let mut g: Vec<u32> = mask
         .as_slice()
         .iter()
-        .map(|&b| if b { 0.0 } else { f64::INFINITY })
+        .map(|&b| if b { 0 } else { NONE })
         .collect();
-    let mut sites = Vec::new();
-    let mut bounds = Vec::new();
-    // Rows (along u).
-    let mut row_out = vec![0.0; w];
-    for row in grid.chunks_mut(w.max(1)) {
-        lower_envelope_1d(row, spacing.along_u, &mut row_out, &mut sites, &mut bounds);
-        row.copy_from_slice(&row_out[..row.len()]);
-    }
-    // Columns (along v).
-    let mut col_in = vec![0.0; h];
-    let mut col_out = vec![0.0; h];
-    for u in 0..w {
-        for (v, c) in col_in.iter_mut().enumerate() {
-            *c = grid.get(v * w + u).copied().unwrap_or(f64::INFINITY);
-        }
-        lower_envelope_1d(
-            &col_in,
-            spacing.along_v,
-            &mut col_out,
-            &mut sites,
-            &mut bounds,
-        );
-        for (v, c) in col_out.iter().enumerate() {
-            if let Some(g) = grid.get_mut(v * w + u) {
-                *g = *c;
+    for v in 1..h {
+        let (above, rest) = g.split_at_mut(v * w);
+        let prev = &above[(v - 1) * w..];
+        for (x, &p) in rest[..w].iter_mut().zip(prev) {
+            if *x != 0 && p != NONE {
+                *x = (*x).min(p + 1);
             }
         }
     }
-    grid
+    for v in (0..h.saturating_sub(1)).rev() {
+        let (upto, below) = g.split_at_mut((v + 1) * w);
+        let row = &mut upto[v * w..];
+        for (x, &n) in row.iter_mut().zip(&below[..w]) {
+            if n != NONE && n + 1 < *x {
+                *x = n + 1;
+            }
+        }
+    }
+    let sv = spacing.along_v;
+    let mut out = vec![0.0; w * h];
+    let mut f = vec![0.0; w];
+    let mut sites = Vec::new();
+    let mut bounds = Vec::new();
+    for (g_row, out_row) in g.chunks_exact(w).zip(out.chunks_exact_mut(w)) {
+        for (fi, &gi) in f.iter_mut().zip(g_row) {
+            *fi = if gi == NONE {
+                f64::INFINITY
+            } else {
+                let d = sv * gi as f64;
+                d * d
+            };
+        }
+        lower_envelope_1d(&f, spacing.along_u, out_row, &mut sites, &mut bounds);
+    }
+    out
 }
 
 /// Exact Euclidean distance from every pixel to the nearest set pixel

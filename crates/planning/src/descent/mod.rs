@@ -17,6 +17,24 @@
 //!
 //! Where the paper's printed equations disagree with its geometry (Eq. 2's and
 //! Eq. 6's signs, Eq. 3's origin), the module says so and follows the geometry.
+//!
+//! ## Using it in a mission
+//!
+//! Keep one [`RoofTracker`] per delivery (created over the GPS target) and call
+//! [`DescentPlanner::plan`] on every new segmented down image, with the range
+//! height and the odometry's `T_world_cam` of that image:
+//!
+//! * while [`DescentPlan::over_region`] is false, fly
+//!   [`DescentPlan::motion`]'s `direction_cam` (camera x-y plane; rotate by
+//!   `T_world_cam` for a world direction) at constant altitude (Eq. 6);
+//! * once over the region, take [`DescentPlan::safe_spot`]: fly at constant
+//!   altitude to its `ground_world_est` (x, y), then descend; on
+//!   `Err(DescentError::NoSafeSpot(..))` hover and report, never guess;
+//! * `Err(DescentError::RoofLost { .. })` means the tracked roof vanished:
+//!   stop, climb, and [`RoofTracker::reset`] over the GPS target.
+//!
+//! Plan the safe spot from an image taken over the ground, not over the roof:
+//! the range height sets Eq. 7's scale.
 
 pub mod components;
 pub mod config;

@@ -263,7 +263,20 @@ fn road_normal(
     config: &DescentConfig,
 ) -> Option<(Vec2, Vec2, f32)> {
     let (w, h) = (paved.width(), paved.height());
-    let not_paved = PixelMask::from_fn(w, h, |u, v| !paved.get(u, v));
+    // Specks of other labels inside the road (segmentation noise, a manhole)
+    // would break its core: ignore non-paved parts under the noise threshold.
+    let min_area_px = ((config.min_segment_area_m2 / (m_per_px * m_per_px)).ceil() as usize).max(1);
+    let mut not_paved = PixelMask::new(w, h);
+    let other = connected_components(
+        &PixelMask::from_fn(w, h, |u, v| !paved.get(u, v)),
+        Connectivity::Four,
+        min_area_px,
+    );
+    for seg in &other.segments {
+        for p in &seg.pixels {
+            not_paved.set(p.u as usize, p.v as usize, true);
+        }
+    }
     let spacing = PixelSpacing {
         along_u: m_per_px as f64,
         along_v: m_per_px as f64,

@@ -32,7 +32,8 @@ pub enum RoofChoice {
     },
     /// The previous frame's roof, predicted into this frame, lands on it.
     Tracked {
-        /// Fraction of the predicted roof points that fall on this segment.
+        /// Fraction of the roof points predicted inside the image that fall on
+        /// this segment.
         overlap: f32,
     },
     /// No predicted point landed on a roof; it is the segment nearest to the
@@ -102,6 +103,9 @@ impl CameraGround {
 
 /// The most roof points the tracker keeps (subsampled evenly).
 const MAX_TRACKED_POINTS: usize = 512;
+/// Overlap is only measured when at least this fraction of the tracked roof
+/// points is predicted inside the new image.
+const MIN_IN_VIEW_FRACTION: f32 = 0.1;
 
 /// Keeps following the recipient's roof from frame to frame.
 ///
@@ -156,16 +160,29 @@ impl RoofTracker {
             }
             Some(c_world) => {
                 let mut votes = vec![0usize; roofs.len()];
+                let mut in_view = 0usize;
                 for &p in &self.points_world {
-                    let hit = camera
+                    let Some(q) = camera
                         .image_point(p)
                         .and_then(|q| pixel_containing(q, w, h))
-                        .and_then(|q| roofs.segment_at(q.u as usize, q.v as usize));
+                    else {
+                        continue;
+                    };
+                    in_view += 1;
+                    let hit = roofs.segment_at(q.u as usize, q.v as usize);
                     if let Some(v) = hit.and_then(|i| votes.get_mut(i)) {
                         *v += 1;
                     }
                 }
-                let total = self.points_world.len().max(1);
+                // The overlap counts only the part of the old roof still in view
+                // (the drone flies away from it), but needs enough of it.
+                let enough =
+                    (self.points_world.len() as f32 * MIN_IN_VIEW_FRACTION).ceil() as usize;
+                let total = if in_view >= enough.max(1) {
+                    in_view
+                } else {
+                    usize::MAX
+                };
                 let best = votes
                     .iter()
                     .enumerate()
@@ -336,6 +353,21 @@ mod tests {
             matches!(how, RoofChoice::Tracked { overlap } if overlap > 0.9),
             "{how:?}"
         );
+        // Further on, our roof is half out of the image: still tracked.
+        let cam_far = camera_at(30.0, 0.0, 32.0, 0.0);
+        let m_far = view(30.0, 0.0, true);
+        let roofs_far = class_segments(&m_far, AerialClass::Roof, Connectivity::Four, 4);
+        let neighbour_far = roof_id(&m_far, &cam_far, 14.0).0;
+        let ours_far = roofs_far
+            .segments
+            .iter()
+            .position(|s| s.touches_border)
+            .unwrap();
+        assert_ne!(ours_far, neighbour_far);
+        let mut tr_far = tr.clone();
+        let (i, how) = tr_far.select(&roofs_far, &cam_far, &cfg).unwrap();
+        assert_eq!(i, ours_far, "{how:?}");
+        assert!(matches!(how, RoofChoice::Tracked { .. }), "{how:?}");
         // A frame where our roof has vanished (mis-segmented): lost, not switched.
         let m2 = view(12.0, 0.0, false);
         let roofs2 = class_segments(&m2, AerialClass::Roof, Connectivity::Four, 4);
