@@ -25,8 +25,8 @@
 //! height and the odometry's `T_world_cam` of that image:
 //!
 //! * while [`DescentPlan::over_region`] is false, fly
-//!   [`DescentPlan::motion`]'s `direction_cam` (camera x-y plane; rotate by
-//!   `T_world_cam` for a world direction) at constant altitude (Eq. 6);
+//!   [`DescentPlan::motion`]'s [`Motion::direction_world`] (through the image's
+//!   `T_world_cam`) at constant altitude (Eq. 6);
 //! * once over the region, take [`DescentPlan::safe_spot`]: fly at constant
 //!   altitude to its `ground_world_est` (x, y), then descend; on
 //!   `Err(DescentError::NoSafeSpot(..))` hover and report, never guess;

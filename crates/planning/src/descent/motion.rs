@@ -7,8 +7,8 @@
 //! the region mask (the right class *and* the recipient's side of the house).
 
 use super::mask::{PixelMask, pixel_containing};
-use doorstep_core::Intrinsics;
-use glam::Vec2;
+use doorstep_core::{Intrinsics, Transform};
+use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// What the drone is flying toward.
@@ -34,6 +34,20 @@ pub struct Motion {
     pub goal_px: Vec2,
     /// What that point is.
     pub goal: MotionGoal,
+}
+
+impl Motion {
+    /// The direction as a unit world x-y vector, through the camera pose the
+    /// image was taken with (`T_world_cam`, from odometry); zero if the camera
+    /// looks along the world's horizontal plane.
+    pub fn direction_world(&self, t_world_cam: &Transform) -> Vec2 {
+        let d = t_world_cam.transform_vector(Vec3::new(
+            self.direction_cam.x,
+            self.direction_cam.y,
+            0.0,
+        ));
+        d.truncate().normalize_or_zero()
+    }
 }
 
 /// Below this many pixels the drone is at its goal and there is no direction.
@@ -101,6 +115,28 @@ mod tests {
         };
         let m = motion_toward(p, Vec2::new(60.0, 60.0), MotionGoal::RegionCentroid, &k).unwrap();
         assert!((m.direction_cam - Vec2::new(1.0, 2.0).normalize()).length() < 1e-5);
+    }
+
+    #[test]
+    fn world_direction_follows_the_down_camera_mounting() {
+        use doorstep_core::{Pose, T_BODY_DOWNCAM};
+        let k = Intrinsics::default_down();
+        let p = Vec2::new(k.cx, k.cy);
+        // Body yaw 0 (x east): the down camera's image "up" (-v) is body forward.
+        let t = Pose::new(Vec3::new(0.0, 0.0, 20.0), 0.0)
+            .to_transform()
+            .compose(&T_BODY_DOWNCAM);
+        let m = motion_toward(p, p - Vec2::new(0.0, 50.0), MotionGoal::RegionCentroid, &k).unwrap();
+        assert!(
+            (m.direction_world(&t) - Vec2::X).length() < 1e-5,
+            "{:?}",
+            m.direction_world(&t)
+        );
+        // Yawed 90 deg (x north): the same image motion flies north.
+        let t = Pose::new(Vec3::new(0.0, 0.0, 20.0), std::f32::consts::FRAC_PI_2)
+            .to_transform()
+            .compose(&T_BODY_DOWNCAM);
+        assert!((m.direction_world(&t) - Vec2::Y).length() < 1e-5);
     }
 
     #[test]
