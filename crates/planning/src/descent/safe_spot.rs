@@ -161,7 +161,7 @@ mod tests {
     }
 
     #[test]
-    fn clearance_is_exact_up_to_half_a_pixel_and_counts_the_border() {
+    fn clearance_is_exact_between_pixel_centres_and_counts_the_border() {
         // 100x100 px, fx = 100, height 10 m: 0.1 m per pixel. One tree pixel.
         let mut m = LabelMap::filled(100, 100, AerialClass::Grass);
         m.set(50, 50, AerialClass::Tree);
