@@ -639,15 +639,6 @@ impl Mission {
 /// The world-frame unit direction of a plan's motion (Eq. 6), horizontal.
 fn plan_direction(plan: &DescentPlan, t_world_cam: &Transform) -> Vec3 {
     plan.motion
-        .map(|m| {
-            let d =
-                t_world_cam.transform_vector(Vec3::new(m.direction_cam.x, m.direction_cam.y, 0.0));
-            let h = Vec3::new(d.x, d.y, 0.0);
-            if h.length() > 1e-6 {
-                h.normalize()
-            } else {
-                Vec3::ZERO
-            }
-        })
+        .map(|m| m.direction_world(t_world_cam).extend(0.0))
         .unwrap_or(Vec3::ZERO)
 }
