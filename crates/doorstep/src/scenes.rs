@@ -2,8 +2,9 @@
 
 use anyhow::{Context, Result, bail};
 use doorstep_sim::generate::{DEFAULT_SEED, GeneratorParams, generate};
+use doorstep_sim::osm::{HouseKey, OsmMap};
 use doorstep_sim::world::Scene;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Where a scene comes from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -11,18 +12,54 @@ pub enum SceneSource {
     /// The generator with its default parameters.
     Seed(u64),
     /// A scene file (JSON).
-    File(std::path::PathBuf),
+    File(PathBuf),
+    /// One house of an OpenStreetMap extract and its neighbors.
+    Osm {
+        /// The `.osm.pbf` file.
+        path: PathBuf,
+        /// `--house N|way/ID`.
+        house: Option<String>,
+        /// `--near LAT,LON`.
+        near: Option<String>,
+        /// Seed for what OSM does not say (heights, roofs, clutter, light).
+        seed: u64,
+    },
 }
 
 impl SceneSource {
-    /// From the usual `--seed` / `--scene` pair; neither means the built-in default house.
-    pub fn from_args(seed: Option<u64>, scene: Option<&Path>) -> Result<Self> {
-        match (seed, scene) {
-            (Some(_), Some(_)) => bail!("give either --seed or --scene, not both"),
-            (None, Some(p)) => Ok(SceneSource::File(p.to_path_buf())),
-            (Some(s), None) => Ok(SceneSource::Seed(s)),
-            (None, None) => Ok(SceneSource::Seed(DEFAULT_SEED)),
+    /// From the usual `--seed` / `--scene` / `--osm` flags; none means the
+    /// built-in default house. With `--osm`, `--house` or `--near` picks the
+    /// house and `--seed` seeds what OSM does not say.
+    pub fn from_cli(
+        seed: Option<u64>,
+        scene: Option<&Path>,
+        osm: Option<&Path>,
+        house: Option<&str>,
+        near: Option<&str>,
+    ) -> Result<Self> {
+        if osm.is_none() && (house.is_some() || near.is_some()) {
+            bail!(
+                "--house and --near pick a house of an OpenStreetMap extract: give --osm FILE too"
+            );
         }
+        match (seed, scene, osm) {
+            (_, Some(_), Some(_)) => bail!("give either --scene or --osm, not both"),
+            (Some(_), Some(_), None) => bail!("give either --seed or --scene, not both"),
+            (s, None, Some(p)) => Ok(SceneSource::Osm {
+                path: p.to_path_buf(),
+                house: house.map(str::to_string),
+                near: near.map(str::to_string),
+                seed: s.unwrap_or(1),
+            }),
+            (None, Some(p), None) => Ok(SceneSource::File(p.to_path_buf())),
+            (Some(s), None, None) => Ok(SceneSource::Seed(s)),
+            (None, None, None) => Ok(SceneSource::Seed(DEFAULT_SEED)),
+        }
+    }
+
+    /// From `--seed` / `--scene` alone.
+    pub fn from_args(seed: Option<u64>, scene: Option<&Path>) -> Result<Self> {
+        Self::from_cli(seed, scene, None, None, None)
     }
 
     /// Builds or loads the scene.
@@ -31,6 +68,16 @@ impl SceneSource {
             SceneSource::Seed(s) => Ok(generate(*s, &GeneratorParams::default())),
             SceneSource::File(p) => Scene::load(p)
                 .with_context(|| format!("could not load the scene file {}", p.display())),
+            SceneSource::Osm {
+                path,
+                house,
+                near,
+                seed,
+            } => {
+                let map = load_map(path)?;
+                let i = pick_house(&map, house.as_deref(), near.as_deref())?;
+                Ok(map.scene_for_house(HouseKey::Index(i), *seed)?)
+            }
         }
     }
 
@@ -42,6 +89,43 @@ impl SceneSource {
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "scene".into()),
+            SceneSource::Osm { house, near, .. } => format!(
+                "osm-{}",
+                house
+                    .clone()
+                    .or_else(|| near.clone())
+                    .unwrap_or_default()
+                    .replace(['/', ','], "_")
+            ),
+        }
+    }
+}
+
+/// Loads an extract, with the file named in any error.
+pub fn load_map(path: &Path) -> Result<OsmMap> {
+    OsmMap::load(path).with_context(|| format!("loading OpenStreetMap extract {}", path.display()))
+}
+
+/// The house index for `--house N|way/ID` or `--near LAT,LON` (exactly one).
+pub fn pick_house(map: &OsmMap, house: Option<&str>, near: Option<&str>) -> Result<usize> {
+    match (house, near) {
+        (Some(h), None) => {
+            let key: HouseKey = h.parse().map_err(anyhow::Error::msg)?;
+            Ok(map.house_index(key)?)
+        }
+        (None, Some(n)) => {
+            let (lat, lon) = OsmMap::parse_lat_lon(n).map_err(anyhow::Error::msg)?;
+            let (i, d) = map
+                .nearest_house(lat, lon)
+                .context("the extract has no usable house")?;
+            if d > 200.0 {
+                eprintln!("note: the nearest usable house is {d:.0} m from {lat},{lon}");
+            }
+            Ok(i)
+        }
+        (Some(_), Some(_)) => bail!("give either --house or --near, not both"),
+        (None, None) => {
+            bail!("say which house: --house N (see `doorstep osm list FILE`) or --near LAT,LON")
         }
     }
 }

@@ -6,6 +6,8 @@
 //!   (drawn per house and start from the suite seed), heights drawn in 20-30 m.
 //! * `edge80`: paper-20, one start 80% of the way from the house centre to the
 //!   edge of its footprint toward a neighbor (the paper's failure case).
+//! * `osm`: houses drawn from an OpenStreetMap extract, one start over the
+//!   house centre each, heights drawn in 20-30 m.
 
 use doorstep_core::rng::derive_seed;
 use doorstep_core::{DeliveryTarget, Vec2};
@@ -29,6 +31,8 @@ pub enum Suite {
     Empirical,
     /// paper-20, one start near the edge toward the neighbor.
     Edge80,
+    /// Houses of an OpenStreetMap extract (`--osm FILE`), one centre start each.
+    Osm,
 }
 
 /// Where one episode of a suite starts, relative to the house.
@@ -65,9 +69,21 @@ pub struct SuiteEpisode {
 }
 
 /// The episodes of a suite for the given targets, deterministically from `suite_seed`.
-pub fn episodes(suite: Suite, targets: &[DeliveryTarget], suite_seed: u64) -> Vec<SuiteEpisode> {
+///
+/// For [`Suite::Osm`] the houses are the given indices into the extract's
+/// usable houses (`OsmMap::suite`); the other suites use paper-20.
+pub fn episodes(
+    suite: Suite,
+    targets: &[DeliveryTarget],
+    suite_seed: u64,
+    osm_houses: &[usize],
+) -> Vec<SuiteEpisode> {
     let mut out = Vec::new();
-    for house in PAPER_20 {
+    let houses: Vec<u64> = match suite {
+        Suite::Osm => osm_houses.iter().map(|&i| i as u64).collect(),
+        _ => PAPER_20.collect(),
+    };
+    for house in houses {
         let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(suite_seed ^ house, "suite-starts"));
         let starts: Vec<SuiteStart> = match suite {
             Suite::Empirical => (0..3)
@@ -88,6 +104,12 @@ pub fn episodes(suite: Suite, targets: &[DeliveryTarget], suite_seed: u64) -> Ve
                     }
                 })
                 .collect(),
+            Suite::Osm => vec![SuiteStart {
+                index: 0,
+                front_share: 0.0,
+                side_share: 0.0,
+                height_m: rng.random_range(START_HEIGHT_RANGE_M),
+            }],
             Suite::Edge80 => {
                 // Toward one neighbor or the other, drawn per house.
                 let side = if rng.random_bool(0.5) {
@@ -127,7 +149,7 @@ mod tests {
     #[test]
     fn empirical_suite_has_twenty_houses_three_starts_per_target() {
         let t = [DeliveryTarget::FrontPaved, DeliveryTarget::BackYard];
-        let e = episodes(Suite::Empirical, &t, 0);
+        let e = episodes(Suite::Empirical, &t, 0, &[]);
         assert_eq!(e.len(), 20 * 3 * 2);
         for ep in &e {
             assert!(ep.start.front_share.abs() <= EMPIRICAL_MAX_OFFSET);
@@ -142,14 +164,14 @@ mod tests {
         );
         assert_eq!(
             e,
-            episodes(Suite::Empirical, &t, 0),
+            episodes(Suite::Empirical, &t, 0, &[]),
             "suites are deterministic"
         );
     }
 
     #[test]
     fn edge_suite_starts_at_eighty_percent_toward_a_neighbor() {
-        let e = episodes(Suite::Edge80, &[DeliveryTarget::BackYard], 0);
+        let e = episodes(Suite::Edge80, &[DeliveryTarget::BackYard], 0, &[]);
         assert_eq!(e.len(), 20);
         assert!(
             e.iter()

@@ -38,6 +38,12 @@ pub struct BenchArgs {
     /// Run only the first N episodes (for a quick look).
     #[arg(long)]
     pub limit: Option<usize>,
+    /// The OpenStreetMap extract for `--suite osm`.
+    #[arg(long)]
+    pub osm: Option<PathBuf>,
+    /// How many houses `--suite osm` draws from the extract.
+    #[arg(long, default_value_t = 50)]
+    pub houses: usize,
     /// Output folder (results.jsonl, results.csv, summary.json).
     #[arg(long, default_value = "out/bench")]
     pub out: PathBuf,
@@ -51,7 +57,17 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .map(|t| t.parse().map_err(anyhow::Error::from))
         .collect::<Result<_>>()
         .context("--targets")?;
-    let mut eps = episodes(args.suite, &targets, args.suite_seed);
+    let osm_map = match (&args.osm, args.suite) {
+        (Some(p), Suite::Osm) => Some(doorstep::scenes::load_map(p)?),
+        (None, Suite::Osm) => anyhow::bail!("--suite osm needs --osm FILE (an .osm.pbf extract)"),
+        (Some(_), _) => anyhow::bail!("--osm is only used by --suite osm"),
+        (None, _) => None,
+    };
+    let osm_houses = osm_map
+        .as_ref()
+        .map(|m| m.suite(args.houses, args.suite_seed))
+        .unwrap_or_default();
+    let mut eps = episodes(args.suite, &targets, args.suite_seed, &osm_houses);
     if let Some(n) = args.limit {
         eps.truncate(n);
     }
@@ -67,8 +83,20 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     houses.dedup();
     let scenes: BTreeMap<u64, Arc<doorstep_sim::world::Scene>> = houses
         .par_iter()
-        .map(|&s| (s, Arc::new(generate(s, &GeneratorParams::default()))))
-        .collect();
+        .map(|&s| {
+            let scene = match &osm_map {
+                Some(map) => {
+                    map.scene_for_house(doorstep_sim::osm::HouseKey::Index(s as usize), s)?
+                }
+                None => generate(s, &GeneratorParams::default()),
+            };
+            Ok((s, Arc::new(scene)))
+        })
+        .collect::<Result<_>>()?;
+    let label = |house: u64| match args.suite {
+        Suite::Osm => format!("osm-{house}"),
+        _ => format!("seed-{house}"),
+    };
 
     let bar = ProgressBar::new(eps.len() as u64);
     bar.set_style(
@@ -94,7 +122,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 .context("the recipient's house has no size")?;
             let spec = EpisodeSpec {
                 scene,
-                scene_label: format!("seed-{}", ep.house_seed),
+                scene_label: label(ep.house_seed),
                 seed: ep.episode_seed,
                 target: ep.target,
                 start_offset_m: ep.start.offset_m(front, side, half),

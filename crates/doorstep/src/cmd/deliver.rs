@@ -8,6 +8,7 @@ use doorstep::scenes::{SceneSource, parse_xy};
 use doorstep_autonomy::MissionConfig;
 use doorstep_core::{DeliveryTarget, Vec2};
 use doorstep_sim::flight::FlightConfig;
+use doorstep_sim::osm::stamp_attribution;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -20,6 +21,16 @@ pub struct DeliverArgs {
     /// A scene file (JSON) instead of a seed.
     #[arg(long)]
     pub scene: Option<PathBuf>,
+    /// An OpenStreetMap extract (.osm.pbf): simulate one of its real houses
+    /// (pick it with --house or --near; --seed seeds what OSM does not say).
+    #[arg(long)]
+    pub osm: Option<PathBuf>,
+    /// With --osm: the house index from `doorstep osm list`, or way/ID.
+    #[arg(long)]
+    pub house: Option<String>,
+    /// With --osm: the usable house nearest LAT,LON (degrees).
+    #[arg(long, value_name = "LAT,LON", allow_hyphen_values = true)]
+    pub near: Option<String>,
     /// Where the recipient wants the package: front-door, front-paved, front-yard, back-yard.
     #[arg(long, default_value = "back-yard", value_parser = parse_target)]
     pub target: DeliveryTarget,
@@ -65,7 +76,13 @@ fn parse_target(s: &str) -> Result<DeliveryTarget, String> {
 
 /// Runs `doorstep deliver`.
 pub fn run(args: &DeliverArgs) -> Result<()> {
-    let source = SceneSource::from_args(args.seed, args.scene.as_deref())?;
+    let source = SceneSource::from_cli(
+        args.seed,
+        args.scene.as_deref(),
+        args.osm.as_deref(),
+        args.house.as_deref(),
+        args.near.as_deref(),
+    )?;
     let scene = source.load()?;
     let (sx, sy) = parse_xy(&args.start).context("--start")?;
     let mut flight = if args.noiseless {
@@ -88,6 +105,7 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
     let seed = args.episode_seed.unwrap_or(match source {
         SceneSource::Seed(s) => s,
         SceneSource::File(_) => 0,
+        SceneSource::Osm { seed, .. } => seed,
     });
     let spec = EpisodeSpec {
         scene: Arc::new(scene),
@@ -108,9 +126,15 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
     if !args.no_pictures {
         std::fs::create_dir_all(&args.out)
             .with_context(|| format!("could not create {}", args.out.display()))?;
+        let attribution = spec.scene.attribution.clone();
+        let save = |img: &image::RgbImage, p: &std::path::Path| -> Result<()> {
+            let mut img = img.clone();
+            stamp_attribution(&mut img, attribution.as_deref());
+            save_png(&img, p)
+        };
         for (name, img) in pictures::plan_pictures(&episode.trace) {
             let p = args.out.join(name);
-            save_png(&img, &p)?;
+            save(&img, &p)?;
             written.push(p);
         }
         let center = spec
@@ -129,7 +153,7 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
             r.release_point.map(|p| (p.x, p.y)),
         );
         let p = args.out.join("trajectory.png");
-        save_png(&map, &p)?;
+        save(&map, &p)?;
         written.push(p);
         if let Some(arrival) = episode.trace.snapshots.iter().find(|s| s.name == "arrival") {
             let (w, h) = arrival.frame.image.dimensions();
@@ -137,7 +161,7 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
                 .overlay(&arrival.frame.image, 0.5);
             let summary = pictures::side_by_side(&[&arrival.frame.image, &seg, &map], 512);
             let p = args.out.join("summary.png");
-            save_png(&summary, &p)?;
+            save(&summary, &p)?;
             written.push(p);
         }
         let trace_path = args.out.join("trace.json");

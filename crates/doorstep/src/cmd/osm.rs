@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use doorstep_sim::osm::{HouseKey, OSM_ATTRIBUTION, OsmMap};
+use doorstep_sim::osm::OSM_ATTRIBUTION;
 
 /// Arguments of `doorstep osm`.
 #[derive(clap::Args, Debug)]
@@ -49,34 +49,7 @@ pub enum OsmCommand {
     },
 }
 
-/// Loads an extract, with the file named in any error.
-pub fn load_map(path: &Path) -> anyhow::Result<OsmMap> {
-    OsmMap::load(path).with_context(|| format!("loading OpenStreetMap extract {}", path.display()))
-}
-
-/// The house index for `--house N|way/ID` or `--near LAT,LON` (exactly one).
-pub fn pick_house(map: &OsmMap, house: Option<&str>, near: Option<&str>) -> anyhow::Result<usize> {
-    match (house, near) {
-        (Some(h), None) => {
-            let key: HouseKey = h.parse().map_err(anyhow::Error::msg)?;
-            Ok(map.house_index(key)?)
-        }
-        (None, Some(n)) => {
-            let (lat, lon) = OsmMap::parse_lat_lon(n).map_err(anyhow::Error::msg)?;
-            let (i, d) = map
-                .nearest_house(lat, lon)
-                .context("the extract has no usable house")?;
-            if d > 200.0 {
-                eprintln!("note: the nearest usable house is {d:.0} m from {lat},{lon}");
-            }
-            Ok(i)
-        }
-        (Some(_), Some(_)) => anyhow::bail!("give either --house or --near, not both"),
-        (None, None) => anyhow::bail!(
-            "say which house: --house N (see `doorstep osm list FILE`) or --near LAT,LON"
-        ),
-    }
-}
+pub use doorstep::scenes::{load_map, pick_house};
 
 /// Runs `doorstep osm`.
 pub fn run(args: &OsmArgs) -> anyhow::Result<()> {

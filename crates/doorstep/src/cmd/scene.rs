@@ -5,6 +5,7 @@ use clap::Args;
 use doorstep::pictures::{MapFrame, depth_to_rgb, save_png, top_down_map};
 use doorstep::scenes::{SceneSource, parse_seed_range, parse_xy};
 use doorstep_core::{Pose, Vec2, Vec3};
+use doorstep_sim::osm::stamp_attribution;
 use doorstep_sim::render::{CameraView, Renderer};
 use doorstep_sim::world::Scene;
 use rayon::prelude::*;
@@ -27,6 +28,16 @@ pub struct SceneArgs {
     /// A scene file (JSON) instead of a seed.
     #[arg(long)]
     pub scene: Option<PathBuf>,
+    /// An OpenStreetMap extract (.osm.pbf): simulate one of its real houses
+    /// (pick it with --house or --near; --seed seeds what OSM does not say).
+    #[arg(long)]
+    pub osm: Option<PathBuf>,
+    /// With --osm: the house index from `doorstep osm list`, or way/ID.
+    #[arg(long)]
+    pub house: Option<String>,
+    /// With --osm: the usable house nearest LAT,LON (degrees).
+    #[arg(long, value_name = "LAT,LON", allow_hyphen_values = true)]
+    pub near: Option<String>,
     /// Camera height above the ground (m).
     #[arg(long, default_value_t = 25.0)]
     pub height: f32,
@@ -100,7 +111,10 @@ pub fn render_scene(
     let mut files = Vec::new();
     let mut save = |name: &str, img: &image::RgbImage| -> Result<()> {
         let p = dir.join(name);
-        save_png(img, &p)?;
+        // Pictures of OpenStreetMap places carry the ODbL attribution.
+        let mut img = img.clone();
+        stamp_attribution(&mut img, scene.attribution.as_deref());
+        save_png(&img, &p)?;
         files.push(p);
         Ok(())
     };
