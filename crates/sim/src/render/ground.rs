@@ -10,7 +10,7 @@ use crate::geometry::GroundPatch;
 use glam::Vec2;
 
 /// Target cell size of the candidate grid (m).
-const CELL_SIZE_M: f32 = 2.0;
+const CELL_SIZE_M: f32 = 1.0;
 /// Upper bound on the number of grid cells (memory guard for huge worlds).
 const MAX_CELLS: usize = 1 << 20;
 
@@ -51,7 +51,8 @@ pub struct GroundIndex {
     /// Patch indices per cell, best first; lists stop at the first patch
     /// that covers the whole cell (nothing below it can win there).
     items: Vec<u32>,
-    /// Whether the first patch of a cell covers all of it (no test needed).
+    /// Whether the last patch of a cell's list covers all of it (it wins
+    /// without a polygon test when no patch before it contains the point).
     sure: Vec<bool>,
 }
 
@@ -73,6 +74,28 @@ fn segments_touch(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
             && r.y <= p.y.max(q.y)
     };
     on(c, d, a, d1) || on(c, d, b, d2) || on(a, b, c, d3) || on(a, b, d, d4)
+}
+
+/// Whether the polygon and the axis-aligned rectangle `[lo, hi]` overlap
+/// (touching counts).
+fn touches_rect(poly: &[Vec2], lo: Vec2, hi: Vec2) -> bool {
+    let corners = [lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)];
+    if corners.iter().any(|&c| point_in_polygon(c, poly)) {
+        return true;
+    }
+    let n = poly.len();
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        if a.cmpge(lo).all() && a.cmple(hi).all() {
+            return true;
+        }
+        for k in 0..4 {
+            if segments_touch(a, b, corners[k], corners[(k + 1) % 4]) {
+                return true;
+            }
+        }
+    }
+    false
 }
 
 /// Whether the polygon contains the whole axis-aligned rectangle `[lo, hi]`:
@@ -179,12 +202,15 @@ impl GroundIndex {
         for (ci, mut c) in cells.into_iter().enumerate() {
             let cell_lo = lo + Vec2::new((ci % nx) as f32, (ci / nx) as f32) * cell_m;
             let cell_hi = cell_lo + Vec2::splat(cell_m);
+            // Slightly grown so that float noise at the borders is covered.
+            let (glo, ghi) = (cell_lo - Vec2::splat(1e-3), cell_hi + Vec2::splat(1e-3));
+            c.retain(|&i| touches_rect(&prepared[i as usize].polygon, glo, ghi));
             if let Some(k) = c
                 .iter()
-                .position(|&i| covers_rect(&prepared[i as usize].polygon, cell_lo, cell_hi))
+                .position(|&i| covers_rect(&prepared[i as usize].polygon, glo, ghi))
             {
                 c.truncate(k + 1);
-                sure[ci] = k == 0;
+                sure[ci] = true;
             }
             items.extend_from_slice(&c);
             offsets.push(items.len() as u32);
@@ -214,17 +240,23 @@ impl GroundIndex {
         }
         let c = y * self.nx + x;
         let (a, b) = (self.offsets[c] as usize, self.offsets[c + 1] as usize);
-        if self.sure[c] {
-            return Some(self.items[a] as usize);
-        }
-        self.items[a..b].iter().map(|&i| i as usize).find(|&i| {
-            let q = &self.patches[i];
-            p.x >= q.lo.x
-                && p.y >= q.lo.y
-                && p.x <= q.hi.x
-                && p.y <= q.hi.y
-                && point_in_polygon(p, &q.polygon)
-        })
+        let (tested, last) = if self.sure[c] && b > a {
+            (&self.items[a..b - 1], Some(self.items[b - 1] as usize))
+        } else {
+            (&self.items[a..b], None)
+        };
+        tested
+            .iter()
+            .map(|&i| i as usize)
+            .find(|&i| {
+                let q = &self.patches[i];
+                p.x >= q.lo.x
+                    && p.y >= q.lo.y
+                    && p.x <= q.hi.x
+                    && p.y <= q.hi.y
+                    && point_in_polygon(p, &q.polygon)
+            })
+            .or(last)
     }
 
     /// The prepared patch `i`.
@@ -342,7 +374,7 @@ mod tests {
         assert_eq!(idx.lookup(Vec2::new(15.0, 20.0)), Some(0)); // in the L's notch
         assert_eq!(idx.lookup(Vec2::new(7.0, 20.0)), Some(2));
         assert_eq!(idx.lookup(Vec2::new(80.0, 0.0)), None);
-        // Most cells of the big base patch are known without a polygon test.
+        // Most cells end in a patch that covers them.
         assert!(idx.sure.iter().filter(|&&s| s).count() > idx.sure.len() / 2);
     }
 

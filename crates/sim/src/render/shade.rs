@@ -254,7 +254,7 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
         }
         MaterialKind::Asphalt => {
             let fine = fbm2_filtered(xy * 9.0, 3, fp * 9.0, seed ^ 41);
-            let patches = fbm2_filtered(xy * 0.12, 3, fp * 0.12, seed ^ 42);
+            let patches = fbm2_filtered(xy * 0.12, 2, fp * 0.12, seed ^ 42);
             let agg = {
                 let cell = (xy * 22.0).map(fast_floor);
                 let h = unit(hash2(cell.x as i32, cell.y as i32, seed ^ 43));
@@ -277,8 +277,8 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
                 line_coverage(uv.x, slab, 0.015, fp).max(line_coverage(uv.y, slab, 0.015, fp));
             let cell = (uv / slab).map(fast_floor);
             let tint = unit(hash2(cell.x as i32, cell.y as i32, seed ^ 52)) - 0.5;
-            let grain = fbm2_filtered(uv * 7.0, 3, fp * 7.0, seed ^ 53);
-            let stain_n = fbm2_filtered(uv * 0.45, 4, fp * 0.45, seed ^ 54);
+            let grain = fbm2_filtered(uv * 7.0, 2, fp * 7.0, seed ^ 53);
+            let stain_n = fbm2_filtered(uv * 0.45, 3, fp * 0.45, seed ^ 54);
             let stain = ((stain_n - 0.58) * 4.0).clamp(0.0, 1.0);
             let v = (1.0 + 0.1 * tint)
                 * (0.9 + 0.2 * grain)
@@ -306,9 +306,9 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
         }
         MaterialKind::Grass => {
             let uv = ground_uv(sp);
-            let large = fbm2_filtered(xy * 0.09, 3, fp * 0.09, seed ^ 71);
-            let dry = ((large - 0.5) * 3.0).clamp(-1.0, 1.0);
-            let clumps = fbm2_filtered(xy * 1.4, 3, fp * 1.4, seed ^ 72);
+            let large = fbm2_filtered(xy * 0.09, 2, fp * 0.09, seed ^ 71);
+            let dry = ((large - 0.5) * 3.6).clamp(-1.0, 1.0);
+            let clumps = fbm2_filtered(xy * 1.4, 2, fp * 1.4, seed ^ 72);
             let blades = fbm2_filtered(xy * 18.0, 2, fp * 18.0, seed ^ 73);
             let stripe_w = 0.8 + 0.4 * unit(mix32(seed ^ 74));
             let stripe = if (fast_floor(uv.y / stripe_w) as i32) & 1 == 0 {
@@ -317,7 +317,7 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
                 -1.0
             };
             let stripe_amp = 0.05 * unit(mix32(seed ^ 75));
-            let v = (0.78 + 0.44 * clumps) * (0.75 + 0.5 * blades) * (1.0 + stripe_amp * stripe);
+            let v = (0.7 + 0.6 * clumps) * (0.75 + 0.5 * blades) * (1.0 + stripe_amp * stripe);
             // Dry patches go yellow-brown, lush ones deeper green.
             let tint = if dry > 0.0 {
                 Vec3::new(1.0 + 0.55 * dry, 1.0 + 0.12 * dry, 1.0 - 0.2 * dry)
