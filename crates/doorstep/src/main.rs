@@ -16,6 +16,12 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Commands {
+    /// Render a neighborhood: aerial RGB, labels, depth, a top-down map, and the scene JSON.
+    Scene(cmd::scene::SceneArgs),
+    /// Fly one delivery: descend to the front paved area, the front yard or the back yard.
+    Deliver(cmd::deliver::DeliverArgs),
+    /// Run a benchmark suite of deliveries and report success rates and times.
+    Bench(cmd::bench::BenchArgs),
     /// Render a dataset (`dataset aerial`: labelled aerial images for the segmenter).
     Dataset(cmd::dataset::DatasetArgs),
     /// Train a model (`train segmenter`: the aerial U-Net).
@@ -31,6 +37,9 @@ enum Commands {
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
+        Commands::Scene(a) => cmd::scene::run(a),
+        Commands::Deliver(a) => cmd::deliver::run(a),
+        Commands::Bench(a) => cmd::bench::run(a),
         Commands::Dataset(a) => cmd::dataset::run(a),
         Commands::Train(a) => cmd::train::run(a),
         Commands::Eval(a) => cmd::eval::run(a),
