@@ -260,3 +260,20 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn huge_polygons_are_refused_not_ground_through() {
+    let mut v = fixture();
+    let ring: Vec<Value> = (0..5000)
+        .map(|i| {
+            let a = i as f64 / 5000.0 * std::f64::consts::TAU;
+            json!([a.cos(), 20.0 + a.sin()])
+        })
+        .collect();
+    v["lots"][0]["flower_beds"] = json!([{ "polygon": ring }]);
+    assert_invalid(
+        &v,
+        "lots[0].flower_beds[0].polygon",
+        "more than 2048 points",
+    );
+}

@@ -24,6 +24,8 @@ pub const MAX_WALL_HEIGHT_M: f32 = 40.0;
 pub const MAX_RECESS_M: f32 = 3.0;
 /// Houses of different lots may touch up to this much before they overlap (m).
 pub const OVERLAP_TOLERANCE_M: f32 = 0.01;
+/// Most vertices a polygon may have (simplicity checks are quadratic).
+pub const MAX_POLYGON_VERTICES: usize = 2048;
 /// Most lobes a canopy may have.
 pub const MAX_CANOPY_LOBES: u8 = 3;
 
@@ -102,6 +104,13 @@ fn color(path: &str, c: Option<[f32; 3]>) -> Result {
 }
 
 fn polygon(path: &str, pts: &[Vec2]) -> Result {
+    if pts.len() > MAX_POLYGON_VERTICES {
+        return Err(bad(
+            path,
+            format!("{} points", pts.len()),
+            format!("has more than {MAX_POLYGON_VERTICES} points: simplify the outline"),
+        ));
+    }
     for (i, p) in pts.iter().enumerate() {
         point(&format!("{path}[{i}]"), *p)?;
     }
@@ -404,8 +413,22 @@ pub fn validate(scene: &Scene) -> Result {
                 .collect()
         })
         .collect();
+    // Bounding boxes first: OSM scenes can hold hundreds of lots.
+    let boxes: Vec<(Vec2, Vec2)> = parts
+        .iter()
+        .map(|ps| {
+            ps.iter().flatten().fold(
+                (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)),
+                |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+            )
+        })
+        .collect();
     for i in 0..parts.len() {
         for j in (i + 1)..parts.len() {
+            let (a, b) = (boxes[i], boxes[j]);
+            if a.1.x < b.0.x || b.1.x < a.0.x || a.1.y < b.0.y || b.1.y < a.0.y {
+                continue;
+            }
             let hit = parts[i].iter().any(|a| {
                 parts[j]
                     .iter()
