@@ -7,8 +7,12 @@
 //! sensors ([`vehicle`]), oracles, and the ground-truth scoring ([`scoring`]).
 
 pub mod dataset;
+pub mod flight;
 pub mod generate;
 pub mod geometry;
+pub mod oracle;
 pub mod osm;
 pub mod render;
+pub mod scoring;
+pub mod vehicle;
 pub mod world;
