@@ -49,6 +49,12 @@ pub struct MissionConfig {
     pub max_spot_refinements: u32,
     /// A re-check that moves the spot by more than this re-targets it (m).
     pub spot_refinement_m: f32,
+    /// ... but never by more than this (m): the re-check corrects the
+    /// back-projection of the chosen spot, it does not re-decide where to go.
+    /// From a new viewpoint the planner may prefer a spot far away (even on
+    /// a neighbor's lawn that now looks nearer); the spot already chosen was
+    /// checked safe, so it is kept.
+    pub spot_refinement_max_m: f32,
     /// Range and odometry altitude agree within this (m); see the module docs.
     pub range_agreement_m: f32,
     /// Range below which the vehicle counts as landed (m).
@@ -69,6 +75,7 @@ impl Default for MissionConfig {
             max_perception_failures: 3,
             max_spot_refinements: 2,
             spot_refinement_m: 0.4,
+            spot_refinement_max_m: 2.0,
             range_agreement_m: 1.5,
             landed_range_m: 0.2,
         }
@@ -95,6 +102,7 @@ impl MissionConfig {
             ("position_tolerance_m", self.position_tolerance_m),
             ("settle_speed_mps", self.settle_speed_mps),
             ("spot_refinement_m", self.spot_refinement_m),
+            ("spot_refinement_max_m", self.spot_refinement_max_m),
             ("range_agreement_m", self.range_agreement_m),
             ("landed_range_m", self.landed_range_m),
         ];
@@ -391,10 +399,12 @@ impl Mission {
                         self.spot_refinements += 1;
                         if let Some(plan) = self.perceive(now, sensors, true)
                             && let Ok(s) = plan.safe_spot()
-                            && (Vec3::new(s.ground_world_est.x, s.ground_world_est.y, 0.0)
-                                - Vec3::new(spot.x, spot.y, 0.0))
-                            .length()
-                                > self.config.spot_refinement_m
+                            && (self.config.spot_refinement_m..=self.config.spot_refinement_max_m)
+                                .contains(
+                                    &(Vec3::new(s.ground_world_est.x, s.ground_world_est.y, 0.0)
+                                        - Vec3::new(spot.x, spot.y, 0.0))
+                                    .length(),
+                                )
                         {
                             let g = s.ground_world_est;
                             self.choose_spot(now, g, s.clearance_m);
