@@ -134,8 +134,11 @@ pub struct EvalReport {
     pub shadowed_roof_as_roof: Option<f64>,
     /// Shadowed roof pixels counted.
     pub shadowed_roof_pixels: u64,
-    /// Mean time per frame (ms), resize included, on this machine's threads.
+    /// Mean wall time per frame (ms), resize included, on this machine's threads.
     pub ms_per_frame: f64,
+    /// Mean CPU time of this process per frame (ms; Linux only). On a shared
+    /// machine this is the better measure of the network's own cost.
+    pub cpu_ms_per_frame: Option<f64>,
     /// Scene seeds of the evaluated images.
     pub seeds: Vec<u64>,
     /// Number of images.
@@ -192,13 +195,15 @@ impl EvalReport {
         }
         let _ = writeln!(
             s,
-            "{} images, seeds {:?}..{:?}, heights {:.1}-{:.1} m, {:.1} ms/frame",
+            "{} images, seeds {:?}..{:?}, heights {:.1}-{:.1} m, {:.1} ms/frame wall{}",
             self.images,
             self.seeds.first(),
             self.seeds.last(),
             self.height_range_m[0],
             self.height_range_m[1],
-            self.ms_per_frame
+            self.ms_per_frame,
+            self.cpu_ms_per_frame
+                .map_or(String::new(), |c| format!(", {c:.1} ms/frame CPU"))
         );
         s
     }
@@ -220,6 +225,7 @@ pub fn evaluate(
     let mut any_shadow = false;
     let mut predictions = Vec::with_capacity(samples.len());
     let mut elapsed_s = 0.0;
+    let cpu0 = process_cpu_s();
     for s in samples {
         let t0 = Instant::now();
         let pred = segmenter.segment_image(&s.image)?;
@@ -236,6 +242,10 @@ pub fn evaluate(
         }
         predictions.push(pred);
     }
+    let cpu_ms_per_frame = match (cpu0, process_cpu_s()) {
+        (Some(a), Some(b)) => Some(1e3 * (b - a) / samples.len() as f64),
+        _ => None,
+    };
     let mut seeds: Vec<u64> = samples.iter().map(|s| s.info.seed).collect();
     seeds.sort_unstable();
     seeds.dedup();
@@ -256,12 +266,29 @@ pub fn evaluate(
             .then(|| shadow_roof_ok as f64 / shadow_roof as f64),
         shadowed_roof_pixels: shadow_roof,
         ms_per_frame: 1e3 * elapsed_s / samples.len() as f64,
+        cpu_ms_per_frame,
         seeds,
         images: samples.len(),
         height_range_m,
         confusion,
     };
     Ok((report, predictions))
+}
+
+/// Clock ticks per second of `/proc/self/stat` (USER_HZ, 100 on Linux).
+const PROC_TICKS_PER_S: f64 = 100.0;
+
+/// User + system CPU time of this process (s), from `/proc/self/stat`; `None`
+/// where that file does not exist or cannot be parsed.
+pub fn process_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are the
+    // 12th and 13th of them (fields 14 and 15 of proc(5)).
+    let rest = stat.get(stat.rfind(')')? + 1..)?;
+    let mut f = rest.split_whitespace().skip(11);
+    let utime: f64 = f.next()?.parse().ok()?;
+    let stime: f64 = f.next()?.parse().ok()?;
+    Some((utime + stime) / PROC_TICKS_PER_S)
 }
 
 #[cfg(test)]
@@ -286,6 +313,20 @@ mod tests {
         assert!((m.mean_iou() - (0.5 + 1.0 / 3.0) / 2.0).abs() < 1e-12);
         let n = m.normalised_rows();
         assert!((n[0][1] - 1.0 / 3.0).abs() < 1e-12 && n[4][4] == 0.0);
+    }
+
+    #[test]
+    fn process_cpu_time_grows_with_work() {
+        if let Some(a) = process_cpu_s() {
+            let mut x = 0u64;
+            let t0 = std::time::Instant::now();
+            while t0.elapsed().as_millis() < 60 {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+            }
+            std::hint::black_box(x);
+            let b = process_cpu_s().unwrap();
+            assert!(b >= a);
+        }
     }
 
     #[test]

@@ -141,11 +141,20 @@ impl TrainConfig {
 
     /// Learning rate at `step` (0-based): linear warm-up, then cosine decay.
     pub fn lr_at(&self, step: usize) -> f64 {
+        self.lr_at_progress(step, 0.0)
+    }
+
+    /// Learning rate at `step` when `time_fraction` of the time budget is spent:
+    /// the cosine follows whichever of steps and time is further along, so a run
+    /// cut short by its budget still ends on the low learning rate.
+    pub fn lr_at_progress(&self, step: usize, time_fraction: f64) -> f64 {
         if step < self.warmup_steps {
             return self.learning_rate * (step + 1) as f64 / self.warmup_steps as f64;
         }
         let span = (self.steps.saturating_sub(self.warmup_steps)).max(1) as f64;
-        let t = ((step - self.warmup_steps) as f64 / span).min(1.0);
+        let t = ((step - self.warmup_steps) as f64 / span)
+            .max(time_fraction)
+            .min(1.0);
         let floor = self.learning_rate * self.final_lr_fraction;
         floor + (self.learning_rate - floor) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos())
     }
@@ -366,7 +375,10 @@ pub fn train_on_samples(
             )));
         }
         let grads = GradientsParams::from_grads(loss.backward(), &model);
-        let lr = cfg.lr_at(step);
+        let time_fraction = cfg
+            .time_budget_s
+            .map_or(0.0, |b| started.elapsed().as_secs_f64() / b.max(1e-9));
+        let lr = cfg.lr_at_progress(step, time_fraction);
         model = optim.step(lr, model, grads);
 
         let pred: Vec<i64> = pred
@@ -386,9 +398,7 @@ pub fn train_on_samples(
         report.steps_done = step + 1;
 
         let last_step = step + 1 == cfg.steps;
-        let out_of_time = cfg
-            .time_budget_s
-            .is_some_and(|b| started.elapsed().as_secs_f64() > b);
+        let out_of_time = time_fraction >= 1.0;
         if (step + 1) % cfg.log_every == 0 || last_step || out_of_time {
             let secs = interval_start.elapsed().as_secs_f64().max(1e-9);
             let point = TrainPoint {
@@ -556,6 +566,10 @@ mod tests {
         assert!(cfg.lr_at(500) < cfg.learning_rate && cfg.lr_at(500) > cfg.lr_at(900));
         let floor = cfg.learning_rate * cfg.final_lr_fraction;
         assert!((cfg.lr_at(999) - floor).abs() < 1e-4 * cfg.learning_rate);
+        // Half the time budget spent at step 200: the schedule is half-way down.
+        let mid = floor + (cfg.learning_rate - floor) * 0.5;
+        assert!((cfg.lr_at_progress(200, 0.5) - mid).abs() < 1e-9);
+        assert!((cfg.lr_at_progress(200, 1.5) - floor).abs() < 1e-9);
     }
 
     #[test]
