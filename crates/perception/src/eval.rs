@@ -195,10 +195,10 @@ impl EvalReport {
         }
         let _ = writeln!(
             s,
-            "{} images, seeds {:?}..{:?}, heights {:.1}-{:.1} m, {:.1} ms/frame wall{}",
+            "{} images, seeds {}..{}, heights {:.1}-{:.1} m, {:.1} ms/frame wall{}",
             self.images,
-            self.seeds.first(),
-            self.seeds.last(),
+            self.seeds.first().map_or("-".to_string(), |s| s.to_string()),
+            self.seeds.last().map_or("-".to_string(), |s| s.to_string()),
             self.height_range_m[0],
             self.height_range_m[1],
             self.ms_per_frame,
