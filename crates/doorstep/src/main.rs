@@ -16,6 +16,12 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Commands {
+    /// Render a neighborhood: aerial RGB, labels, depth, a top-down map, and the scene JSON.
+    Scene(cmd::scene::SceneArgs),
+    /// Fly one delivery: descend to the front paved area, the front yard or the back yard.
+    Deliver(cmd::deliver::DeliverArgs),
+    /// Run a benchmark suite of deliveries and report success rates and times.
+    Bench(cmd::bench::BenchArgs),
     /// Render a dataset (`dataset aerial`: labelled aerial images for the segmenter).
     Dataset(cmd::dataset::DatasetArgs),
     /// Train a model (`train segmenter`: the aerial U-Net).
@@ -24,15 +30,21 @@ enum Commands {
     Eval(cmd::eval::EvalArgs),
     /// Segment an aerial photo with the learned segmenter.
     Segment(cmd::segment::SegmentArgs),
+    /// Look inside an OpenStreetMap extract (`osm list FILE`: the usable houses and what was skipped).
+    Osm(cmd::osm::OsmArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
+        Commands::Scene(a) => cmd::scene::run(a),
+        Commands::Deliver(a) => cmd::deliver::run(a),
+        Commands::Bench(a) => cmd::bench::run(a),
         Commands::Dataset(a) => cmd::dataset::run(a),
         Commands::Train(a) => cmd::train::run(a),
         Commands::Eval(a) => cmd::eval::run(a),
         Commands::Segment(a) => cmd::segment::run(a),
+        Commands::Osm(a) => cmd::osm::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -10,7 +10,8 @@
 //! house and its neighbours within [`NEIGHBOURHOOD_RADIUS_M`] into a scene.
 //!
 //! Map data is (c) OpenStreetMap contributors, ODbL 1.0: every scene built
-//! from it carries [`OSM_ATTRIBUTION`].
+//! from it carries [`OSM_ATTRIBUTION`] in [`Scene::attribution`], and
+//! [`stamp_attribution`] writes it onto any picture rendered from it.
 
 pub mod features;
 pub mod polygon;
@@ -18,6 +19,7 @@ pub mod projection;
 pub mod read;
 pub mod scene;
 pub mod select;
+pub mod stamp;
 
 use std::path::{Path, PathBuf};
 
@@ -31,6 +33,7 @@ pub use features::{
 };
 pub use projection::LocalFrame;
 pub use select::{HousePlan, OsmHouse};
+pub use stamp::stamp_attribution;
 
 /// The attribution that OpenStreetMap's licence requires wherever its data, or
 /// a picture made from it, is shown.
@@ -44,12 +47,12 @@ pub const NEIGHBOURHOOD_RADIUS_M: f64 = 60.0;
 #[derive(Debug, thiserror::Error)]
 pub enum OsmError {
     /// The file could not be read.
-    #[error("cannot read OpenStreetMap file {path}: {source}")]
+    #[error("cannot read OpenStreetMap file {path}: {message}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
+        /// What the operating system said.
+        message: String,
     },
     /// The file is not a valid `.osm.pbf` (truncated, corrupt, or another format).
     #[error(
@@ -150,9 +153,9 @@ impl OsmMap {
     /// Reads and prepares an `.osm.pbf` extract. The whole file is decoded into
     /// memory: fine for a town, not for a country.
     pub fn load(path: &Path) -> Result<OsmMap, OsmError> {
-        let bytes = std::fs::read(path).map_err(|source| OsmError::Io {
+        let bytes = std::fs::read(path).map_err(|e| OsmError::Io {
             path: path.to_path_buf(),
-            source,
+            message: e.to_string(),
         })?;
         Self::from_bytes(bytes, path)
     }
