@@ -197,7 +197,9 @@ impl EvalReport {
             s,
             "{} images, seeds {}..{}, heights {:.1}-{:.1} m, {:.1} ms/frame wall{}",
             self.images,
-            self.seeds.first().map_or("-".to_string(), |s| s.to_string()),
+            self.seeds
+                .first()
+                .map_or("-".to_string(), |s| s.to_string()),
             self.seeds.last().map_or("-".to_string(), |s| s.to_string()),
             self.height_range_m[0],
             self.height_range_m[1],

@@ -95,3 +95,15 @@ fn frames_of_any_size_come_back_labelled_at_their_own_size() {
     assert!(seg.segment_image(&empty).is_err());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_shipped_weights_load_and_label_a_frame_at_its_size() {
+    let seg = UnetSegmenter::load_default().unwrap();
+    assert_eq!(seg.spec().classes.len(), AerialClass::COUNT);
+    // A uniform lawn-green image should come out mostly grass.
+    let img = RgbImage::from_pixel(300, 200, image::Rgb([88, 128, 60]));
+    let m = seg.segment_image(&img).unwrap();
+    assert_eq!((m.width(), m.height()), (300, 200));
+    let grass = m.histogram()[AerialClass::Grass.index() as usize];
+    assert!(grass > 300 * 200 / 2, "only {grass} grass pixels");
+}
