@@ -45,15 +45,18 @@ pub struct MissionConfig {
     pub transit_patience_s: f64,
     /// Consecutive perception failures tolerated before giving up.
     pub max_perception_failures: u32,
-    /// Safe-spot re-checks from above the spot before descending.
+    /// Looks from straight above the spot allowed before descending; the
+    /// descent needs one that confirms the spot clear (see
+    /// `Mission::recheck_spot`), else the mission holds with `NoSafeSpot`.
     pub max_spot_refinements: u32,
-    /// A re-check that moves the spot by more than this re-targets it (m).
+    /// A confirming look nudges the spot when its own safe spot is more than
+    /// this far away (m) ...
     pub spot_refinement_m: f32,
-    /// ... but never by more than this (m): the re-check corrects the
-    /// back-projection of the chosen spot, it does not re-decide where to go.
-    /// From a new viewpoint the planner may prefer a spot far away (even on
-    /// a neighbor's lawn that now looks nearer); the spot already chosen was
-    /// checked safe, so it is kept.
+    /// ... but never by more than this (m): a look that finds the spot clear
+    /// corrects its back-projection, it does not re-decide where to go. From a
+    /// new viewpoint the planner may prefer a spot far away (even on a
+    /// neighbor's lawn that now looks nearer); the spot chosen is clear, so it
+    /// is kept. Only a look that finds the spot *not* clear re-targets.
     pub spot_refinement_max_m: f32,
     /// Range and odometry altitude agree within this (m); see the module docs.
     pub range_agreement_m: f32,
@@ -73,7 +76,7 @@ impl Default for MissionConfig {
             max_transit_s: 120.0,
             transit_patience_s: 30.0,
             max_perception_failures: 3,
-            max_spot_refinements: 2,
+            max_spot_refinements: 3,
             spot_refinement_m: 0.4,
             spot_refinement_max_m: 2.0,
             range_agreement_m: 1.5,
@@ -192,6 +195,8 @@ pub struct Mission {
     cruise_z: f32,
     spot: Option<Vec3>,
     spot_refinements: u32,
+    /// Whether a re-check from above the spot found it clear.
+    spot_verified: bool,
     outcome: Option<MissionOutcome>,
     trace: MissionTrace,
     /// World direction of travel from the latest plan (Eq. 6).
@@ -232,6 +237,7 @@ impl Mission {
             cruise_z: 0.0,
             spot: None,
             spot_refinements: 0,
+            spot_verified: false,
             outcome: None,
             trace: MissionTrace::default(),
             pending_direction: Vec3::ZERO,
@@ -365,19 +371,7 @@ impl Mission {
                             self.choose_spot(now, g, spot.clearance_m);
                             self.enter(now, Phase::MoveToSpot);
                         }
-                        Err(e) => {
-                            self.trace
-                                .snapshots
-                                .extend(self.last_snapshot("no-safe-spot"));
-                            self.outcome = Some(MissionOutcome::NoSafeSpot {
-                                detail: e.to_string(),
-                            });
-                            self.trace.events.push(TraceEvent::Failed {
-                                time_s: now,
-                                reason: e.to_string(),
-                            });
-                            self.enter(now, Phase::Hold);
-                        }
+                        Err(e) => self.hold_no_safe_spot(now, e.to_string()),
                     }
                 } else {
                     self.check_failures(now);
@@ -393,28 +387,7 @@ impl Mission {
                 let arrived = (goal - p).length() < self.config.position_tolerance_m
                     && odo.velocity.length() < self.config.settle_speed_mps;
                 if arrived {
-                    if self.spot_refinements < self.config.max_spot_refinements {
-                        // Re-check from straight above: the spot is now near the image
-                        // centre, where back-projection errors are smallest.
-                        self.spot_refinements += 1;
-                        if let Some(plan) = self.perceive(now, sensors, true)
-                            && let Ok(s) = plan.safe_spot()
-                            && (self.config.spot_refinement_m..=self.config.spot_refinement_max_m)
-                                .contains(
-                                    &(Vec3::new(s.ground_world_est.x, s.ground_world_est.y, 0.0)
-                                        - Vec3::new(spot.x, spot.y, 0.0))
-                                    .length(),
-                                )
-                        {
-                            let g = s.ground_world_est;
-                            self.choose_spot(now, g, s.clearance_m);
-                            return Command::Position {
-                                p_world: Vec3::new(g.x, g.y, self.cruise_z),
-                                yaw,
-                            };
-                        }
-                    }
-                    self.enter(now, Phase::Descend);
+                    return self.recheck_spot(now, sensors, spot, goal, yaw);
                 }
                 Command::Position { p_world: goal, yaw }
             }
@@ -549,8 +522,125 @@ impl Mission {
         }
     }
 
+    /// Over the spot, at cruise height: look again before descending.
+    ///
+    /// The spot was chosen in an image taken from beside it, where obstacles
+    /// that stand up (a tree canopy, a roof edge) are seen displaced away from
+    /// the image centre by parallax, and the flat-ground back-projection
+    /// (Eq. 7) puts them too far from the spot: from 27 m, a canopy 7 m up
+    /// looks 35% farther out than its edge is. Straight above the spot the
+    /// parallax vanishes, so the spot is only descended to once an image taken
+    /// over it shows the required clearance there. A re-check that finds it
+    /// clear may still nudge the spot by [`MissionConfig::spot_refinement_m`]
+    /// to [`MissionConfig::spot_refinement_max_m`] toward a better one; one
+    /// that finds it unsafe re-targets to the new image's safe spot (verified
+    /// in turn on arrival). Without a confirmation within
+    /// [`MissionConfig::max_spot_refinements`] looks, the mission holds with
+    /// `NoSafeSpot`: it never descends on a spot it saw as unsafe.
+    fn recheck_spot(
+        &mut self,
+        now: f64,
+        sensors: &mut dyn Sensors,
+        spot: Vec3,
+        goal: Vec3,
+        yaw: f32,
+    ) -> Command {
+        if self.spot_verified {
+            self.enter(now, Phase::Descend);
+            return Command::Position { p_world: goal, yaw };
+        }
+        if self.spot_refinements >= self.config.max_spot_refinements {
+            let detail = format!(
+                "the spot at ({:.1}, {:.1}) could not be confirmed clear from straight above \
+                 in {} looks: hover and report, do not descend",
+                spot.x, spot.y, self.spot_refinements
+            );
+            self.hold_no_safe_spot(now, detail);
+            return Command::Hover;
+        }
+        self.spot_refinements += 1;
+        let Some(plan) = self.perceive(now, sensors, true) else {
+            self.check_failures(now);
+            return Command::Position { p_world: goal, yaw };
+        };
+        let required = self.config.descent.clearance_m;
+        let here = self.clearance_at(&plan, spot);
+        let candidate = plan
+            .safe_spot()
+            .ok()
+            .map(|s| (s.ground_world_est, s.clearance_m));
+        let flat = |a: Vec3| Vec3::new(a.x, a.y, 0.0);
+        if here.is_some_and(|c| c >= required) {
+            self.spot_verified = true;
+            if let Some((g, c)) = candidate {
+                let moved = (flat(g) - flat(spot)).length();
+                if (self.config.spot_refinement_m..=self.config.spot_refinement_max_m)
+                    .contains(&moved)
+                {
+                    self.choose_spot(now, g, c);
+                    return Command::Position {
+                        p_world: Vec3::new(g.x, g.y, self.cruise_z),
+                        yaw,
+                    };
+                }
+            }
+            self.enter(now, Phase::Descend);
+            return Command::Position { p_world: goal, yaw };
+        }
+        match candidate {
+            Some((g, c)) => {
+                self.trace
+                    .snapshots
+                    .extend(self.last_snapshot("safe-spot-retarget"));
+                self.choose_spot(now, g, c);
+                Command::Position {
+                    p_world: Vec3::new(g.x, g.y, self.cruise_z),
+                    yaw,
+                }
+            }
+            None => {
+                let detail = match plan.safe_spot() {
+                    Err(e) => format!("seen from above the spot, {e}"),
+                    Ok(_) => "no safe spot seen from above the spot".into(),
+                };
+                self.hold_no_safe_spot(now, detail);
+                Command::Hover
+            }
+        }
+    }
+
+    /// The clearance (m) the plan's clearance map gives at world point `p`,
+    /// through the pose of the image it came from.
+    fn clearance_at(&self, plan: &DescentPlan, p: Vec3) -> Option<f32> {
+        let snap = self.last.as_ref()?;
+        let map = plan.clearance_map.as_ref()?;
+        let k = snap
+            .frame
+            .intrinsics
+            .scaled_to(snap.labels.width() as u32, snap.labels.height() as u32);
+        let p_cam = snap.frame.t_world_cam_est().inverse().transform_point(p);
+        let (u, v) = k.project(p_cam)?;
+        if !(u >= 0.0 && v >= 0.0) {
+            return None;
+        }
+        map.get(u as usize, v as usize)
+    }
+
+    fn hold_no_safe_spot(&mut self, now: f64, detail: String) {
+        self.trace
+            .snapshots
+            .extend(self.last_snapshot("no-safe-spot"));
+        self.trace.events.push(TraceEvent::Failed {
+            time_s: now,
+            reason: detail.clone(),
+        });
+        self.outcome = Some(MissionOutcome::NoSafeSpot { detail });
+        self.enter(now, Phase::Hold);
+    }
+
     fn choose_spot(&mut self, now: f64, ground: Vec3, clearance_m: f32) {
         self.spot = Some(ground);
+        self.spot_verified = false;
         self.trace.events.push(TraceEvent::SafeSpotChosen {
             time_s: now,
             ground_world_est: ground,

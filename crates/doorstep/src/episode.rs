@@ -33,6 +33,15 @@ impl SegmenterKind {
     pub fn is_oracle(self) -> bool {
         matches!(self, SegmenterKind::Oracle | SegmenterKind::OracleNoisy)
     }
+
+    /// The name `--segmenter` takes for this kind (`oracle-noisy`).
+    pub fn cli_name(self) -> &'static str {
+        match self {
+            SegmenterKind::Unet => "unet",
+            SegmenterKind::Oracle => "oracle",
+            SegmenterKind::OracleNoisy => "oracle-noisy",
+        }
+    }
 }
 
 /// The simulator's oracle, seen through the autonomy's `Segmenter` trait.

@@ -38,6 +38,10 @@ pub struct BenchArgs {
     /// Run only the first N episodes (for a quick look).
     #[arg(long)]
     pub limit: Option<usize>,
+    /// Run only these houses of the suite (comma-separated: generator seeds,
+    /// or with `--suite osm` the house indices), e.g. to rerun its failures.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<u64>,
     /// The OpenStreetMap extract for `--suite osm`.
     #[arg(long)]
     pub osm: Option<PathBuf>,
@@ -47,6 +51,30 @@ pub struct BenchArgs {
     /// Output folder (results.jsonl, results.csv, summary.json).
     #[arg(long, default_value = "out/bench")]
     pub out: PathBuf,
+}
+
+/// The `doorstep deliver` command line that flies one episode of the suite
+/// again, with its pictures, for a look at a failure.
+fn reproduce_command(
+    args: &BenchArgs,
+    house: u64,
+    target: DeliveryTarget,
+    episode_seed: u64,
+    offset: doorstep_core::Vec2,
+    height_m: f32,
+) -> String {
+    let scene = match &args.osm {
+        Some(p) => format!("--osm {} --house {house} --seed {house}", p.display()),
+        None => format!("--seed {house}"),
+    };
+    format!(
+        "doorstep deliver {scene} --target {target} --start={:.3},{:.3} --height {:.3} --episode-seed {episode_seed} --segmenter {}{}",
+        offset.x,
+        offset.y,
+        height_m,
+        args.segmenter.cli_name(),
+        if args.noiseless { " --noiseless" } else { "" }
+    )
 }
 
 /// Runs `doorstep bench`.
@@ -68,6 +96,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .map(|m| m.suite(args.houses, args.suite_seed))
         .unwrap_or_default();
     let mut eps = episodes(args.suite, &targets, args.suite_seed, &osm_houses);
+    if !args.only.is_empty() {
+        eps.retain(|e| args.only.contains(&e.house_seed));
+        if eps.is_empty() {
+            anyhow::bail!(
+                "--only {:?}: none of these houses is in the suite",
+                args.only
+            );
+        }
+    }
     if let Some(n) = args.limit {
         eps.truncate(n);
     }
@@ -106,7 +143,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let started = std::time::Instant::now();
-    let results: Vec<Result<EpisodeResult>> = eps
+    let results: Vec<Result<(EpisodeResult, String)>> = eps
         .par_iter()
         .map(|ep| {
             let scene = scenes
@@ -120,26 +157,39 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             let half = scene
                 .house_half_size(recipient)
                 .context("the recipient's house has no size")?;
+            let offset = ep.start.offset_m(front, side, half);
+            let repro = reproduce_command(
+                args,
+                ep.house_seed,
+                ep.target,
+                ep.episode_seed,
+                offset,
+                ep.start.height_m,
+            );
             let spec = EpisodeSpec {
                 scene,
                 scene_label: label(ep.house_seed),
                 seed: ep.episode_seed,
                 target: ep.target,
-                start_offset_m: ep.start.offset_m(front, side, half),
+                start_offset_m: offset,
                 start_height_m: ep.start.height_m,
                 start_yaw_rad: std::f32::consts::FRAC_PI_2,
                 flight,
                 mission: MissionConfig::default(),
                 segmenter: args.segmenter,
             };
-            let r = run_episode(&spec).map(|e| e.result);
+            let r = run_episode(&spec).map(|e| (e.result, repro));
             bar.inc(1);
             r
         })
         .collect();
     bar.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
-    let results: Vec<EpisodeResult> = results.into_iter().collect::<Result<_>>()?;
+    let (results, repros): (Vec<EpisodeResult>, Vec<String>) = results
+        .into_iter()
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .unzip();
 
     let jsonl = args.out.join("results.jsonl");
     let mut f = std::fs::File::create(&jsonl)
@@ -225,9 +275,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 "median_time_s": median, "collisions": coll, "roof_on_recipient": roof_ok}),
         );
     }
-    for r in results.iter().filter(|r| !r.success) {
+    for (r, repro) in results.iter().zip(&repros).filter(|(r, _)| !r.success) {
         println!(
-            "  failed: {} {} seed {}: {}",
+            "  failed: {} {} seed {}: {}\n    rerun: {repro}",
             r.scene,
             r.target,
             r.seed,

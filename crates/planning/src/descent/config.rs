@@ -41,7 +41,19 @@ pub struct DescentConfig {
     /// fallbacks always snap).
     pub axis_snap_max_deg: f32,
     /// The regions extend this far beyond the roof's sides, across `v_front` (m).
+    /// 0 by default: houses may stand half a metre from the lot line, which
+    /// cannot be seen from above, so a spot beside the house is not trusted
+    /// to be the recipient's (seed 16 of paper-20 landed on the neighbor's lawn
+    /// with 1 m).
     pub lateral_margin_m: f32,
+    /// The same for the front paved area (m). Larger, because the paved
+    /// segment is the one joined to the house (a driveway often runs past the
+    /// garage's side), so its lateral reach is less of a guess.
+    pub paved_lateral_margin_m: f32,
+    /// Metres of roof distance one metre off the house's front-back axis costs
+    /// when choosing the safe spot (see [`super::safe_spot`]); 0 gives the
+    /// plain "nearest the footprint".
+    pub spot_lateral_weight: f32,
     /// For a front-door delivery, descend in the front yard when the front
     /// paved area has no safe spot (both lead to the front door).
     pub front_door_yard_fallback: bool,
@@ -72,7 +84,9 @@ impl Default for DescentConfig {
             road_min_length_m: 12.0,
             street_margin_m: 0.5,
             axis_snap_max_deg: 20.0,
-            lateral_margin_m: 1.0,
+            lateral_margin_m: 0.0,
+            paved_lateral_margin_m: 1.0,
+            spot_lateral_weight: 1.0,
             front_door_yard_fallback: true,
             max_yard_distance_m: 25.0,
             max_front_paved_distance_m: 15.0,
@@ -111,6 +125,8 @@ impl DescentConfig {
             ("touch_gap_m", self.touch_gap_m),
             ("street_margin_m", self.street_margin_m),
             ("lateral_margin_m", self.lateral_margin_m),
+            ("paved_lateral_margin_m", self.paved_lateral_margin_m),
+            ("spot_lateral_weight", self.spot_lateral_weight),
             ("axis_snap_max_deg", self.axis_snap_max_deg),
         ];
         for (field, x) in non_negative {

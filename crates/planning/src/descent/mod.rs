@@ -61,7 +61,7 @@ pub use orientation::{FrontEstimate, FrontMethod};
 pub use planner::{AerialView, DescentPlan, DescentPlanner, DescentSummary};
 pub use region::{DescentRegion, RegionKind};
 pub use roof::{CameraGround, RoofChoice, RoofTracker};
-pub use safe_spot::SafeSpot;
+pub use safe_spot::{HouseAxis, SafeSpot};
 pub use yards::YardSplit;
 
 /// A roof segment, under the name the team's API contract uses.

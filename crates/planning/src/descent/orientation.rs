@@ -66,6 +66,10 @@ pub enum FrontMethod {
     LargestBorderPaved,
     /// Toward the centroid of a paved segment (no paved area reaches the border).
     PavedCentroid,
+    /// This frame's own estimate disagreed with a more confident one from an
+    /// earlier frame, which the tracker kept (see
+    /// [`super::roof::RoofTracker::fuse_front`]).
+    Remembered,
 }
 
 /// The estimated front of the house.

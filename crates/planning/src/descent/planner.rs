@@ -9,7 +9,7 @@ use super::motion::{Motion, MotionGoal, is_over_region, motion_toward};
 use super::orientation::{FrontEstimate, estimate_front};
 use super::region::{DescentRegion, HouseContext, RegionKind, descent_region};
 use super::roof::{CameraGround, RoofChoice, RoofTracker, roof_by_centroid_eq1};
-use super::safe_spot::{SafeSpot, clearance_map, find_safe_spot, ground_spacing};
+use super::safe_spot::{HouseAxis, SafeSpot, clearance_map, find_safe_spot, ground_spacing};
 use super::yards::{YardSplit, split_grass};
 use doorstep_core::{AerialClass, DeliveryTarget, Intrinsics, LabelMap, Transform};
 use glam::{Vec2, Vec3};
@@ -260,6 +260,7 @@ impl DescentPlanner {
             m_per_px_mean,
             cfg,
         )?;
+        let front = tracker.fuse_front(front, &camera, m_per_px_mean);
 
         // Eqs. 3-5.
         let yards = split_grass(labels, front.roof_centroid_px, front.front_px);
@@ -281,6 +282,11 @@ impl DescentPlanner {
         if target == DeliveryTarget::FrontDoor && cfg.front_door_yard_fallback {
             kinds.push(RegionKind::FrontYard);
         }
+        let axis = HouseAxis {
+            origin_px: front.roof_centroid_px,
+            front_px: front.front_px,
+            m_per_px: m_per_px_mean,
+        };
         let mut chosen: Option<(DescentRegion, Result<SafeSpot, NoSafeSpot>)> = None;
         for kind in kinds {
             let region = descent_region(kind, &house, cfg);
@@ -290,6 +296,7 @@ impl DescentPlanner {
                 &roof_distance_m,
                 &camera,
                 p_drone_px,
+                Some(&axis),
                 cfg,
             ) {
                 Ok(s) => Ok(s),

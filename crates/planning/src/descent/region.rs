@@ -15,7 +15,10 @@
 //! * **Within the house's width.** Lot lines are not always half-way between
 //!   roofs (a narrow house on a wide lot, a garage on one side), but the lot is
 //!   at least as wide as the house: every region is limited to the roof's extent
-//!   across `v_front`, plus [`DescentConfig::lateral_margin_m`] on each side.
+//!   across `v_front`, plus [`DescentConfig::lateral_margin_m`] on each side
+//!   for the yards (0 m by default: a house may stand half a metre from its
+//!   lot line) and [`DescentConfig::paved_lateral_margin_m`] for the paved
+//!   area (1 m: the driveway joined to the house may run past its side).
 //! * **Front yard**: grass classified front by Eq. 5, lying wholly in front of
 //!   the facade line (the roof's farthest extent along `v_front`, so lawns beside
 //!   the house, the side yards, are excluded), and short of the first
@@ -161,7 +164,11 @@ pub fn descent_region(
         t_min = t_min.min(t);
         t_max = t_max.max(t);
     }
-    let lateral_px = config.lateral_margin_m / m_per_px;
+    let lateral_m = match kind {
+        RegionKind::FrontPaved => config.paved_lateral_margin_m,
+        RegionKind::FrontYard | RegionKind::BackYard => config.lateral_margin_m,
+    };
+    let lateral_px = lateral_m / m_per_px;
     let within_width = |u: usize, v: usize| {
         let t = (Vec2::new(u as f32 + 0.5, v as f32 + 0.5) - c).dot(side);
         t >= t_min - lateral_px && t <= t_max + lateral_px

@@ -15,6 +15,7 @@ use super::components::Components;
 use super::config::DescentConfig;
 use super::error::DescentError;
 use super::mask::pixel_containing;
+use super::orientation::{FrontEstimate, FrontMethod};
 use doorstep_core::{Intrinsics, Transform};
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
@@ -117,7 +118,23 @@ const MIN_IN_VIEW_FRACTION: f32 = 0.1;
 pub struct RoofTracker {
     points_world: Vec<Vec3>,
     centroid_world: Option<Vec3>,
+    front: Option<RememberedFront>,
 }
+
+/// The most confident front estimate so far, in the world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RememberedFront {
+    /// Unit vector (world xy) from the house toward the street.
+    dir_world: Vec2,
+    /// The estimate's confidence.
+    confidence: f32,
+    /// Distance from the roof centroid to the street band along the front (m).
+    street_offset_m: Option<f32>,
+}
+
+/// A later frame's front estimate within this angle of the remembered one is
+/// taken as it is (it agrees); beyond it, the more confident one wins.
+const FRONT_AGREEMENT_DEG: f32 = 30.0;
 
 impl RoofTracker {
     /// A tracker with no roof yet.
@@ -129,6 +146,76 @@ impl RoofTracker {
     pub fn reset(&mut self) {
         self.points_world.clear();
         self.centroid_world = None;
+        self.front = None;
+    }
+
+    /// Fuses this frame's front estimate with the ones before it.
+    ///
+    /// The front of a house does not turn while the drone flies: what changes
+    /// is what the camera sees. Over the house the street is in view; over the
+    /// back yard it may not be, and a side driveway leaving the image then
+    /// looks like the way to the street. So the tracker keeps the most
+    /// confident estimate (in the world frame, through the camera pose), and a
+    /// later estimate that points more than [`FRONT_AGREEMENT_DEG`] away from
+    /// it, with no more confidence, is replaced by the remembered front
+    /// (method [`FrontMethod::Remembered`]). A more confident estimate (a road
+    /// seen at last) replaces the memory. `m_per_px` converts the street
+    /// offset between frames.
+    pub fn fuse_front(
+        &mut self,
+        estimate: FrontEstimate,
+        camera: &CameraGround,
+        m_per_px: f32,
+    ) -> FrontEstimate {
+        let m_per_px = if m_per_px.is_finite() && m_per_px > 0.0 {
+            m_per_px
+        } else {
+            return estimate;
+        };
+        let c = estimate.roof_centroid_px;
+        let c_world = camera.ground_point_world(c);
+        let ahead = camera.ground_point_world(c + estimate.front_px * 10.0);
+        let dir_world = (ahead - c_world).truncate().normalize_or_zero();
+        let fresh = RememberedFront {
+            dir_world,
+            confidence: estimate.confidence,
+            street_offset_m: estimate.street_offset_px.map(|o| o * m_per_px),
+        };
+        let Some(memory) = self.front else {
+            if dir_world != Vec2::ZERO {
+                self.front = Some(fresh);
+            }
+            return estimate;
+        };
+        if dir_world != Vec2::ZERO && estimate.confidence > memory.confidence {
+            self.front = Some(fresh);
+            return estimate;
+        }
+        let agrees = dir_world.dot(memory.dir_world) >= FRONT_AGREEMENT_DEG.to_radians().cos();
+        if agrees {
+            let mut e = estimate;
+            if e.street_offset_px.is_none() {
+                e.street_offset_px = memory.street_offset_m.map(|o| o / m_per_px);
+            }
+            return e;
+        }
+        // Project the remembered direction into this image.
+        let tip = c_world + memory.dir_world.extend(0.0) * 5.0;
+        let Some(front_px) = camera
+            .image_point(tip)
+            .map(|q| (q - c).normalize_or_zero())
+            .filter(|f| *f != Vec2::ZERO)
+        else {
+            return estimate;
+        };
+        FrontEstimate {
+            front_px,
+            paved_anchor_px: c + front_px * 10.0,
+            method: FrontMethod::Remembered,
+            confidence: memory.confidence,
+            street_offset_px: memory.street_offset_m.map(|o| o / m_per_px),
+            ..estimate
+        }
     }
 
     /// Whether a roof is being tracked.
@@ -377,5 +464,68 @@ mod tests {
         ));
         tr.reset();
         assert!(!tr.is_tracking());
+    }
+
+    fn front_estimate(front_px: Vec2, confidence: f32, method: FrontMethod) -> FrontEstimate {
+        FrontEstimate {
+            front_px,
+            roof_centroid_px: Vec2::new(32.0, 32.0),
+            paved_anchor_px: Vec2::new(32.0, 32.0) + front_px * 10.0,
+            method,
+            confidence,
+            paved_segment: None,
+            street_offset_px: Some(12.0),
+            snapped_to_roof_axis: false,
+        }
+    }
+
+    /// World xy direction of an image direction seen from `cam` at the centre.
+    fn world_dir(cam: &CameraGround, f: Vec2) -> Vec2 {
+        let c = Vec2::new(32.0, 32.0);
+        (cam.ground_point_world(c + f) - cam.ground_point_world(c))
+            .truncate()
+            .normalize()
+    }
+
+    #[test]
+    fn a_less_confident_front_that_turns_away_is_replaced_by_the_remembered_one() {
+        let mut t = RoofTracker::new();
+        // Over the house, yaw 0: the road is seen toward image +u.
+        let cam0 = camera_at(0.0, 0.0, 32.0, 0.0);
+        let first = front_estimate(Vec2::X, 1.0, FrontMethod::RoadNormal);
+        let out = t.fuse_front(first, &cam0, 1.0);
+        assert_eq!(out, first);
+        let road_world = world_dir(&cam0, Vec2::X);
+
+        // Over the back yard, turned by 90 deg: a side driveway leaves the
+        // image and the frame's own estimate points 90 deg off the road.
+        let cam1 = camera_at(-6.0, 0.0, 32.0, std::f32::consts::FRAC_PI_2);
+        let wrong = front_estimate(Vec2::X, 0.5, FrontMethod::PavedExit);
+        assert!(world_dir(&cam1, wrong.front_px).dot(road_world).abs() < 1e-3);
+        let fused = t.fuse_front(wrong, &cam1, 1.0);
+        assert_eq!(fused.method, FrontMethod::Remembered);
+        assert_eq!(fused.confidence, 1.0);
+        assert!(world_dir(&cam1, fused.front_px).dot(road_world) > 0.999);
+        assert_eq!(fused.street_offset_px, Some(12.0));
+        // The rest of the frame's estimate (centroid) is kept.
+        assert_eq!(fused.roof_centroid_px, wrong.roof_centroid_px);
+
+        // An estimate that agrees within 30 deg is this frame's own.
+        // (the road's image direction in this frame, turned by 20 deg).
+        let agreeing_px = Vec2::from_angle(20f32.to_radians()).rotate(fused.front_px);
+        let agreeing = front_estimate(agreeing_px, 0.5, FrontMethod::PavedExit);
+        assert_eq!(t.fuse_front(agreeing, &cam1, 1.0), agreeing);
+
+        // A more confident estimate replaces the memory.
+        let better = front_estimate(Vec2::Y, 1.5, FrontMethod::RoadNormal);
+        assert_eq!(t.fuse_front(better, &cam1, 1.0), better);
+        let weak_old = front_estimate(Vec2::X, 1.0, FrontMethod::RoadNormal);
+        let again = t.fuse_front(weak_old, &cam1, 1.0);
+        assert_eq!(again.method, FrontMethod::Remembered);
+        assert!((again.front_px - Vec2::Y).length() < 1e-4, "{again:?}");
+
+        // Reset forgets it.
+        t.reset();
+        assert_eq!(t.fuse_front(wrong, &cam1, 1.0), wrong);
     }
 }

@@ -20,6 +20,15 @@
 //!   `clearance_m`; ties go to the pixel nearest the drone, then row-major
 //!   order. With no such pixel the answer is [`NoSafeSpot`]: the mission hovers
 //!   and reports, it never guesses.
+//! * "nearest the footprint" is measured with a lateral penalty when the
+//!   house's axis is known ([`HouseAxis`]): the cost is the distance to the roof
+//!   plus `spot_lateral_weight` times the distance from the line through the
+//!   roof centroid along the front vector. The paper leaves the choice among
+//!   the many pixels at the same distance from the roof open; we take the one
+//!   straight in front of (or behind) the house, because lot lines cannot be
+//!   seen from above and they run along the sides of the house: a spot beside
+//!   the house is where a yard meets the neighbor's, and where a few degrees
+//!   of error in the front vector turn the front yard into a side yard.
 
 use super::config::DescentConfig;
 use super::edt::{DistanceField, PixelSpacing, distance_transform_with_border};
@@ -67,22 +76,45 @@ pub struct SafeSpot {
     pub ground_world_est: Vec3,
 }
 
+/// The house's front-back axis in the image, for the lateral penalty of the
+/// spot (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HouseAxis {
+    /// A point on the axis: the roof centroid (image coordinates).
+    pub origin_px: Vec2,
+    /// The front vector (image coordinates, any length but zero).
+    pub front_px: Vec2,
+    /// Ground metres per pixel.
+    pub m_per_px: f32,
+}
+
+impl HouseAxis {
+    /// Ground distance (m) from the image point `p` to the axis; 0 when the
+    /// axis is degenerate.
+    pub fn lateral_m(&self, p: Vec2) -> f32 {
+        let side = self.front_px.normalize_or_zero().perp();
+        ((p - self.origin_px).dot(side) * self.m_per_px).abs()
+    }
+}
+
 /// Finds the safe spot in `region` (see the module docs). `clearance_m` is the
 /// clearance map, `roof_distance_m` the distance to the recipient's roof, both
-/// in metres; `camera` the view the labels came from.
+/// in metres; `camera` the view the labels came from; `axis`, when known, adds
+/// the lateral penalty.
 pub fn find_safe_spot(
     region: &DescentRegion,
     clearance_m: &DistanceField,
     roof_distance_m: &DistanceField,
     camera: &CameraGround,
     p_drone: Vec2,
+    axis: Option<&HouseAxis>,
     config: &DescentConfig,
 ) -> Result<SafeSpot, DescentError> {
     let required_m = config.clearance_m;
     let preferred_m = config.clearance_m + config.wind_margin_m;
     let mut best_clearance = 0.0f32;
-    // (with margin, roof distance, drone distance, pixel)
-    let mut best: Option<(bool, f32, f32, Pixel, f32)> = None;
+    // (with margin, cost, drone distance, pixel, clearance, roof distance)
+    let mut best: Option<(bool, f32, f32, Pixel, f32, f32)> = None;
     for p in region.mask.pixels() {
         let (u, v) = (p.u as usize, p.v as usize);
         let Some(c) = clearance_m.get(u, v) else {
@@ -94,18 +126,22 @@ pub fn find_safe_spot(
         }
         let margin = c >= preferred_m;
         let d_roof = roof_distance_m.get(u, v).unwrap_or(f32::INFINITY);
+        let cost = d_roof
+            + axis.map_or(0.0, |a| {
+                config.spot_lateral_weight * a.lateral_m(p.center())
+            });
         let d_drone = p.center().distance_squared(p_drone);
         let better = match best {
             None => true,
-            Some((bm, br, bd, _, _)) => {
-                (margin && !bm) || (margin == bm && (d_roof < br || (d_roof == br && d_drone < bd)))
+            Some((bm, bc, bd, _, _, _)) => {
+                (margin && !bm) || (margin == bm && (cost < bc || (cost == bc && d_drone < bd)))
             }
         };
         if better {
-            best = Some((margin, d_roof, d_drone, p, c));
+            best = Some((margin, cost, d_drone, p, c, d_roof));
         }
     }
-    let Some((with_wind_margin, roof_distance_m, _, pixel, clearance)) = best else {
+    let Some((with_wind_margin, _, _, pixel, clearance, roof_distance_m)) = best else {
         return Err(DescentError::NoSafeSpot(NoSafeSpot {
             region: region.kind,
             region_area_px: region.area_px,
@@ -197,6 +233,7 @@ mod tests {
             &d_roof,
             &cam,
             Vec2::new(100.5, 100.5),
+            None,
             &cfg,
         )
         .unwrap();
@@ -221,6 +258,7 @@ mod tests {
             &d_roof,
             &cam,
             Vec2::new(100.0, 100.0),
+            None,
             &cfg0,
         )
         .unwrap();
@@ -253,6 +291,7 @@ mod tests {
             &d_roof,
             &cam,
             Vec2::splat(100.0),
+            None,
             &DescentConfig::default(),
         ) {
             Err(DescentError::NoSafeSpot(n)) => {
@@ -278,6 +317,7 @@ mod tests {
                 &d_roof,
                 &cam,
                 Vec2::splat(100.0),
+                None,
                 &DescentConfig::default()
             ),
             Err(DescentError::NoSafeSpot(NoSafeSpot {
@@ -285,5 +325,53 @@ mod tests {
                 ..
             }))
         ));
+    }
+
+    #[test]
+    fn the_lateral_penalty_picks_the_spot_straight_in_front_of_the_house() {
+        // 0.1 m/px. A roof 6 m wide (columns 70..130) along the top; grass
+        // below. Every column under the roof has a pixel 3 m from it; the
+        // drone hovers off to the right, over column 160.
+        let m = LabelMap::from_fn(200, 200, |u, v| {
+            if v < 20 && (70..130).contains(&u) {
+                AerialClass::Roof
+            } else {
+                AerialClass::Grass
+            }
+        });
+        let cam = camera(200, 200, 100.0, 10.0);
+        let clear = clearance_map(&m, &cam.intrinsics, 10.0);
+        let roof = PixelMask::of_class(&m, AerialClass::Roof);
+        let d_roof = distance_transform(&roof, ground_spacing(&cam.intrinsics, 10.0));
+        let region = DescentRegion {
+            kind: RegionKind::FrontYard,
+            ..region_of(&m, RegionKind::FrontYard, AerialClass::Grass)
+        };
+        let cfg = DescentConfig::default();
+        let drone = Vec2::new(160.5, 60.5);
+        let plain = find_safe_spot(&region, &clear, &d_roof, &cam, drone, None, &cfg).unwrap();
+        let axis = HouseAxis {
+            origin_px: Vec2::new(100.0, 10.0),
+            front_px: Vec2::new(0.0, 3.0),
+            m_per_px: 0.1,
+        };
+        assert!((axis.lateral_m(Vec2::new(130.0, 50.0)) - 3.0).abs() < 1e-5);
+        let centred =
+            find_safe_spot(&region, &clear, &d_roof, &cam, drone, Some(&axis), &cfg).unwrap();
+        // Both are as near the roof as the clearance allows ...
+        assert!((plain.roof_distance_m - centred.roof_distance_m).abs() < 0.11);
+        // ... but without the axis the tie goes toward the drone, with it to
+        // the house's centre line.
+        assert!(plain.pixel.u > 115, "{plain:?}");
+        assert!((99..=100).contains(&centred.pixel.u), "{centred:?}");
+        assert!(centred.clearance_m >= cfg.clearance_m);
+        // A zero weight is the plain rule.
+        let cfg0 = DescentConfig {
+            spot_lateral_weight: 0.0,
+            ..cfg
+        };
+        let zero =
+            find_safe_spot(&region, &clear, &d_roof, &cam, drone, Some(&axis), &cfg0).unwrap();
+        assert_eq!(zero.pixel, plain.pixel);
     }
 }
