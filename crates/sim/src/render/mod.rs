@@ -4,7 +4,10 @@
 //! [`Renderer::new`] compiles the solid primitives once into analytic shapes
 //! ([`primitive`]) under a parry3d [`Bvh`], and indexes the ground patches in
 //! a uniform 2D grid ([`ground`]). Every pixel casts one ray through its
-//! centre; the nearest of the BVH hit and the ground plane `z = 0` wins. The
+//! centre; the nearest of the primitive hit and the ground plane `z = 0`
+//! wins. Camera rays all start at the camera, so a render finds their
+//! candidate primitives in screen-space tiles ([`screen`], built once per
+//! view) rather than walking the BVH per pixel; the hits are the same. The
 //! hit is shaded with a procedural material ([`shade`]) lit by the scene's sun
 //! (with a shadow ray through the same BVH; tree canopies let some light
 //! through, so their shadows are dappled) and sky, then tone-mapped to sRGB.
@@ -23,6 +26,7 @@ pub mod demo;
 pub mod ground;
 pub mod noise;
 pub mod primitive;
+pub mod screen;
 pub mod shade;
 pub mod sungrid;
 
@@ -38,6 +42,7 @@ use parry3d::partitioning::{Bvh, BvhBuildStrategy};
 use parry3d::query::Ray;
 use primitive::{Compiled, T_EPSILON_M};
 use rayon::prelude::*;
+use screen::ScreenBins;
 use shade::{Light, ShadePoint, TexFrame};
 use sungrid::SunGrid;
 
@@ -235,6 +240,8 @@ pub struct Renderer {
     /// Per primitive: a foliage ellipsoid (ragged silhouette, dappled shadow).
     foliage: Vec<bool>,
     bvh: Bvh,
+    /// Per primitive: its leaf box `(mins, maxs)` (margin included).
+    boxes: Vec<(Vec3, Vec3)>,
     ground: GroundIndex,
     light: Light,
     /// Shadow-ray candidates (`None` when the sun is too low or down).
@@ -297,6 +304,7 @@ impl Renderer {
             surfaces,
             foliage,
             bvh,
+            boxes,
             ground: GroundIndex::new(&geometry.ground),
             light,
             sun_grid,
@@ -319,8 +327,10 @@ impl Renderer {
         let w = view.intrinsics.width as usize;
         let h = view.intrinsics.height as usize;
         let mut buf = Buffers::new(w, h);
+        let bins = ScreenBins::new(&self.boxes, view);
         self.render_rows(
             view,
+            bins.as_ref(),
             0,
             &mut buf.rgb,
             &mut buf.depth,
@@ -337,6 +347,7 @@ impl Renderer {
         let w = view.intrinsics.width as usize;
         let h = view.intrinsics.height as usize;
         let mut buf = Buffers::new(w, h);
+        let bins = ScreenBins::new(&self.boxes, view);
         if w > 0 {
             buf.rgb
                 .par_chunks_mut(w * 3)
@@ -346,7 +357,7 @@ impl Renderer {
                 .zip(buf.class.par_chunks_mut(w))
                 .enumerate()
                 .for_each(|(row, ((((rgb, depth), object), lot), class))| {
-                    self.render_rows(view, row, rgb, depth, object, lot, class);
+                    self.render_rows(view, bins.as_ref(), row, rgb, depth, object, lot, class);
                 });
         }
         buf.finish(w, h)
@@ -444,6 +455,52 @@ impl Renderer {
             .cast_ray(&ray, limit, |i, best| self.hit_prim(i as usize, o, d, best));
         match (hit, tg) {
             (Some((i, t)), _) => Some(Hit::Prim { i, t }),
+            (None, Some(t)) => Some(Hit::Ground { t }),
+            (None, None) => None,
+        }
+    }
+
+    /// [`Renderer::trace`] for the camera ray of pixel `(u, v)` of the view
+    /// `bins` was made for (unbounded): the same hit, from the pixel's
+    /// screen-space candidates instead of the BVH.
+    #[inline]
+    fn trace_primary(
+        &self,
+        bins: &ScreenBins,
+        u: usize,
+        v: usize,
+        o: Vec3,
+        d: Vec3,
+    ) -> Option<Hit> {
+        let tg = ground_t(o, d, f32::INFINITY);
+        let limit = tg.unwrap_or(f32::INFINITY);
+        let (pu, pv) = (u as u32, v as u32);
+        let mut best = limit;
+        let mut best_i = None;
+        let mut tie = false;
+        for c in bins.tile(u, v) {
+            if c.near > best {
+                break;
+            }
+            if !c.covers(pu, pv) {
+                continue;
+            }
+            if let Some(t) = self.hit_prim(c.prim as usize, o, d, limit) {
+                if t < best {
+                    best = t;
+                    best_i = Some(c.prim);
+                    tie = false;
+                } else if t == best {
+                    tie = true;
+                }
+            }
+        }
+        if tie {
+            // Equal distances: which one wins depends on the BVH's order.
+            return self.trace(o, d, f32::INFINITY);
+        }
+        match (best_i, tg) {
+            (Some(i), _) => Some(Hit::Prim { i, t: best }),
             (None, Some(t)) => Some(Hit::Ground { t }),
             (None, None) => None,
         }
@@ -622,6 +679,7 @@ impl Renderer {
     fn render_rows(
         &self,
         view: &CameraView,
+        bins: Option<&ScreenBins>,
         row0: usize,
         rgb: &mut [u8],
         depth: &mut [f32],
@@ -644,7 +702,11 @@ impl Renderer {
                 let k = rv * w + u;
                 let dc = intr.ray(u as f32 + 0.5, v as f32 + 0.5);
                 let d = rot * dc;
-                match self.trace(o, d, f32::INFINITY) {
+                let hit = match bins {
+                    Some(b) => self.trace_primary(b, u, v, o, d),
+                    None => self.trace(o, d, f32::INFINITY),
+                };
+                match hit {
                     Some(hit) => {
                         let r = self.resolve(o, d, hit);
                         let c = self.shade(d, &r, fx);
@@ -729,6 +791,57 @@ impl Buffers {
 mod tests {
     use super::*;
     use crate::geometry::Lighting;
+
+    /// The hit as comparable bits: `(primitive or u32::MAX for ground, t)`.
+    fn key(h: Option<Hit>) -> Option<(u32, u32)> {
+        h.map(|h| match h {
+            Hit::Prim { i, t } => (i, t.to_bits()),
+            Hit::Ground { t } => (u32::MAX, t.to_bits()),
+        })
+    }
+
+    #[test]
+    fn screen_bins_find_the_same_hits_as_the_bvh() {
+        let geo = demo::demo_geometry(6, 3, Lighting::default());
+        let r = Renderer::new(&geo);
+        let intr = Intrinsics::default_down().scaled_to(96, 80);
+        let mut views = Vec::new();
+        for (k, (x, y, z, yaw)) in [
+            (0.0f32, 0.0f32, 25.0f32, 0.0f32),
+            (7.0, -3.0, 60.0, 0.3),
+            (-12.0, 9.0, 6.0, 1.9),
+            (2.0, 2.0, 2.5, -0.7),
+            (30.0, -40.0, 1.2, 2.8),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let pose = Pose::new(Vec3::new(x, y, z), yaw);
+            views.push(CameraView::down_with(&pose, intr));
+            views.push(CameraView::front(&pose, intr));
+            // Tilted and rolled, with a quaternion that is not quite unit.
+            let tilt = glam::Quat::from_euler(glam::EulerRot::XYZ, 0.4 * k as f32, -0.3, 0.2);
+            let mut v = CameraView::down_with(&pose, intr);
+            v.t_world_cam.rotation = (v.t_world_cam.rotation * tilt) * 1.0005;
+            views.push(v);
+        }
+        let mut hits = 0;
+        for view in &views {
+            let bins = ScreenBins::new(&r.boxes, view).expect("invertible camera");
+            let o = view.t_world_cam.translation;
+            for v in 0..intr.height as usize {
+                for u in 0..intr.width as usize {
+                    let dc = intr.ray(u as f32 + 0.5, v as f32 + 0.5);
+                    let d = view.t_world_cam.rotation * dc;
+                    let fast = key(r.trace_primary(&bins, u, v, o, d));
+                    let slow = key(r.trace(o, d, f32::INFINITY));
+                    assert_eq!(fast, slow, "pixel ({u}, {v}) of {view:?}");
+                    hits += matches!(fast, Some((i, _)) if i != u32::MAX) as u32;
+                }
+            }
+        }
+        assert!(hits > 10_000, "{hits} primitive hits");
+    }
 
     #[test]
     fn sun_grid_shadows_match_the_bvh_shadows() {

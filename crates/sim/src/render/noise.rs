@@ -53,6 +53,19 @@ pub fn fast_floor(x: f32) -> f32 {
     if i > x { i - 1.0 } else { i }
 }
 
+/// [`fast_floor`] and the same value as an `i32` (`fast_floor(x) as i32`,
+/// saturating, 0 for NaN) without converting twice.
+#[inline(always)]
+pub fn floor_with_int(x: f32) -> (f32, i32) {
+    let i = x as i32;
+    let fi = i as f32;
+    if fi > x {
+        (fi - 1.0, i.saturating_sub(1))
+    } else {
+        (fi, i)
+    }
+}
+
 /// `round` (half away from zero is not needed: ties go up) without libm.
 #[inline(always)]
 pub fn fast_round(x: f32) -> f32 {
@@ -65,18 +78,52 @@ fn fade(t: f32) -> f32 {
     t * t * (3.0 - 2.0 * t)
 }
 
+/// [`mix32`] of four independent values, step by step across them.
+#[inline(always)]
+fn mix32x4(mut h: [u32; 4]) -> [u32; 4] {
+    for x in &mut h {
+        *x ^= *x >> 16;
+    }
+    for x in &mut h {
+        *x = x.wrapping_mul(0x7feb_352d);
+    }
+    for x in &mut h {
+        *x ^= *x >> 15;
+    }
+    for x in &mut h {
+        *x = x.wrapping_mul(0x846c_a68b);
+    }
+    for x in &mut h {
+        *x ^= *x >> 16;
+    }
+    h
+}
+
+/// [`unit`] of four hashes (`h >> 8` fits an `i32`, so the conversion is
+/// the same and cheaper).
+#[inline(always)]
+fn unit4(h: [u32; 4]) -> [f32; 4] {
+    h.map(|h| (h >> 8) as i32 as f32 * (1.0 / 16_777_216.0))
+}
+
 /// 2D value noise in `[0, 1]`, lattice period 1.
 #[inline]
 pub fn value2(p: Vec2, seed: u32) -> f32 {
-    let fx = fast_floor(p.x);
-    let fy = fast_floor(p.y);
-    let (ix, iy) = (fx as i32, fy as i32);
+    let (fx, ix) = floor_with_int(p.x);
+    let (fy, iy) = floor_with_int(p.y);
     let tx = fade(p.x - fx);
     let ty = fade(p.y - fy);
-    let a = unit(hash2(ix, iy, seed));
-    let b = unit(hash2(ix + 1, iy, seed));
-    let c = unit(hash2(ix, iy + 1, seed));
-    let d = unit(hash2(ix + 1, iy + 1, seed));
+    // The four corner hashes, `hash2(ix + i, iy + j, seed)`, at once.
+    let x0 = (ix as u32).wrapping_mul(0x8da6_b343);
+    let x1 = x0.wrapping_add(0x8da6_b343);
+    let y0 = (iy as u32).wrapping_mul(0xd816_3841);
+    let y1 = y0.wrapping_add(0xd816_3841);
+    let [a, b, c, d] = unit4(mix32x4([
+        seed ^ x0 ^ y0,
+        seed ^ x1 ^ y0,
+        seed ^ x0 ^ y1,
+        seed ^ x1 ^ y1,
+    ]));
     let ab = a + (b - a) * tx;
     let cd = c + (d - c) * tx;
     ab + (cd - ab) * ty
@@ -85,9 +132,10 @@ pub fn value2(p: Vec2, seed: u32) -> f32 {
 /// 3D value noise in `[0, 1]`, lattice period 1.
 #[inline]
 pub fn value3(p: Vec3, seed: u32) -> f32 {
-    let f = Vec3::new(fast_floor(p.x), fast_floor(p.y), fast_floor(p.z));
-    let (ix, iy, iz) = (f.x as i32, f.y as i32, f.z as i32);
-    let t = p - f;
+    let (fx, ix) = floor_with_int(p.x);
+    let (fy, iy) = floor_with_int(p.y);
+    let (fz, iz) = floor_with_int(p.z);
+    let t = p - Vec3::new(fx, fy, fz);
     let (tx, ty, tz) = (fade(t.x), fade(t.y), fade(t.z));
     let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
     let h = |dx: i32, dy: i32, dz: i32| unit(hash3(ix + dx, iy + dy, iz + dz, seed));
@@ -184,8 +232,53 @@ mod tests {
             assert_eq!(fast_floor(x), x.floor(), "{x}");
             assert_eq!(fast_round(x + 0.3), (x + 0.3 + 0.5).floor());
         }
+        for x in [
+            -1.0,
+            0.0,
+            -0.0,
+            2.5,
+            -2.5,
+            3e9,
+            -3e9,
+            -2_147_483_648.0,
+            2_147_483_520.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ] {
+            let (f, i) = floor_with_int(x);
+            assert_eq!(f.to_bits(), fast_floor(x).to_bits(), "{x}");
+            assert_eq!(i, fast_floor(x) as i32, "{x}");
+        }
         assert_eq!(fast_floor(-1.0), -1.0);
         assert_eq!(fast_floor(3.0), 3.0);
+    }
+
+    #[test]
+    fn value2_is_the_bilinear_blend_of_the_corner_hashes() {
+        let reference = |p: Vec2, seed: u32| {
+            let (fx, fy) = (fast_floor(p.x), fast_floor(p.y));
+            let (ix, iy) = (fx as i32, fy as i32);
+            let (tx, ty) = (fade(p.x - fx), fade(p.y - fy));
+            let a = unit(hash2(ix, iy, seed));
+            let b = unit(hash2(ix.wrapping_add(1), iy, seed));
+            let c = unit(hash2(ix, iy.wrapping_add(1), seed));
+            let d = unit(hash2(ix.wrapping_add(1), iy.wrapping_add(1), seed));
+            let ab = a + (b - a) * tx;
+            let cd = c + (d - c) * tx;
+            ab + (cd - ab) * ty
+        };
+        for i in 0..5000u32 {
+            let h = mix32(i);
+            let scale = [0.01, 1.0, 100.0, 1e6, 3e9][(i % 5) as usize];
+            let p = Vec2::new((unit(h) - 0.5) * scale, (unit(mix32(h ^ 1)) - 0.5) * scale);
+            let seed = mix32(h ^ 2);
+            assert_eq!(
+                value2(p, seed).to_bits(),
+                reference(p, seed).to_bits(),
+                "{p}"
+            );
+        }
     }
 
     #[test]

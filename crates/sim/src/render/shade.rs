@@ -544,17 +544,17 @@ const SRGB_LUT_SIZE: usize = 8192;
 
 /// Linear 0..1 -> 8-bit sRGB, tabulated (the exact `powf` per channel per
 /// pixel was 5 % of a frame).
-static SRGB_LUT: LazyLock<Vec<u8>> = LazyLock::new(|| {
-    (0..SRGB_LUT_SIZE)
-        .map(|i| linear_to_srgb8(i as f32 / (SRGB_LUT_SIZE - 1) as f32))
-        .collect()
+static SRGB_LUT: LazyLock<[u8; SRGB_LUT_SIZE]> = LazyLock::new(|| {
+    std::array::from_fn(|i| linear_to_srgb8(i as f32 / (SRGB_LUT_SIZE - 1) as f32))
 });
 
 /// Linear 0..1 to 8-bit sRGB via the table.
 #[inline]
 pub fn linear_to_srgb8_fast(x: f32) -> u8 {
-    let i = (x.clamp(0.0, 1.0) * (SRGB_LUT_SIZE - 1) as f32 + 0.5) as usize;
-    SRGB_LUT.get(i).copied().unwrap_or(255)
+    // In 0.5..=8191.5 (0 for NaN), so the `i32` conversion is the same as a
+    // `usize` one, and cheaper.
+    let i = (x.clamp(0.0, 1.0) * (SRGB_LUT_SIZE - 1) as f32 + 0.5) as i32 as usize;
+    SRGB_LUT[i.min(SRGB_LUT_SIZE - 1)]
 }
 
 /// Linear (0..1) to 8-bit sRGB (exact formula).

@@ -12,7 +12,7 @@
 use glam::{Vec2, Vec3};
 
 /// Cell size of the candidate grid (m).
-const CELL_M: f32 = 1.0;
+const CELL_M: f32 = 0.5;
 /// Upper bound on the number of cells (memory guard).
 const MAX_CELLS: usize = 1 << 21;
 /// Below this sun elevation sine the sweeps get too long; callers fall back
