@@ -577,7 +577,10 @@ impl Mission {
                 if (self.config.spot_refinement_m..=self.config.spot_refinement_max_m)
                     .contains(&moved)
                 {
+                    // Seen at most `spot_refinement_max_m` from straight
+                    // below, in this image: clear, with little parallax.
                     self.choose_spot(now, g, c);
+                    self.spot_verified = true;
                     return Command::Position {
                         p_world: Vec3::new(g.x, g.y, self.cruise_z),
                         yaw,

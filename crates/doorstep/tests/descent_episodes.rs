@@ -213,3 +213,43 @@ fn a_start_near_the_edge_toward_the_neighbor_still_finds_the_right_roof() {
     );
     assert!(right >= 18, "right roof on only {right} of 20 houses");
 }
+
+/// Regressions found by the empirical and edge suites: each once released
+/// somewhere wrong. Seed 16, front paved area, from near the house's edge:
+/// a street tree's canopy stands 7 m up and, seen from beside the spot, its
+/// parallax hid it 2.8 m away; released 0.27 m from it until the spot was
+/// confirmed from straight above. Seed 9, back yard: over the back yard a
+/// side driveway looked like the way to the street and turned the front
+/// vector by 90 deg; released on the neighbor's lot until the tracker kept
+/// the confident front. Seed 16, front yard: the house stands 0.5 m from
+/// its lot line and a 1 m lateral margin put the spot on the neighbor's lawn.
+#[test]
+fn past_wrong_releases_now_land_in_the_right_place() {
+    let cases = [
+        (
+            16,
+            DeliveryTarget::FrontPaved,
+            Vec2::new(2.029, 4.678),
+            26.803,
+        ),
+        (
+            9,
+            DeliveryTarget::BackYard,
+            Vec2::new(-2.538, -0.610),
+            25.445,
+        ),
+        (16, DeliveryTarget::FrontYard, Vec2::ZERO, 26.981),
+    ];
+    for (seed, target, offset, height) in cases {
+        let scene = generate(seed, &GeneratorParams::default());
+        let r = run_episode(&spec(scene, seed, target, offset, height))
+            .unwrap()
+            .result;
+        assert!(r.success, "seed {seed} {target}: {r:#?}");
+        assert_eq!(r.lot, Some(LotRelation::Recipient), "seed {seed} {target}");
+        assert!(
+            r.release_clearance_m.unwrap() >= 1.0,
+            "seed {seed} {target}: {r:#?}"
+        );
+    }
+}

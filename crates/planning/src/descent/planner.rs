@@ -252,15 +252,21 @@ impl DescentPlanner {
         // Eq. 2.
         let paved = class_segments(labels, AerialClass::Paved, cfg.connectivity, min_area_px);
         let obstacles = PixelMask::obstacles(labels);
-        let front = estimate_front(
+        let front = match estimate_front(
             &roof,
             &roof_distance_m,
             &paved,
             &obstacles,
             m_per_px_mean,
             cfg,
-        )?;
-        let front = tracker.fuse_front(front, &camera, m_per_px_mean);
+        ) {
+            Ok(front) => tracker.fuse_front(front, &camera, m_per_px_mean),
+            // No paved pixel in view (over a back yard): the front seen before.
+            Err(DescentError::NoPavedArea) => tracker
+                .remembered_front(roof.centroid_px, &camera, m_per_px_mean)
+                .ok_or(DescentError::NoPavedArea)?,
+            Err(e) => return Err(e),
+        };
 
         // Eqs. 3-5.
         let yards = split_grass(labels, front.roof_centroid_px, front.front_px);

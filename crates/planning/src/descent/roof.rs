@@ -199,23 +199,46 @@ impl RoofTracker {
             }
             return e;
         }
-        // Project the remembered direction into this image.
-        let tip = c_world + memory.dir_world.extend(0.0) * 5.0;
-        let Some(front_px) = camera
+        match self.remembered_front(c, camera, m_per_px) {
+            Some(remembered) => FrontEstimate {
+                paved_segment: estimate.paved_segment,
+                snapped_to_roof_axis: estimate.snapped_to_roof_axis,
+                ..remembered
+            },
+            None => estimate,
+        }
+    }
+
+    /// The remembered front (see [`RoofTracker::fuse_front`]) seen in a new
+    /// frame from the roof centroid `roof_centroid_px`; `None` before any
+    /// estimate. The planner falls back on it when a frame shows no paved
+    /// area at all (over a back yard, the street is often out of view).
+    pub fn remembered_front(
+        &self,
+        roof_centroid_px: Vec2,
+        camera: &CameraGround,
+        m_per_px: f32,
+    ) -> Option<FrontEstimate> {
+        let memory = self.front?;
+        if !(m_per_px.is_finite() && m_per_px > 0.0) {
+            return None;
+        }
+        let c = roof_centroid_px;
+        let tip = camera.ground_point_world(c) + memory.dir_world.extend(0.0) * 5.0;
+        let front_px = camera
             .image_point(tip)
             .map(|q| (q - c).normalize_or_zero())
-            .filter(|f| *f != Vec2::ZERO)
-        else {
-            return estimate;
-        };
-        FrontEstimate {
+            .filter(|f| *f != Vec2::ZERO)?;
+        Some(FrontEstimate {
             front_px,
+            roof_centroid_px: c,
             paved_anchor_px: c + front_px * 10.0,
             method: FrontMethod::Remembered,
             confidence: memory.confidence,
+            paved_segment: None,
             street_offset_px: memory.street_offset_m.map(|o| o / m_per_px),
-            ..estimate
-        }
+            snapped_to_roof_axis: false,
+        })
     }
 
     /// Whether a roof is being tracked.
