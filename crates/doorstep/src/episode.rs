@@ -44,6 +44,22 @@ impl SegmenterKind {
     }
 }
 
+/// Reads a mission configuration (JSON; missing fields take the paper's
+/// defaults), or the defaults when `path` is `None`.
+pub fn load_mission_config(path: Option<&std::path::Path>) -> Result<MissionConfig> {
+    let Some(p) = path else {
+        return Ok(MissionConfig::default());
+    };
+    let text =
+        std::fs::read_to_string(p).with_context(|| format!("could not read {}", p.display()))?;
+    let config = serde_json::from_str::<MissionConfig>(&text)
+        .with_context(|| format!("{}: not a valid mission configuration", p.display()))?;
+    config
+        .validate()
+        .with_context(|| format!("{}: not a valid mission configuration", p.display()))?;
+    Ok(config)
+}
+
 /// The simulator's oracle, seen through the autonomy's `Segmenter` trait.
 struct OracleAdapter(OracleSegmenter);
 

@@ -5,7 +5,6 @@ use anyhow::{Context, Result};
 use clap::Args;
 use doorstep::episode::{EpisodeResult, EpisodeSpec, SegmenterKind, run_episode};
 use doorstep::suites::{Suite, episodes};
-use doorstep_autonomy::MissionConfig;
 use doorstep_core::DeliveryTarget;
 use doorstep_sim::flight::FlightConfig;
 use doorstep_sim::generate::{GeneratorParams, generate};
@@ -48,6 +47,10 @@ pub struct BenchArgs {
     /// How many houses `--suite osm` draws from the extract.
     #[arg(long, default_value_t = 50)]
     pub houses: usize,
+    /// Mission configuration for every episode (JSON; missing fields take the
+    /// paper's defaults), e.g. to compare a planner setting across a suite.
+    #[arg(long)]
+    pub mission_config: Option<PathBuf>,
     /// Output folder (results.jsonl, results.csv, summary.json).
     #[arg(long, default_value = "out/bench")]
     pub out: PathBuf,
@@ -108,6 +111,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if let Some(n) = args.limit {
         eps.truncate(n);
     }
+    let mission = doorstep::episode::load_mission_config(args.mission_config.as_deref())?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("could not create {}", args.out.display()))?;
     let flight = if args.noiseless {
@@ -175,7 +179,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 start_height_m: ep.start.height_m,
                 start_yaw_rad: std::f32::consts::FRAC_PI_2,
                 flight,
-                mission: MissionConfig::default(),
+                mission: mission.clone(),
                 segmenter: args.segmenter,
             };
             let r = run_episode(&spec).map(|e| (e.result, repro));

@@ -5,7 +5,6 @@ use clap::Args;
 use doorstep::episode::{EpisodeSpec, SegmenterKind, run_episode};
 use doorstep::pictures::{self, MapFrame, save_png};
 use doorstep::scenes::{SceneSource, parse_xy};
-use doorstep_autonomy::MissionConfig;
 use doorstep_core::{DeliveryTarget, Vec2};
 use doorstep_sim::flight::FlightConfig;
 use doorstep_sim::osm::stamp_attribution;
@@ -93,15 +92,7 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
     if !args.noiseless {
         flight.wind_drift_m = args.wind;
     }
-    let mission = match &args.mission_config {
-        Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .with_context(|| format!("could not read {}", p.display()))?;
-            serde_json::from_str::<MissionConfig>(&text)
-                .with_context(|| format!("{}: not a valid mission configuration", p.display()))?
-        }
-        None => MissionConfig::default(),
-    };
+    let mission = doorstep::episode::load_mission_config(args.mission_config.as_deref())?;
     let seed = args.episode_seed.unwrap_or(match source {
         SceneSource::Seed(s) => s,
         SceneSource::File(_) => 0,

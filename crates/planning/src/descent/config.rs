@@ -28,8 +28,10 @@ pub struct DescentConfig {
     /// pixels lie within this distance of a roof pixel (m): the eaves, a wall
     /// seen at an angle or a label error may leave a thin gap.
     pub touch_gap_m: f32,
-    /// Paved pixels at least this far from anything not paved are road (m): a
-    /// road is 7.5-10 m wide, driveways, walkways and sidewalks are narrower.
+    /// Paved pixels at least this far from anything not paved are road (m):
+    /// 2.75 m keeps a ridge along a 6 m street (OpenStreetMap's residential
+    /// default; generated roads are 7.5-10 m) and none in a driveway up to
+    /// 5.5 m wide. At 3 m the 6 m streets had no core except at bends.
     pub road_core_half_width_m: f32,
     /// ... in a part that reaches the image border and spans at least this
     /// much (m; a wide driveway's core is a blob of a few metres).
@@ -80,7 +82,7 @@ impl Default for DescentConfig {
             min_segment_area_m2: 0.5,
             connectivity: Connectivity::Four,
             touch_gap_m: 0.75,
-            road_core_half_width_m: 3.0,
+            road_core_half_width_m: 2.75,
             road_min_length_m: 12.0,
             street_margin_m: 0.5,
             axis_snap_max_deg: 20.0,

@@ -135,6 +135,12 @@ struct RememberedFront {
 /// A later frame's front estimate within this angle of the remembered one is
 /// taken as it is (it agrees); beyond it, the more confident one wins.
 const FRONT_AGREEMENT_DEG: f32 = 30.0;
+/// A disagreeing estimate replaces the remembered one only when it is this
+/// much more confident: a road seen at last beats a paved-area guess, but one
+/// road normal does not beat another on a few hundredths of elongation (the
+/// first clear view of the street, from over the house, is kept; seed 10 of
+/// paper-20 once swapped it for a driveway seen from the back yard).
+const FRONT_REPLACE_MARGIN: f32 = 0.2;
 
 impl RoofTracker {
     /// A tracker with no roof yet.
@@ -158,8 +164,8 @@ impl RoofTracker {
     /// confident estimate (in the world frame, through the camera pose), and a
     /// later estimate that points more than [`FRONT_AGREEMENT_DEG`] away from
     /// it, with no more confidence, is replaced by the remembered front
-    /// (method [`FrontMethod::Remembered`]). A more confident estimate (a road
-    /// seen at last) replaces the memory. `m_per_px` converts the street
+    /// (method [`FrontMethod::Remembered`]). A clearly more confident estimate
+    /// (a road seen at last, [`FRONT_REPLACE_MARGIN`]) replaces the memory. `m_per_px` converts the street
     /// offset between frames.
     pub fn fuse_front(
         &mut self,
@@ -187,7 +193,8 @@ impl RoofTracker {
             }
             return estimate;
         };
-        if dir_world != Vec2::ZERO && estimate.confidence > memory.confidence {
+        if dir_world != Vec2::ZERO && estimate.confidence > memory.confidence + FRONT_REPLACE_MARGIN
+        {
             self.front = Some(fresh);
             return estimate;
         }
