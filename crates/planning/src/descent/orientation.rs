@@ -18,7 +18,7 @@
 //!
 //! 1. [`FrontMethod::RoadNormal`]: find the **road** itself, the paved pixels at
 //!    least [`DescentConfig::road_core_half_width_m`] from anything that is not
-//!    paved (a road is 7.5-10 m wide, a driveway or sidewalk much narrower), in
+//!    paved (a street is 6-10 m wide, a driveway or sidewalk narrower), in
 //!    parts that reach the image border and run at least
 //!    [`DescentConfig::road_min_length_m`]. The front is the normal of the
 //!    road's principal axis (fitted to all its core pixels, so a wide driveway
