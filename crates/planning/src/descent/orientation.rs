@@ -23,6 +23,9 @@
 //!    [`DescentConfig::road_min_length_m`]. The front is the normal of the
 //!    road's principal axis (fitted to all its core pixels, so a wide driveway
 //!    joining it does not tilt it), pointing from the roof toward the road.
+//!    Where the roof centroid lies beyond the end of the road's core along
+//!    its axis (a house at the end of a cul-de-sac), the direction to the
+//!    nearest road point is used instead of the normal.
 //! 2. [`FrontMethod::PavedExit`]: no road in view; the paper's segment (paved,
 //!    touching the roof within [`DescentConfig::touch_gap_m`], reaching the
 //!    border): the direction from the roof centroid to where it leaves the image.
@@ -359,6 +362,20 @@ fn road_normal(
     } else {
         -normal
     };
+    // A house at the end of a street (a cul-de-sac) sees the road run toward
+    // it, not along it: the roof centroid lies beyond the end of the road's
+    // core along its axis, the normal points sideways, and the way to the
+    // street is the direction to its nearest point.
+    let along = |p: DVec2| (p - mean).as_vec2().dot(dir);
+    let (t_lo, t_hi) = pts
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(along(*p)), hi.max(along(*p)))
+        });
+    let t_c = along(c_roof.as_dvec2());
+    if elongation > 0.5 && (t_c < t_lo || t_c > t_hi) {
+        return Some((to_road.normalize(), nearest, elongation));
+    }
     Some((normal, nearest, elongation))
 }
 
@@ -621,6 +638,31 @@ mod tests {
             );
             assert!(f.confidence > 0.3, "{name}: {}", f.confidence);
         }
+    }
+
+    #[test]
+    fn a_house_at_the_end_of_a_cul_de_sac_faces_the_street_end() {
+        // 50 m view at 0.25 m/px; a 10 x 8 m roof at the centre; a 7 m road
+        // comes down from the top border and ends 10 m short of the house's
+        // centre, joined to it by a driveway. The road's normal points
+        // sideways; the front is up the road.
+        let m = LabelMap::from_fn(200, 200, |u, v| {
+            let q = (Vec2::new(u as f32 + 0.5, v as f32 + 0.5) - Vec2::splat(100.0)) * 0.25;
+            if q.x.abs() <= 5.0 && q.y.abs() <= 4.0 {
+                AerialClass::Roof
+            } else if (q.x.abs() <= 3.5 && q.y <= -10.0) || (q.x.abs() <= 1.5 && q.y < -4.0) {
+                AerialClass::Paved
+            } else {
+                AerialClass::Grass
+            }
+        });
+        let f = estimate(&m);
+        assert_eq!(f.method, FrontMethod::RoadNormal);
+        assert!(
+            f.front_px.angle_to(-Vec2::Y).abs().to_degrees() < 5.0,
+            "{:?}",
+            f.front_px
+        );
     }
 
     #[test]
