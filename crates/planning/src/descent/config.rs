@@ -56,6 +56,11 @@ pub struct DescentConfig {
     /// when choosing the safe spot (see [`super::safe_spot`]); 0 gives the
     /// plain "nearest the footprint".
     pub spot_lateral_weight: f32,
+    /// The spot is preferably at least this far inside its region (m), the
+    /// wind drift of a descent from 20 m: the region's edge (driveway to
+    /// lawn, lawn to driveway) is no obstacle, but landing across it is the
+    /// wrong region. 0 disables the preference.
+    pub region_margin_m: f32,
     /// For a front-door delivery, descend in the front yard when the front
     /// paved area has no safe spot (both lead to the front door).
     pub front_door_yard_fallback: bool,
@@ -89,6 +94,7 @@ impl Default for DescentConfig {
             lateral_margin_m: 0.0,
             paved_lateral_margin_m: 1.0,
             spot_lateral_weight: 1.0,
+            region_margin_m: 1.0,
             front_door_yard_fallback: true,
             max_yard_distance_m: 25.0,
             max_front_paved_distance_m: 15.0,
@@ -129,6 +135,7 @@ impl DescentConfig {
             ("lateral_margin_m", self.lateral_margin_m),
             ("paved_lateral_margin_m", self.paved_lateral_margin_m),
             ("spot_lateral_weight", self.spot_lateral_weight),
+            ("region_margin_m", self.region_margin_m),
             ("axis_snap_max_deg", self.axis_snap_max_deg),
         ];
         for (field, x) in non_negative {

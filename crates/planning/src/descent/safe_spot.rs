@@ -31,7 +31,7 @@
 //!   of error in the front vector turn the front yard into a side yard.
 
 use super::config::DescentConfig;
-use super::edt::{DistanceField, PixelSpacing, distance_transform_with_border};
+use super::edt::{DistanceField, PixelSpacing, distance_transform, distance_transform_with_border};
 use super::error::{DescentError, NoSafeSpot};
 use super::mask::{Pixel, PixelMask};
 use super::region::DescentRegion;
@@ -112,9 +112,21 @@ pub fn find_safe_spot(
 ) -> Result<SafeSpot, DescentError> {
     let required_m = config.clearance_m;
     let preferred_m = config.clearance_m + config.wind_margin_m;
+    // Distance from each pixel to the nearest pixel outside the region: the
+    // region's edge is no obstacle, but wind during the descent (about 1 m
+    // per 20 m) moves the landing point, and a spot on the driveway's edge
+    // then lands on the lawn.
+    let inside_m = (config.region_margin_m > 0.0).then(|| {
+        let (w, h) = (region.mask.width(), region.mask.height());
+        let outside = PixelMask::from_fn(w, h, |u, v| !region.mask.get(u, v));
+        distance_transform(
+            &outside,
+            ground_spacing(&camera.intrinsics, camera.height_m),
+        )
+    });
     let mut best_clearance = 0.0f32;
-    // (with margin, cost, drone distance, pixel, clearance, roof distance)
-    let mut best: Option<(bool, f32, f32, Pixel, f32, f32)> = None;
+    // (preference tier, cost, drone distance, pixel, clearance, roof distance)
+    let mut best: Option<(u8, f32, f32, Pixel, f32, f32)> = None;
     for p in region.mask.pixels() {
         let (u, v) = (p.u as usize, p.v as usize);
         let Some(c) = clearance_m.get(u, v) else {
@@ -124,7 +136,13 @@ pub fn find_safe_spot(
         if c < required_m {
             continue;
         }
-        let margin = c >= preferred_m;
+        // Preference tiers: the wind margin on the clearance first (a spot
+        // barely 2.5 m from a tree seen from 25 m is not 2.5 m from it on
+        // the ground), then well inside the region.
+        let inside = inside_m
+            .as_ref()
+            .is_none_or(|d| d.get(u, v).is_some_and(|d| d >= config.region_margin_m));
+        let margin = 2 * u8::from(c >= preferred_m) + u8::from(inside);
         let d_roof = roof_distance_m.get(u, v).unwrap_or(f32::INFINITY);
         let cost = d_roof
             + axis.map_or(0.0, |a| {
@@ -134,14 +152,14 @@ pub fn find_safe_spot(
         let better = match best {
             None => true,
             Some((bm, bc, bd, _, _, _)) => {
-                (margin && !bm) || (margin == bm && (cost < bc || (cost == bc && d_drone < bd)))
+                margin > bm || (margin == bm && (cost < bc || (cost == bc && d_drone < bd)))
             }
         };
         if better {
             best = Some((margin, cost, d_drone, p, c, d_roof));
         }
     }
-    let Some((with_wind_margin, _, _, pixel, clearance, roof_distance_m)) = best else {
+    let Some((tier, _, _, pixel, clearance, roof_distance_m)) = best else {
         return Err(DescentError::NoSafeSpot(NoSafeSpot {
             region: region.kind,
             region_area_px: region.area_px,
@@ -158,7 +176,7 @@ pub fn find_safe_spot(
         center_px,
         clearance_m: clearance,
         roof_distance_m,
-        with_wind_margin,
+        with_wind_margin: tier >= 2,
         offset_cam_m,
         ground_world_est: camera.t_world_cam.transform_point(offset_cam_m),
     })
@@ -373,5 +391,42 @@ mod tests {
         let zero =
             find_safe_spot(&region, &clear, &d_roof, &cam, drone, Some(&axis), &cfg0).unwrap();
         assert_eq!(zero.pixel, plain.pixel);
+    }
+
+    #[test]
+    fn the_spot_keeps_the_wind_drift_inside_its_region() {
+        // 0.1 m/px. Roof along the top (rows 0..20); below it a 4 m wide
+        // paved strip (columns 80..120) is the region, grass on both sides.
+        // Nearest the roof, the plain rule may take a pixel on the strip's
+        // edge; with the margin it stays 1 m inside.
+        let m = LabelMap::from_fn(200, 200, |u, v| {
+            if v < 20 {
+                AerialClass::Roof
+            } else if (80..120).contains(&u) {
+                AerialClass::Paved
+            } else {
+                AerialClass::Grass
+            }
+        });
+        let cam = camera(200, 200, 100.0, 10.0);
+        let clear = clearance_map(&m, &cam.intrinsics, 10.0);
+        let roof = PixelMask::of_class(&m, AerialClass::Roof);
+        let d_roof = distance_transform(&roof, ground_spacing(&cam.intrinsics, 10.0));
+        let region = region_of(&m, RegionKind::FrontPaved, AerialClass::Paved);
+        // The drone hovers over the strip's left edge.
+        let drone = Vec2::new(80.5, 100.5);
+        let off = DescentConfig {
+            region_margin_m: 0.0,
+            ..DescentConfig::default()
+        };
+        let plain = find_safe_spot(&region, &clear, &d_roof, &cam, drone, None, &off).unwrap();
+        assert_eq!(plain.pixel.u, 80, "{plain:?}");
+        let cfg = DescentConfig::default();
+        let s = find_safe_spot(&region, &clear, &d_roof, &cam, drone, None, &cfg).unwrap();
+        // 1 m inside: at least 10 px between pixel centres from column 79
+        // (the last grass column on the left) and column 120 (on the right).
+        assert!((89..=110).contains(&s.pixel.u), "{s:?}");
+        assert_eq!(s.pixel.v, plain.pixel.v);
+        assert!(s.clearance_m >= cfg.clearance_m);
     }
 }
