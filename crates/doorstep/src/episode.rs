@@ -10,7 +10,10 @@ use doorstep_perception::{PerceptionError, Segmenter, UnetSegmenter};
 use doorstep_sim::flight::{FlightConfig, SimDrone, TrajectorySample};
 use doorstep_sim::oracle::{ConfusionModel, OracleSegmenter};
 use doorstep_sim::render::{CameraView, Renderer};
-use doorstep_sim::scoring::{EPISODE_CAP_S, EpisodeRecord, EpisodeScore, LotRelation, score};
+use doorstep_sim::scoring::{
+    EPISODE_CAP_S, EpisodeRecord, EpisodeScore, LotRelation, best_room_in_region, required_region,
+    score,
+};
 use doorstep_sim::world::{Region, Scene};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -168,6 +171,12 @@ pub struct EpisodeResult {
     /// Whose roof the mission picked on arrival (ground truth: the lot the
     /// majority of the chosen roof's pixels really show).
     pub roof_lot: Option<LotRelation>,
+    /// Ground truth, for reports: the most clearance from obstacles and the
+    /// house that any point of the requested region offers (m; see
+    /// `doorstep_sim::scoring::best_room_in_region`). Under the mission's
+    /// clearance (2.5 m) the region has no valid spot and holding is right.
+    #[serde(default)]
+    pub target_room_m: Option<f32>,
 }
 
 /// An episode with everything needed for pictures.
@@ -290,6 +299,7 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         phase_times_s: trace.phase_durations(end),
         mission_outcome: mission.outcome().cloned(),
         roof_lot: chosen_roof_lot(scene, &renderer, &trace, drone.trajectory(), &spec.flight),
+        target_room_m: required_region(spec.target).and_then(|r| best_room_in_region(scene, r)),
     };
     Ok(Episode {
         result,

@@ -57,11 +57,6 @@ impl SceneSource {
         }
     }
 
-    /// From `--seed` / `--scene` alone.
-    pub fn from_args(seed: Option<u64>, scene: Option<&Path>) -> Result<Self> {
-        Self::from_cli(seed, scene, None, None, None)
-    }
-
     /// Builds or loads the scene.
     pub fn load(&self) -> Result<Scene> {
         match self {

@@ -83,6 +83,38 @@ fn osm_show_writes_a_scene_with_attribution() {
 }
 
 #[test]
+fn scene_renders_the_real_house_not_a_generated_one() {
+    let dir = std::env::temp_dir().join(format!("doorstep-osm-scene-{}", std::process::id()));
+    let out = doorstep(&[
+        "scene",
+        "--osm",
+        &fixture(),
+        "--house",
+        "0",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let scene = doorstep_sim::world::Scene::load(&dir.join("scene.json")).unwrap();
+    assert_eq!(
+        scene.attribution.as_deref(),
+        Some("(c) OpenStreetMap contributors, ODbL"),
+        "{}",
+        scene.name
+    );
+    assert!(dir.join("aerial.png").is_file());
+    // --house without --osm is a usage error, not a silently generated scene.
+    let out = doorstep(&["scene", "--house", "0", "--out", dir.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--osm"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn osm_errors_are_clear() {
     let dir = std::env::temp_dir().join(format!("doorstep-osm-cli-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

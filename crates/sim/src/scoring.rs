@@ -84,6 +84,47 @@ pub fn required_region(target: DeliveryTarget) -> Option<Region> {
     }
 }
 
+/// Grid step of [`best_room_in_region`]'s search (m).
+pub const ROOM_GRID_M: f32 = 0.25;
+
+/// The most room the recipient's `region` offers: the largest horizontal
+/// clearance from every obstacle and house of any point in it, searched on a
+/// [`ROOM_GRID_M`] grid over the recipient's lot (m); `None` when the lot has
+/// no such region. A delivery method that needs a spot 2.5 m from everything
+/// (the paper's) has nowhere to go when this is under 2.5 m, and then the right
+/// outcome is to hold and report, not to release. Ground truth: for scoring and
+/// reports only.
+pub fn best_room_in_region(scene: &Scene, region: Region) -> Option<f32> {
+    let lot = scene.lots.get(scene.recipient() as usize)?;
+    let (lo, hi) = lot.boundary.iter().fold(
+        (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    if !(lo.is_finite() && hi.is_finite()) {
+        return None;
+    }
+    let obstacles = scene.obstacle_footprints();
+    let recipient = Some(scene.recipient());
+    let nx = ((hi.x - lo.x) / ROOM_GRID_M).ceil() as usize;
+    let ny = ((hi.y - lo.y) / ROOM_GRID_M).ceil() as usize;
+    let mut best: Option<f32> = None;
+    for j in 0..ny {
+        for i in 0..nx {
+            let p = lo + ROOM_GRID_M * Vec2::new(i as f32 + 0.5, j as f32 + 0.5);
+            let hit = scene.region_at(p);
+            if hit.lot != recipient || hit.region != region {
+                continue;
+            }
+            let c = obstacles
+                .iter()
+                .map(|o| o.distance(p))
+                .fold(f32::INFINITY, f32::min);
+            best = Some(best.map_or(c, |b| b.max(c)));
+        }
+    }
+    best
+}
+
 /// Judges an episode against the scene's ground truth.
 pub fn score(scene: &Scene, record: &EpisodeRecord) -> EpisodeScore {
     let recipient = scene.recipient();

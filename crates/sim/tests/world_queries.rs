@@ -135,3 +135,34 @@ fn generated_drop_points_are_in_front_of_their_doors() {
         }
     }
 }
+
+#[test]
+fn room_in_a_region_is_bounded_by_the_house_the_fences_and_the_trees() {
+    use doorstep_sim::scoring::{ROOM_GRID_M, best_room_in_region};
+    use doorstep_sim::world::Tree;
+    let mut s = scene();
+    // The back yard is y in (25, 40) between fences at x = +-9.9 and
+    // y = 39.9: no point is more than half its 14.9 m depth from the house
+    // or the back fence.
+    let back = best_room_in_region(&s, Region::BackYard).unwrap();
+    assert!(back > 6.0 && back <= 7.45 + ROOM_GRID_M, "{back}");
+    let front = best_room_in_region(&s, Region::FrontYard).unwrap();
+    assert!((2.5..=9.0 + ROOM_GRID_M).contains(&front), "{front}");
+    // Trees every 3 m with 1 m canopies leave no point 2.5 m from everything.
+    for i in 0..7 {
+        for j in 0..5 {
+            s.lots[0].trees.push(Tree {
+                position: Vec2::new(-9.0 + 3.0 * i as f32, 27.0 + 3.0 * j as f32),
+                trunk_radius_m: 0.2,
+                canopy_base_m: 2.0,
+                height_m: 6.0,
+                canopy_radius_m: 1.0,
+                lobes: 1,
+            });
+        }
+    }
+    let crowded = best_room_in_region(&s, Region::BackYard).unwrap();
+    assert!(crowded < 2.5, "{crowded}");
+    // A region the lot does not have.
+    assert_eq!(best_room_in_region(&s, Region::Road), None);
+}

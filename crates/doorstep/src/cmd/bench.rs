@@ -246,6 +246,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "target", "success", "rate", "mean s", "std s", "median", "collisions", "roof ok"
     );
     let mut summary = serde_json::Map::new();
+    let needed_room_m = mission.descent.clearance_m;
+    let mut no_room_lines = Vec::new();
     for t in &targets {
         let rs: Vec<&EpisodeResult> = results.iter().filter(|r| r.target == *t).collect();
         let n = rs.len();
@@ -273,11 +275,33 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             roof_ok,
             n
         );
+        // Ground truth: episodes whose requested region has no spot with the
+        // mission's clearance, where holding (no release) is the right outcome.
+        let no_room: Vec<&&EpisodeResult> = rs
+            .iter()
+            .filter(|r| r.target_room_m.is_some_and(|m| m < needed_room_m))
+            .collect();
+        let held = no_room.iter().filter(|r| r.release_point.is_none()).count();
+        let ok_with_room = ok - no_room.iter().filter(|r| r.success).count();
         summary.insert(
             t.name().into(),
             serde_json::json!({"episodes": n, "successes": ok, "mean_time_s": mean, "std_time_s": std,
-                "median_time_s": median, "collisions": coll, "roof_on_recipient": roof_ok}),
+                "median_time_s": median, "collisions": coll, "roof_on_recipient": roof_ok,
+                "no_room": no_room.len(), "no_room_held": held,
+                "successes_where_room": ok_with_room}),
         );
+        if !no_room.is_empty() {
+            no_room_lines.push(format!(
+                "{:<12} {} of {n} have no spot {needed_room_m} m from everything in the region (ground truth): held in {held}, released in {}; {ok_with_room}/{} delivered where there is room",
+                t.name(),
+                no_room.len(),
+                no_room.len() - held,
+                n - no_room.len(),
+            ));
+        }
+    }
+    for line in &no_room_lines {
+        println!("{line}");
     }
     for (r, repro) in results.iter().zip(&repros).filter(|(r, _)| !r.success) {
         println!(

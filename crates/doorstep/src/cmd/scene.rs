@@ -23,7 +23,7 @@ pub struct SceneArgs {
     #[arg(long, conflicts_with_all = ["scene", "seeds"])]
     pub seed: Option<u64>,
     /// Several seeds at once, `A..B` inclusive (rendered in parallel, one folder each).
-    #[arg(long, conflicts_with = "scene")]
+    #[arg(long, conflicts_with_all = ["scene", "osm"])]
     pub seeds: Option<String>,
     /// A scene file (JSON) instead of a seed.
     #[arg(long)]
@@ -65,7 +65,13 @@ pub fn run(args: &SceneArgs) -> Result<()> {
             .collect(),
         None => {
             vec![(
-                SceneSource::from_args(args.seed, args.scene.as_deref())?,
+                SceneSource::from_cli(
+                    args.seed,
+                    args.scene.as_deref(),
+                    args.osm.as_deref(),
+                    args.house.as_deref(),
+                    args.near.as_deref(),
+                )?,
                 args.out.clone(),
             )]
         }

@@ -29,13 +29,26 @@ pub struct DescentConfig {
     /// seen at an angle or a label error may leave a thin gap.
     pub touch_gap_m: f32,
     /// Paved pixels at least this far from anything not paved are road (m):
-    /// 2.75 m keeps a ridge along a 6 m street (OpenStreetMap's residential
-    /// default; generated roads are 7.5-10 m) and none in a driveway up to
-    /// 5.5 m wide. At 3 m the 6 m streets had no core except at bends.
+    /// 2.25 m keeps a ridge along a 5.5 m street (OpenStreetMap's
+    /// `unclassified` default, 6 m for `residential`; generated roads are
+    /// 7.5-10 m). At 2.75 m the 5.5 m streets had none and a corner house
+    /// faced the wider side street; at 3 m even the 6 m streets had none
+    /// except at bends. A driveway wider than 4.5 m shows a short blob of
+    /// core, which the length test and the local fit below keep out.
     pub road_core_half_width_m: f32,
     /// ... in a part that reaches the image border and spans at least this
     /// much (m; a wide driveway's core is a blob of a few metres).
     pub road_min_length_m: f32,
+    /// Fit the road's direction to its core pixels within this distance of
+    /// the road point nearest the roof (m); 0 (the default) fits all core
+    /// pixels of that road's connected part, one axis for a whole junction
+    /// of streets joined in view. A local fit
+    /// turns a corner house toward the street it is nearest (one more of 50
+    /// OpenStreetMap front yards at 10 or 20 m), but where a neighbour's
+    /// driveway is wider than the core's 4.5 m it joins the road's core,
+    /// lies nearest the roof and the local fit follows the driveway (12 of
+    /// 180 empirical episodes lost, seeds 10, 11 and 19), so it is off.
+    pub road_fit_radius_m: f32,
     /// The front regions stop this far before the first street-like band (m).
     pub street_margin_m: f32,
     /// The road normal is snapped to the roof's nearest footprint axis when
@@ -87,8 +100,9 @@ impl Default for DescentConfig {
             min_segment_area_m2: 0.5,
             connectivity: Connectivity::Four,
             touch_gap_m: 0.75,
-            road_core_half_width_m: 2.75,
+            road_core_half_width_m: 2.25,
             road_min_length_m: 12.0,
+            road_fit_radius_m: 0.0,
             street_margin_m: 0.5,
             axis_snap_max_deg: 20.0,
             lateral_margin_m: 0.0,
@@ -136,6 +150,7 @@ impl DescentConfig {
             ("paved_lateral_margin_m", self.paved_lateral_margin_m),
             ("spot_lateral_weight", self.spot_lateral_weight),
             ("region_margin_m", self.region_margin_m),
+            ("road_fit_radius_m", self.road_fit_radius_m),
             ("axis_snap_max_deg", self.axis_snap_max_deg),
         ];
         for (field, x) in non_negative {

@@ -21,8 +21,12 @@
 //!    paved (a street is 6-10 m wide, a driveway or sidewalk narrower), in
 //!    parts that reach the image border and run at least
 //!    [`DescentConfig::road_min_length_m`]. The front is the normal of the
-//!    road's principal axis (fitted to all its core pixels, so a wide driveway
-//!    joining it does not tilt it), pointing from the roof toward the road.
+//!    road's principal axis, pointing from the roof toward the road, fitted
+//!    to the core pixels of the connected road part nearest the roof (so a
+//!    wide driveway joining it does not tilt it, nor does a side street seen
+//!    apart from it in a corner of the view;
+//!    [`DescentConfig::road_fit_radius_m`] can limit the fit further to the
+//!    road near the roof).
 //!    Where the roof centroid lies beyond the end of the road's core along
 //!    its axis (a house at the end of a cul-de-sac), the direction to the
 //!    nearest road point is used instead of the normal.
@@ -298,15 +302,26 @@ fn road_normal(
     // Road parts reach the border and run on: a wide driveway's core is a blob
     // of a few metres.
     let min_len_px = config.road_min_length_m / m_per_px;
-    let road: Vec<Vec2> = parts
+    let is_road: Vec<bool> = parts
         .segments
         .iter()
-        .filter(|s| {
+        .map(|s| {
             let b = s.bbox;
             let diag = ((b.u_max - b.u_min) as f32).hypot((b.v_max - b.v_min) as f32);
             s.touches_border && diag >= min_len_px
         })
-        .flat_map(|s| s.pixels.iter().map(|p| p.center()))
+        .collect();
+    let road_part_at = |u: usize, v: usize| {
+        parts
+            .segment_at(u, v)
+            .filter(|&i| is_road.get(i).copied().unwrap_or(false))
+    };
+    let road: Vec<Vec2> = parts
+        .segments
+        .iter()
+        .zip(&is_road)
+        .filter(|(_, r)| **r)
+        .flat_map(|(s, _)| s.pixels.iter().map(|p| p.center()))
         .collect();
     let nearest = road.iter().copied().min_by(|a, b| {
         a.distance_squared(c_roof)
@@ -316,9 +331,34 @@ fn road_normal(
     if to_road.length() < 1e-3 {
         return None;
     }
-    // Principal axis of the road's core pixels: the street's direction is the
-    // dominant one even where a wide driveway joins it.
-    let pts: Vec<DVec2> = road.iter().map(|p| p.as_dvec2()).collect();
+    // Principal axis of the core pixels of the road part nearest the roof:
+    // the street's direction is the dominant one even where a wide driveway
+    // joins it, and a street that is not joined to it in view (a side
+    // street seen in a corner) does not tilt it. With a fit radius, only the
+    // part's pixels near the point found count.
+    let part: Vec<Vec2> = road_part_at(nearest.x as usize, nearest.y as usize)
+        .and_then(|i| parts.segments.get(i))
+        .map(|seg| seg.pixels.iter().map(|p| p.center()).collect())
+        .unwrap_or_default();
+    let part = if part.is_empty() { road } else { part };
+    let local: Vec<Vec2> = if config.road_fit_radius_m > 0.0 {
+        let r_px = config.road_fit_radius_m / m_per_px;
+        part.iter()
+            .copied()
+            .filter(|p| p.distance(nearest) <= r_px)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // A patch too small to give a direction (a few pixels) is no better
+    // than the whole part.
+    let min_local_px = (2.0 * config.road_fit_radius_m / m_per_px).ceil() as usize;
+    let fit = if local.len() >= min_local_px.max(8) {
+        &local
+    } else {
+        &part
+    };
+    let pts: Vec<DVec2> = fit.iter().map(|p| p.as_dvec2()).collect();
     let n = pts.len().max(1) as f64;
     let mean = pts.iter().copied().sum::<DVec2>() / n;
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
@@ -367,10 +407,11 @@ fn road_normal(
     // core along its axis, the normal points sideways, and the way to the
     // street is the direction to its nearest point.
     let along = |p: DVec2| (p - mean).as_vec2().dot(dir);
-    let (t_lo, t_hi) = pts
+    let (t_lo, t_hi) = part
         .iter()
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(along(*p)), hi.max(along(*p)))
+            let t = along(p.as_dvec2());
+            (lo.min(t), hi.max(t))
         });
     let t_c = along(c_roof.as_dvec2());
     if elongation > 0.5 && (t_c < t_lo || t_c > t_hi) {
@@ -638,6 +679,49 @@ mod tests {
             );
             assert!(f.confidence > 0.3, "{name}: {}", f.confidence);
         }
+    }
+
+    #[test]
+    fn a_corner_house_faces_its_narrow_street_not_the_side_street() {
+        // 50 m view at 0.25 m/px; a 10 x 8 m roof at the centre; the street
+        // it faces (+v) is 5 m wide (OpenStreetMap's `living_street`); a
+        // 6 m side street comes in from the top-left border for 17 m. With a
+        // 2.75 m core only the side street has one, and the house seemed to
+        // face it. (Seen for its whole length, the side street tilts the
+        // fitted axis past the 20 deg roof-axis snap: the README's corner-lot
+        // limitation, `road_fit_radius_m`.)
+        let m = LabelMap::from_fn(200, 200, |u, v| {
+            let q = (Vec2::new(u as f32 + 0.5, v as f32 + 0.5) - Vec2::splat(100.0)) * 0.25;
+            if q.x.abs() <= 5.0 && q.y.abs() <= 4.0 {
+                AerialClass::Roof
+            } else if (9.0..=14.0).contains(&q.y)
+                || ((-22.0..=-16.0).contains(&q.x) && q.y <= -8.0)
+                || ((1.0..=4.0).contains(&q.x) && (4.0..9.0).contains(&q.y))
+            {
+                AerialClass::Paved
+            } else {
+                AerialClass::Grass
+            }
+        });
+        let f = estimate(&m);
+        assert_eq!(f.method, FrontMethod::RoadNormal);
+        assert!(f.front_px.dot(Vec2::Y) > 0.99, "{f:?}");
+        // The test tells the two apart: with the old 2.75 m core the front
+        // turns to the side street.
+        let cfg = DescentConfig {
+            road_core_half_width_m: 2.75,
+            ..DescentConfig::default()
+        };
+        let roofs = class_segments(&m, AerialClass::Roof, Connectivity::Four, 4);
+        let roof = &roofs.segments[0];
+        let s = PixelSpacing {
+            along_u: 0.25,
+            along_v: 0.25,
+        };
+        let d = distance_transform(&roof.to_mask(200, 200), s);
+        let paved = class_segments(&m, AerialClass::Paved, Connectivity::Four, 4);
+        let old = estimate_front(roof, &d, &paved, &PixelMask::obstacles(&m), 0.25, &cfg).unwrap();
+        assert!(old.front_px.dot(Vec2::Y) < 0.5, "{old:?}");
     }
 
     #[test]
