@@ -70,13 +70,20 @@ fn reproduce_command(
         Some(p) => format!("--osm {} --house {house} --seed {house}", p.display()),
         None => format!("--seed {house}"),
     };
+    // `{}` prints the shortest decimal that parses back to the same f32, so
+    // the rerun starts exactly where the episode did (with three decimals a
+    // fragile episode could come out differently).
     format!(
-        "doorstep deliver {scene} --target {target} --start={:.3},{:.3} --height {:.3} --episode-seed {episode_seed} --segmenter {}{}",
+        "doorstep deliver {scene} --target {target} --start={},{} --height {} --episode-seed {episode_seed} --segmenter {}{}{}",
         offset.x,
         offset.y,
         height_m,
         args.segmenter.cli_name(),
-        if args.noiseless { " --noiseless" } else { "" }
+        if args.noiseless { " --noiseless" } else { "" },
+        args.mission_config
+            .as_ref()
+            .map(|p| format!(" --mission-config {}", p.display()))
+            .unwrap_or_default()
     )
 }
 
