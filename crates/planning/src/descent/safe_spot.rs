@@ -34,7 +34,7 @@ use super::config::DescentConfig;
 use super::edt::{DistanceField, PixelSpacing, distance_transform, distance_transform_with_border};
 use super::error::{DescentError, NoSafeSpot};
 use super::mask::{Pixel, PixelMask};
-use super::region::DescentRegion;
+use super::region::{DescentRegion, RegionKind};
 use super::roof::CameraGround;
 use doorstep_core::{Intrinsics, LabelMap};
 use glam::{Vec2, Vec3};
@@ -136,13 +136,20 @@ pub fn find_safe_spot(
         if c < required_m {
             continue;
         }
-        // Preference tiers: the wind margin on the clearance first (a spot
-        // barely 2.5 m from a tree seen from 25 m is not 2.5 m from it on
-        // the ground), then well inside the region.
+        // Preference tiers. In a yard, the wind margin on the clearance
+        // first (a spot barely 2.5 m from a tree seen from 25 m is not 2.5 m
+        // from it on the ground), then well inside the region. On the paved
+        // area, a strip 3-5 m wide whose edge is never far, the other way
+        // round: there the likely miss is the lawn beside the driveway.
         let inside = inside_m
             .as_ref()
             .is_none_or(|d| d.get(u, v).is_some_and(|d| d >= config.region_margin_m));
-        let margin = 2 * u8::from(c >= preferred_m) + u8::from(inside);
+        let clear = c >= preferred_m;
+        let margin = if region.kind == RegionKind::FrontPaved {
+            2 * u8::from(inside) + u8::from(clear)
+        } else {
+            2 * u8::from(clear) + u8::from(inside)
+        };
         let d_roof = roof_distance_m.get(u, v).unwrap_or(f32::INFINITY);
         let cost = d_roof
             + axis.map_or(0.0, |a| {
@@ -176,7 +183,11 @@ pub fn find_safe_spot(
         center_px,
         clearance_m: clearance,
         roof_distance_m,
-        with_wind_margin: tier >= 2,
+        with_wind_margin: if region.kind == RegionKind::FrontPaved {
+            tier % 2 == 1
+        } else {
+            tier >= 2
+        },
         offset_cam_m,
         ground_world_est: camera.t_world_cam.transform_point(offset_cam_m),
     })
