@@ -42,12 +42,13 @@ pub struct DescentConfig {
     /// Fit the road's direction to its core pixels within this distance of
     /// the road point nearest the roof (m); 0 (the default) fits all core
     /// pixels of that road's connected part, one axis for a whole junction
-    /// of streets joined in view. A local fit
-    /// turns a corner house toward the street it is nearest (one more of 50
-    /// OpenStreetMap front yards at 10 or 20 m), but where a neighbour's
-    /// driveway is wider than the core's 4.5 m it joins the road's core,
-    /// lies nearest the roof and the local fit follows the driveway (12 of
-    /// 180 empirical episodes lost, seeds 10, 11 and 19), so it is off.
+    /// of streets joined in view. A local fit (measured at 10 and 20 m,
+    /// against a fit to every road pixel in view) turned one more corner
+    /// house of 50 OpenStreetMap front yards toward its street, which the
+    /// connected-part fit now also does; but where a neighbour's driveway is
+    /// wider than the core's 4.5 m it joins the road's core, lies nearest
+    /// the roof and the local fit follows the driveway (12-13 of 180
+    /// empirical episodes lost: seeds 10, 11 and 19 or 3), so it is off.
     pub road_fit_radius_m: f32,
     /// The front regions stop this far before the first street-like band (m).
     pub street_margin_m: f32,
