@@ -136,3 +136,53 @@ fn dataset_train_eval_segment_round_trip() {
     }
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// The shipped weights against today's renderer. The renderer can change
+/// under a frozen model without anything failing: the weights shipped before
+/// 2026-12-16 had been trained before the grass got its mottling, and on fresh
+/// renders of these seeds they scored pixel accuracy 0.854 and mean IoU 0.619
+/// (they read the dark grass as trees); the retrained ones score 0.957 and
+/// 0.757. Seeds 1217..1240 are the held-out test range of the shipped model.
+#[test]
+fn the_shipped_segmenter_still_reads_todays_renders() {
+    let root = temp("shipped");
+    let data = root.join("data");
+    doorstep(&[
+        "dataset",
+        "aerial",
+        "--seeds",
+        "1217..1240",
+        "--suns",
+        "1",
+        "--views",
+        "1",
+        "--out",
+        s(&data),
+    ]);
+    let out = doorstep(&[
+        "eval",
+        "segmenter",
+        "--data",
+        s(&data),
+        "--split",
+        "train",
+        "--min-height",
+        "5",
+        "--max-height",
+        "40",
+        "--threads",
+        "2",
+        "--out",
+        s(&root.join("eval")),
+        "--json",
+    ]);
+    let report: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let acc = report["pixel_accuracy"].as_f64().unwrap();
+    let miou = report["mean_iou"].as_f64().unwrap();
+    assert!(
+        acc >= 0.93 && miou >= 0.70,
+        "the shipped segmenter scores pixel accuracy {acc:.3}, mean IoU {miou:.3} on fresh \
+         renders: retrain it (docs/segmenter.md) if the renderer changed"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -110,10 +110,23 @@ pub fn augment(
     cfg: &AugmentConfig,
     rng: &mut impl Rng,
 ) -> Example {
+    augment_around(image, labels, crop, None, cfg, rng)
+}
+
+/// [`augment`], with the crop placed at random among those that contain pixel
+/// `around` (`None`: anywhere), so training can show rare classes more often.
+pub fn augment_around(
+    image: &RgbImage,
+    labels: &LabelMap,
+    crop: usize,
+    around: Option<(usize, usize)>,
+    cfg: &AugmentConfig,
+    rng: &mut impl Rng,
+) -> Example {
     let (w, h) = (image.width() as usize, image.height() as usize);
     let n = crop.min(w).min(h).max(1);
-    let u0 = rng.random_range(0..=w - n);
-    let v0 = rng.random_range(0..=h - n);
+    let u0 = crop_origin(around.map(|a| a.0), n, w, rng);
+    let v0 = crop_origin(around.map(|a| a.1), n, h, rng);
     let turns = if cfg.rotate90 {
         rng.random_range(0..4u8)
     } else {
@@ -143,6 +156,19 @@ pub fn augment(
     Example {
         planar,
         labels: out_labels,
+    }
+}
+
+/// A random origin of an `n`-wide window on an axis of length `len >= n`, among
+/// those whose window holds coordinate `x` (any origin when `x` is `None`).
+fn crop_origin(x: Option<usize>, n: usize, len: usize, rng: &mut impl Rng) -> usize {
+    match x {
+        Some(x) if x < len => {
+            let lo = (x + 1).saturating_sub(n);
+            let hi = x.min(len - n);
+            rng.random_range(lo..=hi)
+        }
+        _ => rng.random_range(0..=len - n),
     }
 }
 
@@ -233,6 +259,33 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn a_crop_around_a_pixel_always_contains_it() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for (x, n, len) in [
+            (0, 8, 32),
+            (31, 8, 32),
+            (15, 8, 32),
+            (3, 32, 32),
+            (20, 1, 32),
+        ] {
+            let mut seen_lo = usize::MAX;
+            let mut seen_hi = 0;
+            for _ in 0..200 {
+                let o = crop_origin(Some(x), n, len, &mut rng);
+                assert!(
+                    o <= x && x < o + n && o + n <= len,
+                    "x {x} n {n} origin {o}"
+                );
+                seen_lo = seen_lo.min(o);
+                seen_hi = seen_hi.max(o);
+            }
+            // Every admissible origin is drawn, not only one.
+            assert_eq!(seen_lo, (x + 1).saturating_sub(n), "x {x} n {n}");
+            assert_eq!(seen_hi, x.min(len - n), "x {x} n {n}");
+        }
+    }
 
     #[test]
     fn dihedral_maps_are_bijections_and_four_turns_are_identity() {

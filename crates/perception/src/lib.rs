@@ -10,6 +10,7 @@
 //! `manifest.json`, see [`doorstep_core::dataset`]) without knowing who wrote it.
 
 pub mod augment;
+pub mod calibrate;
 pub mod data;
 pub mod error;
 pub mod eval;

@@ -1,16 +1,20 @@
 //! Training the U-Net from scratch on a dataset directory (or samples in memory).
 //!
 //! Each step draws `batch_size` random samples, augments each into a random
-//! square crop ([`crate::augment`]), and minimises the class-weighted
-//! cross-entropy with Adam under a warm-up + cosine learning-rate schedule.
+//! square crop ([`crate::augment`]; a share of the crops is placed around a
+//! pixel of a rare class), and minimises the class-weighted cross-entropy plus
+//! a soft-Dice term with Adam under a warm-up + cosine learning-rate schedule.
 //! Every `val_every` steps the network is scored on the validation images (at
 //! the network's full input size, as at inference); the checkpoint with the
 //! best validation mean IoU is kept, and the loss and IoU curves are redrawn.
+//! At the end the per-class logit offsets of the kept checkpoint are fitted on
+//! the validation split ([`crate::calibrate`]) and stored in its sidecar.
 //! Everything random is seeded from `seed`, so a run is repeatable on one
 //! machine (thread scheduling may still change float summation order).
 
 use crate::PerceptionError;
-use crate::augment::{AugmentConfig, Example, augment};
+use crate::augment::{AugmentConfig, Example, augment_around};
+use crate::calibrate::{CalibrateConfig, CalibrationReport, fit_class_bias};
 use crate::data::{Dataset, Sample};
 use crate::eval::ConfusionMatrix;
 use crate::image_ops::{resize_labels_nearest, resize_rgb, rgb_to_planar};
@@ -18,7 +22,7 @@ use crate::plots::{Series, plot_curves};
 use crate::segment::{ModelSpec, UNET_STRIDE, Unet, UnetSegmenter, cpu_device, save_model};
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
-use burn::tensor::activation::log_softmax;
+use burn::tensor::activation::{log_softmax, softmax};
 use doorstep_core::AerialClass;
 use doorstep_core::dataset::Split;
 use doorstep_core::rng::derive_seed;
@@ -60,10 +64,26 @@ pub struct TrainConfig {
     pub class_weight_power: f64,
     /// Upper bound on a class weight.
     pub max_class_weight: f64,
+    /// Weight of the soft-Dice term (mean over the classes present in the
+    /// batch of `1 - 2|P.Y| / (|P| + |Y|)`), which scores overlap like IoU and
+    /// so, unlike the weighted cross-entropy, punishes false positives of rare
+    /// classes; 0 = cross-entropy only.
+    pub dice_weight: f64,
+    /// A class is rare when it covers less than this fraction of the training pixels.
+    pub rare_class_fraction: f64,
+    /// Probability that a crop is placed around a pixel of a rare class (the
+    /// class drawn uniformly among the rare ones) instead of anywhere.
+    pub rare_crop_probability: f64,
+    /// Fit the per-class logit offsets on the validation split at the end
+    /// (`None`: leave them at zero).
+    pub calibrate: Option<CalibrateConfig>,
     /// Validate every this many steps (and at the end).
     pub val_every: usize,
-    /// Validation images used (the first ones of the split).
+    /// Validation images used (the first ones of the split within `val_height_range_m`).
     pub val_max_images: usize,
+    /// Checkpoints are chosen on validation images from these heights (m), the
+    /// operating band where the test bar is set; all heights when none is in it.
+    pub val_height_range_m: [f32; 2],
     /// Log a line / refresh the bar every this many steps.
     pub log_every: usize,
     /// Stop early (after a final validation) when this much time has passed (s).
@@ -88,8 +108,13 @@ impl Default for TrainConfig {
             final_lr_fraction: 0.03,
             class_weight_power: 0.5,
             max_class_weight: 5.0,
+            dice_weight: 0.5,
+            rare_class_fraction: 0.02,
+            rare_crop_probability: 0.4,
+            calibrate: Some(CalibrateConfig::default()),
             val_every: 200,
-            val_max_images: 48,
+            val_max_images: 96,
+            val_height_range_m: [20.0, 30.0],
             log_every: 10,
             time_budget_s: None,
             seed: 2024,
@@ -121,6 +146,20 @@ impl TrainConfig {
             return bad(format!(
                 "learning_rate {} must be in (0, 1)",
                 self.learning_rate
+            ));
+        }
+        if !(self.dice_weight >= 0.0 && self.dice_weight.is_finite()) {
+            return bad(format!(
+                "dice_weight {} must be zero or positive",
+                self.dice_weight
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.rare_crop_probability)
+            || !(0.0..=1.0).contains(&self.rare_class_fraction)
+        {
+            return bad(format!(
+                "rare_crop_probability {} and rare_class_fraction {} must lie in [0, 1]",
+                self.rare_crop_probability, self.rare_class_fraction
             ));
         }
         if self.val_every == 0 || self.log_every == 0 {
@@ -205,6 +244,12 @@ pub struct TrainReport {
     pub train: Vec<TrainPoint>,
     /// Validation curve.
     pub val: Vec<ValPoint>,
+    /// The class offsets fitted at the end, if any.
+    #[serde(default)]
+    pub calibration: Option<CalibrationReport>,
+    /// Classes counted as rare for the crop placement (names).
+    #[serde(default)]
+    pub rare_classes: Vec<String>,
 }
 
 /// Trains on a dataset directory: its `train` split, validated on its `val`
@@ -274,7 +319,7 @@ pub fn class_weights(
 /// Trains on in-memory samples (any size; resized to the network input).
 pub fn train_on_samples(
     train: &[Sample],
-    val: &[Sample],
+    val_samples: &[Sample],
     cfg: &TrainConfig,
     out_dir: &Path,
     provenance: &str,
@@ -284,14 +329,26 @@ pub fn train_on_samples(
     if train.is_empty() {
         return Err(PerceptionError::BadConfig("no training samples".into()));
     }
-    if val.is_empty() {
+    if val_samples.is_empty() {
         return Err(PerceptionError::BadConfig("no validation samples".into()));
     }
     std::fs::create_dir_all(out_dir).map_err(|e| PerceptionError::io(out_dir, e))?;
     let started = Instant::now();
     let side = cfg.input_px;
     let train = prepare(train, side);
-    let val = prepare(&val[..val.len().min(cfg.val_max_images)], side);
+    let [lo, hi] = cfg.val_height_range_m;
+    let in_band: Vec<Sample> = val_samples
+        .iter()
+        .filter(|s| s.info.height_m >= lo && s.info.height_m <= hi)
+        .take(cfg.val_max_images)
+        .cloned()
+        .collect();
+    let val_for_choice = if in_band.is_empty() {
+        &val_samples[..val_samples.len().min(cfg.val_max_images)]
+    } else {
+        &in_band[..]
+    };
+    let val = prepare(val_for_choice, side);
     let val_inputs: Vec<Vec<f32>> = val.iter().map(|p| rgb_to_planar(&p.image)).collect();
 
     let mut hist = [0u64; AerialClass::COUNT];
@@ -301,6 +358,7 @@ pub fn train_on_samples(
         }
     }
     let weights = class_weights(&hist, cfg.class_weight_power, cfg.max_class_weight);
+    let rare = RareCrops::find(&train, &hist, cfg.rare_class_fraction);
 
     let device = cpu_device().autodiff();
     device.seed(derive_seed(cfg.seed, "segmenter-init"));
@@ -333,6 +391,12 @@ pub fn train_on_samples(
         class_weights: weights.to_vec(),
         train: Vec::new(),
         val: Vec::new(),
+        calibration: None,
+        rare_classes: rare
+            .classes
+            .iter()
+            .map(|&(c, _)| AerialClass::ALL[c].name().to_string())
+            .collect(),
     };
     let (mut acc_loss, mut acc_acc, mut acc_n) = (0.0f64, 0.0f64, 0usize);
     let mut interval_start = Instant::now();
@@ -340,8 +404,17 @@ pub fn train_on_samples(
     for step in 0..cfg.steps {
         let examples: Vec<Example> = (0..cfg.batch_size)
             .map(|_| {
-                let p = &train[rng.random_range(0..train.len())];
-                augment(&p.image, &p.labels, crop, &cfg.augment, &mut rng)
+                let (image, around) = if rng.random_bool(cfg.rare_crop_probability) {
+                    rare.draw(&mut rng)
+                } else {
+                    None
+                }
+                .map_or_else(
+                    || (rng.random_range(0..train.len()), None),
+                    |(i, x, y)| (i, Some((x, y))),
+                );
+                let p = &train[image];
+                augment_around(&p.image, &p.labels, crop, around, &cfg.augment, &mut rng)
             })
             .collect();
         let n = examples.len();
@@ -350,13 +423,19 @@ pub fn train_on_samples(
             .iter()
             .flat_map(|e| e.planar.iter().copied())
             .collect();
-        // Weighted one-hot targets [N, C, H, W]: the loss is -sum(target * log p) / sum(target).
+        // Weighted one-hot targets [N, C, H, W]: the cross-entropy is
+        // -sum(target * log p) / sum(target); the plain one-hot feeds the Dice term.
         let mut target = vec![0.0f32; n * classes * area];
+        let mut onehot = vec![0.0f32; n * classes * area];
+        let mut present = vec![0.0f32; classes];
         let mut weight_sum = 0.0f64;
         for (b, e) in examples.iter().enumerate() {
             for (i, &l) in e.labels.iter().enumerate() {
                 let w = weights[l as usize];
-                target[(b * classes + l as usize) * area + i] = w as f32;
+                let at = (b * classes + l as usize) * area + i;
+                target[at] = w as f32;
+                onehot[at] = 1.0;
+                present[l as usize] = 1.0;
                 weight_sum += w;
             }
         }
@@ -364,10 +443,20 @@ pub fn train_on_samples(
         let t = Tensor::<4>::from_data(TensorData::new(target, [n, classes, crop, crop]), &device);
         let logits = model.forward(x);
         let pred = logits.clone().detach().argmax(1);
-        let loss = (log_softmax(logits, 1) * t)
+        let cross_entropy = (log_softmax(logits.clone(), 1) * t)
             .sum()
             .neg()
             .div_scalar(weight_sum.max(1e-9) as f32);
+        let loss = if cfg.dice_weight > 0.0 {
+            let y =
+                Tensor::<4>::from_data(TensorData::new(onehot, [n, classes, crop, crop]), &device);
+            let mask = Tensor::<1>::from_data(TensorData::new(present.clone(), [classes]), &device);
+            let n_present = present.iter().sum::<f32>().max(1.0);
+            let dice = soft_dice_loss(softmax(logits, 1), y, mask, n_present);
+            cross_entropy + dice.mul_scalar(cfg.dice_weight as f32)
+        } else {
+            cross_entropy
+        };
         let loss_value: f32 = loss.clone().into_scalar();
         if !loss_value.is_finite() {
             return Err(PerceptionError::Network(format!(
@@ -455,9 +544,91 @@ pub fn train_on_samples(
         }
     }
     bar.finish();
+    if let Some(cal) = &cfg.calibrate {
+        // The kept checkpoint (best validation mean IoU) gets the offsets.
+        let mut best = UnetSegmenter::load(out_dir)?;
+        match fit_class_bias(&best, val_samples, cal) {
+            Ok(fit) => {
+                let line = format!(
+                    "class bias fitted on {} validation images from {}-{} m: val mean IoU {:.4} -> {:.4}",
+                    fit.images,
+                    cal.height_range_m[0],
+                    cal.height_range_m[1],
+                    fit.mean_iou_before,
+                    fit.mean_iou_after
+                );
+                if show_progress {
+                    eprintln!("{line}; offsets {:?}", fit.class_bias);
+                }
+                best.set_class_bias(fit.class_bias.clone())?;
+                best.set_provenance(format!("{}; {line}", best.spec().provenance));
+                best.save(out_dir)?;
+                report.calibration = Some(fit);
+            }
+            // Too few validation images in the band (tiny test runs): keep zero offsets, and say so.
+            Err(PerceptionError::BadConfig(m)) => {
+                if show_progress {
+                    eprintln!("class bias not fitted: {m}");
+                }
+            }
+            Err(e) => return Err(e),
+        }
+    }
     report.elapsed_s = started.elapsed().as_secs_f64();
     write_history(&report, out_dir)?;
     Ok(report)
+}
+
+/// Mean over the classes present in the batch (`mask`, `[C]`, 1 = present)
+/// of `1 - (2 sum(p y) + 1) / (sum(p) + sum(y) + 1)`, sums over batch and pixels.
+fn soft_dice_loss(probs: Tensor<4>, y: Tensor<4>, mask: Tensor<1>, n_present: f32) -> Tensor<1> {
+    let per_class = |t: Tensor<4>| t.sum_dim(0).sum_dim(2).sum_dim(3).flatten::<1>(0, 3);
+    let inter = per_class(probs.clone() * y.clone());
+    let denom = per_class(probs) + per_class(y);
+    let dice = (inter.mul_scalar(2.0).add_scalar(1.0)) / denom.add_scalar(1.0);
+    (dice.neg().add_scalar(1.0) * mask)
+        .sum()
+        .div_scalar(n_present)
+}
+
+/// A pixel of a training image: `(image index, x, y)`.
+type PixelRef = (u32, u16, u16);
+
+/// Where rare-class pixels are, for crops placed around them.
+struct RareCrops {
+    /// `(class index, its pixels)` per rare class present in the data.
+    classes: Vec<(usize, Vec<PixelRef>)>,
+}
+
+impl RareCrops {
+    fn find(train: &[Prepared], hist: &[u64; AerialClass::COUNT], below: f64) -> Self {
+        let total = hist.iter().sum::<u64>().max(1) as f64;
+        let mut classes: Vec<(usize, Vec<PixelRef>)> = (0..AerialClass::COUNT)
+            .filter(|&c| hist[c] > 0 && (hist[c] as f64 / total) < below)
+            .map(|c| (c, Vec::new()))
+            .collect();
+        for (i, p) in train.iter().enumerate() {
+            let w = p.labels.width();
+            for (k, l) in p.labels.as_slice().iter().enumerate() {
+                if let Some((_, list)) = classes.iter_mut().find(|(c, _)| *c == l.index() as usize)
+                {
+                    list.push((i as u32, (k % w) as u16, (k / w) as u16));
+                }
+            }
+        }
+        classes.retain(|(_, list)| !list.is_empty());
+        Self { classes }
+    }
+
+    /// A rare class drawn uniformly, then one of its pixels: `(image, x, y)`.
+    fn draw(&self, rng: &mut impl Rng) -> Option<(usize, usize, usize)> {
+        if self.classes.is_empty() {
+            return None;
+        }
+        let (_, list) = &self.classes[rng.random_range(0..self.classes.len())];
+        let (i, x, y) = list[rng.random_range(0..list.len())];
+        Some((i as usize, x as usize, y as usize))
+    }
 }
 
 fn validate(

@@ -47,6 +47,12 @@ fn a_tiny_unet_learns_synthetic_scenes() {
         "loss did not fall enough: {first} -> {last}"
     );
     assert_eq!(report.val.len(), 2);
+    // The class offsets were fitted on the validation images (all from 25 m)
+    // and can only have helped there; the saved sidecar carries them.
+    let cal = report.calibration.as_ref().expect("class bias fitted");
+    assert_eq!(cal.images, 3);
+    assert!(cal.mean_iou_after >= cal.mean_iou_before);
+    assert_eq!(cal.class_bias.len(), doorstep_core::AerialClass::COUNT);
     for f in [
         "segmenter.json",
         "segmenter.safetensors",
@@ -61,6 +67,7 @@ fn a_tiny_unet_learns_synthetic_scenes() {
     // majority class (grass, about 60% of the pixels) would.
     let seg = UnetSegmenter::load(&out).unwrap();
     assert_eq!(seg.spec().input_width, 48);
+    assert_eq!(seg.spec().class_bias, cal.class_bias);
     let (rep, preds) = evaluate(&seg, &val).unwrap();
     assert_eq!(preds.len(), 3);
     assert!(rep.pixel_accuracy > 0.75, "accuracy {}", rep.pixel_accuracy);

@@ -201,6 +201,71 @@ fn motion_heads_for_the_region_and_stops_over_it() {
     assert!(p.motion.is_none());
 }
 
+fn plan_with(s: &Scene, target: DeliveryTarget, config: DescentConfig) -> DescentPlan {
+    let view = AerialView {
+        labels: &s.labels,
+        intrinsics: s.intrinsics,
+        height_m: s.spec.height_m,
+        t_world_cam: s.t_world_cam,
+    };
+    DescentPlanner::new(config)
+        .unwrap()
+        .plan(&view, target, &mut RoofTracker::new())
+        .unwrap()
+}
+
+#[test]
+fn a_planted_front_yard_falls_back_to_the_lawn_beside_the_house_only_well_inside_its_lot() {
+    let alone = Scene::new(SceneSpec {
+        planted_front: true,
+        no_neighbours: true,
+        ..Default::default()
+    });
+    // Within the house's width the bushes leave no 2.5 m spot.
+    let narrow = DescentConfig {
+        yard_fallback_lateral_m: 0.0,
+        ..DescentConfig::default()
+    };
+    assert!(matches!(
+        plan_with(&alone, DeliveryTarget::FrontYard, narrow).safe_spot(),
+        Err(DescentError::NoSafeSpot(_))
+    ));
+    // The fallback finds the lawn in front of the house, beside it.
+    let p = plan(&alone, DeliveryTarget::FrontYard);
+    let spot = p.safe_spot().unwrap();
+    let h = alone.to_house(spot.center_px);
+    assert!(h.x.abs() > HOUSE_HALF.x, "{h} is not beside the house");
+    assert!(h.x.abs() <= HOUSE_HALF.x + 4.0 + 0.3, "{h} is past the 4 m");
+    assert!(
+        h.y > HOUSE_HALF.y && h.y < SIDEWALK.0,
+        "{h} is not in front"
+    );
+    let clear = brute_force_clearance_m(&alone, spot.center_px);
+    assert!(clear >= 2.5 - 0.15, "{h}: {clear} m from an obstacle");
+
+    // With neighbours 6 m beside it, the presumed lot line (the bisector,
+    // |x| = 10) leaves no pixel 2.5 m inside it that is also 2.5 m from the
+    // bushes: the planner holds rather than guess whose lawn it is.
+    let row = Scene::new(SceneSpec {
+        planted_front: true,
+        ..Default::default()
+    });
+    let p = plan(&row, DeliveryTarget::FrontYard);
+    assert!(
+        matches!(p.safe_spot(), Err(DescentError::NoSafeSpot(_))),
+        "{:?}",
+        p.safe_spot().map(|s| row.to_house(s.center_px))
+    );
+    // It is that rule which holds it: without it the spot is on the lot line.
+    let blind = DescentConfig {
+        fallback_lot_line_clearance_m: 0.0,
+        ..DescentConfig::default()
+    };
+    let p = plan_with(&row, DeliveryTarget::FrontYard, blind);
+    let h = row.to_house(p.safe_spot().unwrap().center_px);
+    assert!((h.x.abs() - LOT_HALF_WIDTH).abs() < 1.5, "{h}");
+}
+
 #[test]
 fn a_cluttered_back_yard_gives_no_safe_spot_but_the_front_still_works() {
     let s = Scene::new(SceneSpec {

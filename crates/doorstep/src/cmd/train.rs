@@ -2,6 +2,10 @@
 
 use anyhow::Context;
 use clap::{Args, Subcommand};
+use doorstep_core::AerialClass;
+use doorstep_core::dataset::Split;
+use doorstep_perception::UnetSegmenter;
+use doorstep_perception::calibrate::{CalibrateConfig, fit_class_bias};
 use doorstep_perception::data::Dataset;
 use doorstep_perception::train::{TrainConfig, train_on_dataset};
 use std::path::PathBuf;
@@ -19,6 +23,26 @@ pub struct TrainArgs {
 pub enum TrainWhat {
     /// The aerial segmentation U-Net (reads a `doorstep dataset aerial` directory).
     Segmenter(TrainSegmenterArgs),
+    /// Refit the class offsets (logit bias) of trained weights on a dataset's
+    /// validation split; `train segmenter` already does this at its end.
+    Calibrate(TrainCalibrateArgs),
+}
+
+/// Arguments of `doorstep train calibrate`.
+#[derive(Args, Debug)]
+pub struct TrainCalibrateArgs {
+    /// Dataset directory (its `val` split is used, never `test`).
+    #[arg(long, default_value = "data/aerial")]
+    pub data: PathBuf,
+    /// Model directory whose sidecar gets the offsets (rewritten in place).
+    #[arg(long, default_value = "models/segmenter")]
+    pub model: PathBuf,
+    /// Lowest and highest camera height (m) of the validation images used.
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], default_values_t = [20.0, 30.0])]
+    pub heights: Vec<f32>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// Arguments of `doorstep train segmenter`.
@@ -71,7 +95,57 @@ pub fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
 pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     match &args.what {
         TrainWhat::Segmenter(a) => run_segmenter(a),
+        TrainWhat::Calibrate(a) => run_calibrate(a),
     }
+}
+
+fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
+    set_threads(a.threads)?;
+    let [lo, hi] = [a.heights[0], a.heights[1]];
+    anyhow::ensure!(
+        lo.is_finite() && hi.is_finite() && lo <= hi,
+        "--heights {lo} {hi}: give the lowest height first"
+    );
+    let mut seg = UnetSegmenter::load(&a.model)
+        .with_context(|| format!("loading the model in {}", a.model.display()))?;
+    let dataset = Dataset::open(&a.data)
+        .context("opening the data (make it with `doorstep dataset aerial`)")?;
+    let val = dataset.load_split(Split::Val, |_| true)?;
+    let cfg = CalibrateConfig {
+        height_range_m: [lo, hi],
+        ..CalibrateConfig::default()
+    };
+    let fit = fit_class_bias(&seg, &val, &cfg)?;
+    let command: Vec<String> = std::env::args().collect();
+    let line = format!(
+        "class bias fitted by `{}` on {} validation images from {lo}-{hi} m: val mean IoU {:.4} -> {:.4}",
+        command.join(" "),
+        fit.images,
+        fit.mean_iou_before,
+        fit.mean_iou_after
+    );
+    // A refit replaces an earlier fit's note rather than piling them up.
+    let base = seg
+        .spec()
+        .provenance
+        .split("; class bias fitted")
+        .next()
+        .unwrap_or_default()
+        .to_string();
+    seg.set_class_bias(fit.class_bias.clone())?;
+    seg.set_provenance(format!("{base}; {line}"));
+    seg.save(&a.model)?;
+    println!("{line}");
+    for (c, b) in AerialClass::ALL.iter().zip(&fit.class_bias) {
+        println!("  {:<11} {b:+.3}", c.name());
+    }
+    println!(
+        "written to {}",
+        a.model
+            .join(doorstep_perception::segment::SPEC_FILE)
+            .display()
+    );
+    Ok(())
 }
 
 fn run_segmenter(a: &TrainSegmenterArgs) -> anyhow::Result<()> {

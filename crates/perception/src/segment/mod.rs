@@ -255,13 +255,60 @@ impl UnetSegmenter {
         )
     }
 
-    /// Runs the network on `w x h` planar inputs (multiples of [`UNET_STRIDE`]).
+    /// Runs the network on `w x h` planar inputs (multiples of [`UNET_STRIDE`]):
+    /// the arg-max of the logits plus the sidecar's [`ModelSpec::class_bias`].
     pub fn predict_sized(
         &self,
         inputs: &[Vec<f32>],
         w: usize,
         h: usize,
     ) -> Result<Vec<LabelMap>, PerceptionError> {
+        let Some(mut logits) = self.forward_checked(inputs, w, h)? else {
+            return Ok(Vec::new());
+        };
+        if !self.spec.class_bias.is_empty() {
+            let c = self.spec.class_bias.len();
+            let bias = Tensor::<4>::from_data(
+                TensorData::new(self.spec.class_bias.clone(), [1, c, 1, 1]),
+                &self.device,
+            );
+            logits = logits + bias;
+        }
+        let idx: Vec<i64> = logits
+            .argmax(1)
+            .into_data()
+            .try_into_vec_as::<i64>()
+            .map_err(|e| PerceptionError::Network(format!("cannot read the class map: {e:?}")))?;
+        Ok(idx
+            .chunks(w * h)
+            .map(|c| labels_from_argmax(w, h, c))
+            .collect())
+    }
+
+    /// The raw logits (no class bias) of `w x h` planar inputs, `[N, C, h, w]`
+    /// row-major: what [`crate::calibrate`] fits the class bias on.
+    pub fn predict_logits_sized(
+        &self,
+        inputs: &[Vec<f32>],
+        w: usize,
+        h: usize,
+    ) -> Result<Vec<f32>, PerceptionError> {
+        let Some(logits) = self.forward_checked(inputs, w, h)? else {
+            return Ok(Vec::new());
+        };
+        logits
+            .into_data()
+            .try_into_vec_as::<f32>()
+            .map_err(|e| PerceptionError::Network(format!("cannot read the logits: {e:?}")))
+    }
+
+    /// Checks the inputs and runs the network (`None` for no inputs).
+    fn forward_checked(
+        &self,
+        inputs: &[Vec<f32>],
+        w: usize,
+        h: usize,
+    ) -> Result<Option<Tensor<4>>, PerceptionError> {
         if w == 0 || h == 0 || !w.is_multiple_of(UNET_STRIDE) || !h.is_multiple_of(UNET_STRIDE) {
             return Err(PerceptionError::BadFrame(format!(
                 "network input {w}x{h} must be a positive multiple of {UNET_STRIDE}"
@@ -275,20 +322,26 @@ impl UnetSegmenter {
             )));
         }
         if inputs.is_empty() {
-            return Ok(Vec::new());
+            return Ok(None);
         }
         let flat: Vec<f32> = inputs.iter().flatten().copied().collect();
         let x =
             Tensor::<4>::from_data(TensorData::new(flat, [inputs.len(), 3, h, w]), &self.device);
-        let idx = self.model.forward(x).argmax(1);
-        let idx: Vec<i64> = idx
-            .into_data()
-            .try_into_vec_as::<i64>()
-            .map_err(|e| PerceptionError::Network(format!("cannot read the class map: {e:?}")))?;
-        Ok(idx
-            .chunks(w * h)
-            .map(|c| labels_from_argmax(w, h, c))
-            .collect())
+        Ok(Some(self.model.forward(x)))
+    }
+
+    /// Replaces the sidecar's class bias (validated like a loaded sidecar).
+    pub fn set_class_bias(&mut self, bias: Vec<f32>) -> Result<(), PerceptionError> {
+        let mut spec = self.spec.clone();
+        spec.class_bias = bias;
+        spec.validate("class bias")?;
+        self.spec = spec;
+        Ok(())
+    }
+
+    /// The sidecar, mutable for its free-text fields (provenance).
+    pub fn set_provenance(&mut self, provenance: String) {
+        self.spec.provenance = provenance;
     }
 }
 

@@ -20,6 +20,10 @@ pub const RGB_CHANNELS: usize = 3;
 /// gigabytes of activations).
 pub const MAX_INPUT_SIDE: u32 = 2048;
 
+/// The largest logit offset a sidecar may carry (a larger one would silence a
+/// class or force it everywhere, which is a corrupt sidecar, not a calibration).
+pub const MAX_CLASS_BIAS: f32 = 20.0;
+
 /// Ground sample distance of the training views: a 90 deg camera at 25 m (the
 /// middle of the 20-30 m band) sees 50 m across 256 pixels.
 pub const DEFAULT_REFERENCE_GSD_M: f32 = 50.0 / 256.0;
@@ -50,6 +54,12 @@ pub struct ModelSpec {
     /// How these weights were made (command line, data, steps, validation score).
     #[serde(default)]
     pub provenance: String,
+    /// Per-class offsets added to the network's logits before the arg-max (one
+    /// per class, or empty for none). Training with class weights and rare-class
+    /// crops skews the network towards rare classes; these offsets, fitted on the
+    /// validation split by [`crate::calibrate`], undo that skew for mean IoU.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub class_bias: Vec<f32>,
 }
 
 impl ModelSpec {
@@ -72,6 +82,7 @@ impl ModelSpec {
             full_res_channels,
             reference_gsd_m: DEFAULT_REFERENCE_GSD_M,
             provenance: String::new(),
+            class_bias: Vec::new(),
         }
     }
 
@@ -113,6 +124,22 @@ impl ModelSpec {
         }
         if self.base_channels == 0 {
             return Err(bad("base_channels must be positive".to_string()));
+        }
+        if !self.class_bias.is_empty() && self.class_bias.len() != self.classes.len() {
+            return Err(bad(format!(
+                "class_bias has {} values for {} classes; give one per class or none",
+                self.class_bias.len(),
+                self.classes.len()
+            )));
+        }
+        if let Some(b) = self
+            .class_bias
+            .iter()
+            .find(|b| !(b.is_finite() && b.abs() <= MAX_CLASS_BIAS))
+        {
+            return Err(bad(format!(
+                "class_bias value {b} must be a finite logit offset within +-{MAX_CLASS_BIAS}"
+            )));
         }
         let expected: Vec<&str> = AerialClass::ALL.iter().map(|c| c.name()).collect();
         if self.classes.len() != expected.len() {
@@ -186,5 +213,17 @@ mod tests {
         assert!(e.contains("input width 250"), "{e}");
 
         assert!(ModelSpec::from_json_str("{\"format\": 3}", "x").is_err());
+
+        let mut spec = ModelSpec::new(256, 256, 16, 8);
+        spec.class_bias = vec![0.0; 3];
+        let e = spec.validate("m.json").unwrap_err().to_string();
+        assert!(e.contains("class_bias has 3 values for 8 classes"), "{e}");
+        spec.class_bias = vec![0.0; 8];
+        spec.class_bias[4] = f32::NAN;
+        assert!(spec.validate("m.json").is_err());
+        spec.class_bias[4] = -1.5;
+        spec.validate("m.json").unwrap();
+        let back = ModelSpec::from_json_str(&spec.to_json_pretty(), "m.json").unwrap();
+        assert_eq!(back.class_bias, spec.class_bias);
     }
 }

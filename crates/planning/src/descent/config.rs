@@ -52,6 +52,10 @@ pub struct DescentConfig {
     pub road_fit_radius_m: f32,
     /// The front regions stop this far before the first street-like band (m).
     pub street_margin_m: f32,
+    /// The same for the front paved area (m). A driveway runs into the street
+    /// with no verge between, so its region may reach the street's edge; a
+    /// lawn ends at the verge, 0.5 m short of it on OpenStreetMap lots.
+    pub paved_street_margin_m: f32,
     /// The road normal is snapped to the roof's nearest footprint axis when
     /// they differ by at most this much (deg); 0 disables snapping (the coarse
     /// fallbacks always snap).
@@ -62,6 +66,20 @@ pub struct DescentConfig {
     /// to be the recipient's (seed 16 of paper-20 landed on the neighbor's lawn
     /// with 1 m).
     pub lateral_margin_m: f32,
+    /// When a yard has no safe spot within the house's width, search it again
+    /// this far beyond the roof's sides (m; 0 = never). A house built close to
+    /// its street has almost no lawn straight in front of it, but may have
+    /// lawn in front beside it (osm-463 of the OpenStreetMap suite). A lot
+    /// line beside the house cannot be seen from above, hence the next field.
+    pub yard_fallback_lateral_m: f32,
+    /// In that wider search a pixel must lie at least this far inside the
+    /// presumed lot line, the bisector between the recipient's roof and the
+    /// nearest other roof (m): its distance to the recipient's roof plus
+    /// twice this must not exceed its distance to any other roof. Real lots
+    /// are usually split about there (OpenStreetMap has no lot lines; the
+    /// simulator splits them that way), but not exactly, so the spot keeps
+    /// from the presumed line the same 2.5 m it keeps from obstacles.
+    pub fallback_lot_line_clearance_m: f32,
     /// The same for the front paved area (m). Larger, because the paved
     /// segment is the one joined to the house (a driveway often runs past the
     /// garage's side), so its lateral reach is less of a guess.
@@ -105,9 +123,12 @@ impl Default for DescentConfig {
             road_min_length_m: 12.0,
             road_fit_radius_m: 0.0,
             street_margin_m: 0.5,
+            paved_street_margin_m: 0.0,
             axis_snap_max_deg: 20.0,
             lateral_margin_m: 0.0,
             paved_lateral_margin_m: 1.0,
+            yard_fallback_lateral_m: 4.0,
+            fallback_lot_line_clearance_m: PAPER_CLEARANCE_M,
             spot_lateral_weight: 1.0,
             region_margin_m: 1.0,
             front_door_yard_fallback: true,
@@ -147,8 +168,14 @@ impl DescentConfig {
             ("min_segment_area_m2", self.min_segment_area_m2),
             ("touch_gap_m", self.touch_gap_m),
             ("street_margin_m", self.street_margin_m),
+            ("paved_street_margin_m", self.paved_street_margin_m),
             ("lateral_margin_m", self.lateral_margin_m),
             ("paved_lateral_margin_m", self.paved_lateral_margin_m),
+            ("yard_fallback_lateral_m", self.yard_fallback_lateral_m),
+            (
+                "fallback_lot_line_clearance_m",
+                self.fallback_lot_line_clearance_m,
+            ),
             ("spot_lateral_weight", self.spot_lateral_weight),
             ("region_margin_m", self.region_margin_m),
             ("road_fit_radius_m", self.road_fit_radius_m),

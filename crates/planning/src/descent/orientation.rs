@@ -498,11 +498,19 @@ fn street_band_offset(
         }
     }
     let full_row = width_px * step;
-    total.iter().zip(&on).enumerate().find_map(|(k, (&n, &p))| {
+    let k = total.iter().zip(&on).position(|(&n, &p)| {
         let visible = n as f32 >= STREET_BAND_MIN_VISIBLE * full_row;
-        (visible && p as f32 >= STREET_BAND_PAVED_FRACTION * n as f32)
-            .then_some(s_max + k as f32 * step)
-    })
+        visible && p as f32 >= STREET_BAND_PAVED_FRACTION * n as f32
+    })?;
+    // The street's edge usually falls inside the band before the first fully
+    // paved one, whose paved share says how far: without this the edge is
+    // found up to 0.9 of a band (0.45 m) inside the street, as wide as the
+    // unpaved verge between a real street and its lots.
+    let partial = match (k.checked_sub(1), total.get(k.wrapping_sub(1))) {
+        (Some(j), Some(&n)) if n > 0 => on.get(j).map_or(0.0, |&p| p as f32 / n as f32),
+        _ => 0.0,
+    };
+    Some(s_max + (k as f32 - partial.clamp(0.0, 1.0)) * step)
 }
 
 /// Unit direction of one side of the roof's minimum-area bounding rectangle
@@ -679,6 +687,20 @@ mod tests {
             );
             assert!(f.confidence > 0.3, "{name}: {}", f.confidence);
         }
+    }
+
+    #[test]
+    fn the_street_edge_is_found_to_the_pixel_not_a_band_late() {
+        // Facing +v the image rows are house rows: roof pixel centres end at
+        // y = 4.875 m, the first sidewalk row's centre is at 12.125 m. The
+        // 0.5 m bands from the roof hold two rows each, so the band holding
+        // 11.875 and 12.125 is half paved; the first fully paved band starts
+        // at 12.375 m, a row inside the sidewalk, which is where the edge was
+        // put before the half-paved band was taken into account.
+        let (m, _) = rotated_scene(std::f32::consts::FRAC_PI_2);
+        let f = estimate(&m);
+        let off_m = f.street_offset_px.unwrap() * 0.25;
+        assert!((off_m - 12.125).abs() < 0.05, "street edge at {off_m} m");
     }
 
     #[test]

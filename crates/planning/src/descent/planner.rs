@@ -7,7 +7,9 @@ use super::error::{DescentError, NoSafeSpot};
 use super::mask::PixelMask;
 use super::motion::{Motion, MotionGoal, is_over_region, motion_toward};
 use super::orientation::{FrontEstimate, estimate_front};
-use super::region::{DescentRegion, HouseContext, RegionKind, descent_region};
+use super::region::{
+    DescentRegion, HouseContext, RegionKind, descent_region, descent_region_widened,
+};
 use super::roof::{CameraGround, RoofChoice, RoofTracker, roof_by_centroid_eq1};
 use super::safe_spot::{HouseAxis, SafeSpot, clearance_map, find_safe_spot, ground_spacing};
 use super::yards::{YardSplit, split_grass};
@@ -293,9 +295,27 @@ impl DescentPlanner {
             front_px: front.front_px,
             m_per_px: m_per_px_mean,
         };
-        let mut chosen: Option<(DescentRegion, Result<SafeSpot, NoSafeSpot>)> = None;
+        let mut attempts: Vec<(RegionKind, bool)> = Vec::new();
         for kind in kinds {
-            let region = descent_region(kind, &house, cfg);
+            attempts.push((kind, false));
+            if kind != RegionKind::FrontPaved && cfg.yard_fallback_lateral_m > cfg.lateral_margin_m
+            {
+                attempts.push((kind, true));
+            }
+        }
+        let mut chosen: Option<(DescentRegion, Result<SafeSpot, NoSafeSpot>)> = None;
+        for (kind, widened) in attempts {
+            let region = if widened {
+                descent_region_widened(
+                    kind,
+                    &house,
+                    cfg,
+                    cfg.yard_fallback_lateral_m,
+                    2.0 * cfg.fallback_lot_line_clearance_m,
+                )
+            } else {
+                descent_region(kind, &house, cfg)
+            };
             let spot = match find_safe_spot(
                 &region,
                 &clearance,

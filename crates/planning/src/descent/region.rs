@@ -127,6 +127,23 @@ pub fn descent_region(
     house: &HouseContext<'_>,
     config: &DescentConfig,
 ) -> DescentRegion {
+    let lateral_m = match kind {
+        RegionKind::FrontPaved => config.paved_lateral_margin_m,
+        RegionKind::FrontYard | RegionKind::BackYard => config.lateral_margin_m,
+    };
+    descent_region_widened(kind, house, config, lateral_m, 0.0)
+}
+
+/// [`descent_region`] reaching `lateral_m` beyond the roof's sides, keeping only
+/// pixels at least `ownership_margin_m` nearer the recipient's roof than any
+/// other roof (the planner's yard fallback, [`DescentConfig::yard_fallback_lateral_m`]).
+pub fn descent_region_widened(
+    kind: RegionKind,
+    house: &HouseContext<'_>,
+    config: &DescentConfig,
+    lateral_m: f32,
+    ownership_margin_m: f32,
+) -> DescentRegion {
     let labels = house.labels;
     let (w, h) = (labels.width(), labels.height());
     let f = house.front.front_px;
@@ -139,17 +156,20 @@ pub fn descent_region(
         roof_back_s = roof_back_s.min(s);
     }
     let m_per_px = house.m_per_px.max(f32::MIN_POSITIVE);
-    let street_limit_s = house
-        .front
-        .street_offset_px
-        .map_or(f32::INFINITY, |o| o - config.street_margin_m / m_per_px);
+    let street_limit_s = house.front.street_offset_px.map_or(f32::INFINITY, |o| {
+        let margin_m = match kind {
+            RegionKind::FrontPaved => config.paved_street_margin_m,
+            RegionKind::FrontYard | RegionKind::BackYard => config.street_margin_m,
+        };
+        o - margin_m / m_per_px
+    });
     let ours = |u: usize, v: usize, max_m: f32| {
         let d = house.roof_distance_m.get(u, v).unwrap_or(f32::INFINITY);
         let o = house
             .other_roofs_distance_m
             .get(u, v)
             .unwrap_or(f32::INFINITY);
-        d <= max_m && d <= o
+        d <= max_m && d + ownership_margin_m <= o
     };
     // Eq. 2's segment when there is one (it joins the house to the street);
     // any paved pixel otherwise.
@@ -164,10 +184,6 @@ pub fn descent_region(
         t_min = t_min.min(t);
         t_max = t_max.max(t);
     }
-    let lateral_m = match kind {
-        RegionKind::FrontPaved => config.paved_lateral_margin_m,
-        RegionKind::FrontYard | RegionKind::BackYard => config.lateral_margin_m,
-    };
     let lateral_px = lateral_m / m_per_px;
     let within_width = |u: usize, v: usize| {
         let t = (Vec2::new(u as f32 + 0.5, v as f32 + 0.5) - c).dot(side);

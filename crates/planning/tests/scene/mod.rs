@@ -36,6 +36,11 @@ pub struct SceneSpec {
     pub car_on_driveway: bool,
     /// Bushes every 2 m along both edges of the driveway and the walkway.
     pub lined_paths: bool,
+    /// Bushes every 2 m filling the lawn straight in front of the house
+    /// (within its width), as in front of a house built close to its street.
+    pub planted_front: bool,
+    /// Leave the neighbours' houses out (their lots stay lawn).
+    pub no_neighbours: bool,
 }
 
 impl Default for SceneSpec {
@@ -48,6 +53,8 @@ impl Default for SceneSpec {
             cluttered_back: false,
             car_on_driveway: false,
             lined_paths: false,
+            planted_front: false,
+            no_neighbours: false,
         }
     }
 }
@@ -61,7 +68,8 @@ pub fn class_at(spec: &SceneSpec, p: Vec2) -> AerialClass {
     let walk =
         |x0: f32| (p.x - x0 + 1.5).abs() <= 0.6 && (HOUSE_HALF.y..=SIDEWALK.0).contains(&p.y);
     let xs = [0.0, NEIGHBOURS_X[0], NEIGHBOURS_X[1]];
-    if xs.iter().any(|&x| house(x)) {
+    let houses: &[f32] = if spec.no_neighbours { &xs[..1] } else { &xs };
+    if houses.iter().any(|&x| house(x)) {
         return Roof;
     }
     if spec.car_on_driveway && (p.x - 3.5).abs() <= 1.0 && (5.5..=10.0).contains(&p.y) {
@@ -88,6 +96,14 @@ pub fn class_at(spec: &SceneSpec, p: Vec2) -> AerialClass {
     }
     if (p - Vec2::new(-5.0, -13.0)).length() <= 1.5 {
         return Tree;
+    }
+    if spec.planted_front
+        && p.x.abs() <= HOUSE_HALF.x
+        && (HOUSE_HALF.y + 0.5..SIDEWALK.0).contains(&p.y)
+        && p.x.rem_euclid(2.0) < 0.4
+        && p.y.rem_euclid(2.0) < 0.4
+    {
+        return Vegetation;
     }
     if spec.cluttered_back && p.y < -HOUSE_HALF.y - 0.5 {
         let (fx, fy) = (p.x.rem_euclid(3.0), p.y.rem_euclid(3.0));
