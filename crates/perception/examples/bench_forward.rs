@@ -10,7 +10,7 @@ fn main() {
         .collect();
     let (size, c, f) = (args[0], args[1], args[2]);
     let spec = ModelSpec::new(size as u32, size as u32, c, f);
-    let seg = UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec);
+    let seg = UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec).unwrap();
     let img = image::RgbImage::from_fn(size as u32, size as u32, |u, v| {
         image::Rgb([(u % 255) as u8, (v % 255) as u8, 100])
     });

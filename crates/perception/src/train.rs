@@ -514,7 +514,7 @@ pub fn train_on_samples(
             interval_start = Instant::now();
         }
         if (step + 1) % cfg.val_every == 0 || last_step || out_of_time {
-            let seg = UnetSegmenter::from_model(model.clone(), spec.clone());
+            let seg = UnetSegmenter::from_model(model.clone(), spec.clone())?;
             let v = validate(&seg, &val, &val_inputs, step + 1)?;
             last_val = format!(" | val mIoU {:.3} acc {:.3}", v.mean_iou, v.pixel_accuracy);
             if show_progress {

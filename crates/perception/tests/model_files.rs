@@ -11,7 +11,7 @@ use doorstep_perception::{PerceptionError, Segmenter, UnetSegmenter};
 fn saved_model(name: &str) -> (std::path::PathBuf, UnetSegmenter) {
     let dir = temp_dir(name);
     let spec = ModelSpec::new(32, 32, 4, 4);
-    let seg = UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec);
+    let seg = UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec).unwrap();
     seg.save(&dir).unwrap();
     (dir, seg)
 }
@@ -106,4 +106,44 @@ fn the_shipped_weights_load_and_label_a_frame_at_its_size() {
     assert_eq!((m.width(), m.height()), (300, 200));
     let grass = m.histogram()[AerialClass::Grass.index() as usize];
     assert!(grass > 300 * 200 / 2, "only {grass} grass pixels");
+}
+
+/// A deterministic textured test input (planar, normalised like a photo).
+fn textured_input(w: usize, h: usize) -> Vec<f32> {
+    let img = RgbImage::from_fn(w as u32, h as u32, |u, v| {
+        let n = (u.wrapping_mul(73_856_093) ^ v.wrapping_mul(19_349_663)) % 61;
+        image::Rgb([
+            (u * 255 / w as u32) as u8,
+            (v * 255 / h as u32) as u8,
+            (90 + n * 2) as u8,
+        ])
+    });
+    doorstep_perception::image_ops::rgb_to_planar(&img)
+}
+
+/// Largest |engine - burn| over all logits, and the largest |burn| for scale.
+fn engine_vs_burn(seg: &UnetSegmenter, w: usize, h: usize) -> (f32, f32) {
+    let x = vec![textured_input(w, h)];
+    let fast = seg.predict_logits_sized(&x, w, h).unwrap();
+    let slow = seg.predict_logits_reference(&x, w, h).unwrap();
+    assert_eq!(fast.len(), slow.len());
+    let diff = fast.iter().zip(&slow).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+    let scale = slow.iter().map(|v| v.abs()).fold(0.0, f32::max);
+    (diff, scale)
+}
+
+#[test]
+fn the_engine_computes_what_burn_computes() {
+    // The shipped weights carry real batch-norm statistics; a non-square input
+    // catches a swapped width and height.
+    let seg = UnetSegmenter::load_default().unwrap();
+    let (diff, scale) = engine_vs_burn(&seg, 96, 64);
+    assert!(scale > 1.0, "logits of scale {scale} test nothing");
+    assert!(diff <= 1e-4 * scale.max(1.0), "engine differs from burn by {diff} (scale {scale})");
+    // Without the full-resolution branch the logits are up-sampled instead.
+    let spec = ModelSpec::new(32, 32, 4, 0);
+    let seg = UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec).unwrap();
+    let (diff, scale) = engine_vs_burn(&seg, 48, 32);
+    assert!(scale > 0.0);
+    assert!(diff <= 1e-4 * scale.max(1.0), "engine differs from burn by {diff} (scale {scale})");
 }

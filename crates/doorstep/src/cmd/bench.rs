@@ -25,8 +25,9 @@ pub struct BenchArgs {
     /// Targets, comma-separated.
     #[arg(long, default_value = "front-paved,front-yard,back-yard")]
     pub targets: String,
-    /// Which segmenter the autonomy sees through.
-    #[arg(long, value_enum, default_value_t = SegmenterKind::Oracle)]
+    /// Which segmenter the autonomy sees through: the learned U-Net by default;
+    /// `oracle` reads the simulator's ground-truth labels (reports say so).
+    #[arg(long, value_enum, default_value_t = SegmenterKind::Unet)]
     pub segmenter: SegmenterKind,
     /// No sensor noise, GPS error, drift or wind.
     #[arg(long)]

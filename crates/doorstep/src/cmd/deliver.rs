@@ -33,8 +33,9 @@ pub struct DeliverArgs {
     /// Where the recipient wants the package: front-door, front-paved, front-yard, back-yard.
     #[arg(long, default_value = "back-yard", value_parser = parse_target)]
     pub target: DeliveryTarget,
-    /// Which segmenter the autonomy sees through.
-    #[arg(long, value_enum, default_value_t = SegmenterKind::Oracle)]
+    /// Which segmenter the autonomy sees through: the learned U-Net by default;
+    /// `oracle` reads the simulator's ground-truth labels (reports say so).
+    #[arg(long, value_enum, default_value_t = SegmenterKind::Unet)]
     pub segmenter: SegmenterKind,
     /// Start height above the ground (m); the paper uses 20-30 m.
     #[arg(long, default_value_t = 25.0)]

@@ -15,6 +15,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod engine;
 pub mod spec;
 pub mod unet;
 
@@ -111,7 +112,10 @@ pub fn save_model(model: &Unet, spec: &ModelSpec, dir: &Path) -> Result<(), Perc
 /// The U-Net segmenter.
 #[derive(Debug)]
 pub struct UnetSegmenter {
+    /// The burn network (inference mode): saved, and the reference the engine is tested against.
     model: Unet,
+    /// The same network folded for fast inference ([`engine`]); what segments frames.
+    engine: engine::EngineUnet,
     spec: ModelSpec,
     device: Device,
     name: String,
@@ -153,20 +157,22 @@ impl UnetSegmenter {
         spec.validate(source_name)?;
         let device = cpu_device();
         let model = load_weights(&spec, weights, source_name, &device)?;
-        Ok(Self::from_model(model, spec))
+        Self::from_model(model, spec)
     }
 
     /// Wraps an in-memory network (e.g. straight out of training; it is switched
-    /// to inference mode and moved to the CPU device).
-    pub fn from_model(model: Unet, spec: ModelSpec) -> Self {
+    /// to inference mode and moved to the CPU device, and folded for the engine).
+    pub fn from_model(model: Unet, spec: ModelSpec) -> Result<Self, PerceptionError> {
         let device = cpu_device();
         let model = model.valid().to_device(&device);
-        Self {
+        let engine = model.to_engine()?;
+        Ok(Self {
             model,
+            engine,
             spec,
             device,
             name: "unet".to_string(),
-        }
+        })
     }
 
     /// The network (inference mode, CPU).
@@ -263,31 +269,35 @@ impl UnetSegmenter {
         w: usize,
         h: usize,
     ) -> Result<Vec<LabelMap>, PerceptionError> {
-        let Some(mut logits) = self.forward_checked(inputs, w, h)? else {
-            return Ok(Vec::new());
-        };
-        if !self.spec.class_bias.is_empty() {
-            let c = self.spec.class_bias.len();
-            let bias = Tensor::<4>::from_data(
-                TensorData::new(self.spec.class_bias.clone(), [1, c, 1, 1]),
-                &self.device,
-            );
-            logits = logits + bias;
-        }
-        let idx: Vec<i64> = logits
-            .argmax(1)
-            .into_data()
-            .try_into_vec_as::<i64>()
-            .map_err(|e| PerceptionError::Network(format!("cannot read the class map: {e:?}")))?;
-        Ok(idx
-            .chunks(w * h)
-            .map(|c| labels_from_argmax(w, h, c))
+        self.check_inputs(inputs, w, h)?;
+        let bias = &self.spec.class_bias;
+        Ok(inputs
+            .iter()
+            .map(|x| {
+                let logits = self.engine.forward(x, h, w);
+                argmax_labels(&logits.data, logits.channels, w, h, bias)
+            })
             .collect())
     }
 
     /// The raw logits (no class bias) of `w x h` planar inputs, `[N, C, h, w]`
     /// row-major: what [`crate::calibrate`] fits the class bias on.
     pub fn predict_logits_sized(
+        &self,
+        inputs: &[Vec<f32>],
+        w: usize,
+        h: usize,
+    ) -> Result<Vec<f32>, PerceptionError> {
+        self.check_inputs(inputs, w, h)?;
+        Ok(inputs
+            .iter()
+            .flat_map(|x| self.engine.forward(x, h, w).data)
+            .collect())
+    }
+
+    /// The raw logits computed by burn instead of the engine (slow; the
+    /// reference that `the_engine_computes_what_burn_computes` compares with).
+    pub fn predict_logits_reference(
         &self,
         inputs: &[Vec<f32>],
         w: usize,
@@ -309,6 +319,18 @@ impl UnetSegmenter {
         w: usize,
         h: usize,
     ) -> Result<Option<Tensor<4>>, PerceptionError> {
+        self.check_inputs(inputs, w, h)?;
+        if inputs.is_empty() {
+            return Ok(None);
+        }
+        let flat: Vec<f32> = inputs.iter().flatten().copied().collect();
+        let x =
+            Tensor::<4>::from_data(TensorData::new(flat, [inputs.len(), 3, h, w]), &self.device);
+        Ok(Some(self.model.forward(x)))
+    }
+
+    /// Sizes must be multiples of [`UNET_STRIDE`] and every input `3 w h` values.
+    fn check_inputs(&self, inputs: &[Vec<f32>], w: usize, h: usize) -> Result<(), PerceptionError> {
         if w == 0 || h == 0 || !w.is_multiple_of(UNET_STRIDE) || !h.is_multiple_of(UNET_STRIDE) {
             return Err(PerceptionError::BadFrame(format!(
                 "network input {w}x{h} must be a positive multiple of {UNET_STRIDE}"
@@ -321,13 +343,7 @@ impl UnetSegmenter {
                 bad.len()
             )));
         }
-        if inputs.is_empty() {
-            return Ok(None);
-        }
-        let flat: Vec<f32> = inputs.iter().flatten().copied().collect();
-        let x =
-            Tensor::<4>::from_data(TensorData::new(flat, [inputs.len(), 3, h, w]), &self.device);
-        Ok(Some(self.model.forward(x)))
+        Ok(())
     }
 
     /// Replaces the sidecar's class bias (validated like a loaded sidecar).
@@ -343,6 +359,29 @@ impl UnetSegmenter {
     pub fn set_provenance(&mut self, provenance: String) {
         self.spec.provenance = provenance;
     }
+}
+
+/// The class map of `[classes, h, w]` logits: per pixel, the class with the
+/// largest logit plus its offset (`bias` empty: no offsets); the first wins a tie.
+fn argmax_labels(logits: &[f32], classes: usize, w: usize, h: usize, bias: &[f32]) -> LabelMap {
+    let n = w * h;
+    let offset = |c: usize| bias.get(c).copied().unwrap_or(0.0);
+    let mut best: Vec<f32> = logits[..n].iter().map(|v| v + offset(0)).collect();
+    let mut idx = vec![0i64; n];
+    for c in 1..classes {
+        let b = offset(c);
+        for ((v, bv), bi) in logits[c * n..(c + 1) * n]
+            .iter()
+            .zip(best.iter_mut())
+            .zip(idx.iter_mut())
+        {
+            if v + b > *bv {
+                *bv = v + b;
+                *bi = c as i64;
+            }
+        }
+    }
+    labels_from_argmax(w, h, &idx)
 }
 
 impl Segmenter for UnetSegmenter {

@@ -19,6 +19,8 @@
 //! Every 3x3 convolution is followed by batch norm and ReLU. Up-sampling is
 //! bilinear. The input height and width must be multiples of [`UNET_STRIDE`].
 
+use super::engine::{BatchNormParams, EngineUnet, FoldedConv};
+use crate::PerceptionError;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
@@ -66,6 +68,51 @@ impl ConvBnRelu {
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         relu(self.bn.forward(self.conv.forward(x)))
     }
+
+    /// This layer with its batch norm folded in (inference statistics).
+    fn fold(&self) -> Result<FoldedConv, PerceptionError> {
+        let [c_out, c_in, k, _] = self.conv.weight.dims();
+        let bn = BatchNormParams {
+            gamma: values(self.bn.gamma.val())?,
+            beta: values(self.bn.beta.val())?,
+            running_mean: values(self.bn.running_mean.value())?,
+            running_var: values(self.bn.running_var.value())?,
+            epsilon: self.bn.epsilon as f32,
+        };
+        Ok(FoldedConv::with_batch_norm(
+            c_in,
+            c_out,
+            k,
+            self.conv.stride[0],
+            values(self.conv.weight.val())?,
+            &bn,
+        ))
+    }
+}
+
+/// A tensor's values, row-major.
+fn values<const D: usize>(t: Tensor<D>) -> Result<Vec<f32>, PerceptionError> {
+    t.into_data()
+        .try_to_vec::<f32>()
+        .map_err(|e| PerceptionError::Network(format!("cannot read a weight tensor: {e:?}")))
+}
+
+/// A 1x1 convolution with bias (no batch norm) as an engine layer.
+fn fold_1x1(conv: &Conv2d, relu: bool) -> Result<FoldedConv, PerceptionError> {
+    let [c_out, c_in, _, _] = conv.weight.dims();
+    let bias = match &conv.bias {
+        Some(b) => values(b.val())?,
+        None => vec![0.0; c_out],
+    };
+    Ok(FoldedConv {
+        c_in,
+        c_out,
+        kernel: 1,
+        stride: 1,
+        weight: values(conv.weight.val())?,
+        bias,
+        relu,
+    })
 }
 
 /// The segmentation network: `[N, 3, H, W]` normalised RGB in, `[N, classes, H, W]` logits out.
@@ -122,6 +169,31 @@ impl Unet {
             head_out: conv1x1(c, shape.classes, device),
             pool: MaxPool2dConfig::new([2, 2]).init(),
         }
+    }
+
+    /// The same network for [`super::engine`]: batch norm folded, weights copied
+    /// out of burn (call on an inference-mode network, `model.valid()`).
+    pub fn to_engine(&self) -> Result<EngineUnet, PerceptionError> {
+        Ok(EngineUnet {
+            full: self.full.as_ref().map(ConvBnRelu::fold).transpose()?,
+            body: [
+                self.stem.fold()?,
+                self.enc1.fold()?,
+                self.enc2a.fold()?,
+                self.enc2b.fold()?,
+                self.enc3a.fold()?,
+                self.enc3b.fold()?,
+                self.bott_a.fold()?,
+                self.bott_b.fold()?,
+                self.dec3.fold()?,
+                self.dec2.fold()?,
+                self.dec1.fold()?,
+            ],
+            head: [
+                fold_1x1(&self.head_hidden, true)?,
+                fold_1x1(&self.head_out, false)?,
+            ],
+        })
     }
 
     /// Per-pixel class logits for a batch `[N, 3, H, W]` (H, W multiples of [`UNET_STRIDE`]).

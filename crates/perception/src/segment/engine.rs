@@ -1,0 +1,393 @@
+//! The U-Net's forward pass for inference, without burn: batch norm folded into
+//! the convolutions, each 3x3 convolution an im2col followed by one matrix
+//! product (`matrixmultiply`, through ndarray's safe interface), on one thread.
+//!
+//! Why a second implementation of the same network: burn's `flex` backend spent
+//! most of a 184 ms frame outside its matrix products (bilinear interpolation
+//! alone took about 50 ms, max pooling about 10 ms), and the issue aims at
+//! 100 ms per 256x256 frame on one core. This engine computes the same function
+//! ([`super::unet::Unet::forward`] in inference mode) from the same weights; the
+//! test `the_engine_computes_what_burn_computes` holds it to burn's logits.
+//! Training still runs in burn, which has the gradients.
+//!
+//! Layout: one image at a time, planar (channel-major) `f32`, row-major rows.
+
+use ndarray::ArrayView2;
+use ndarray::ArrayViewMut2;
+use ndarray::linalg::general_mat_mul;
+
+/// A feature map: `channels` planes of `height x width` values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FeatureMap {
+    /// Number of planes.
+    pub channels: usize,
+    /// Rows per plane.
+    pub height: usize,
+    /// Columns per plane.
+    pub width: usize,
+    /// `channels * height * width` values, plane after plane.
+    pub data: Vec<f32>,
+}
+
+impl FeatureMap {
+    fn plane(&self) -> usize {
+        self.height * self.width
+    }
+
+    /// Channel-wise concatenation (`self` first), as the U-Net's skip connections.
+    fn cat(mut self, other: &FeatureMap) -> FeatureMap {
+        debug_assert_eq!((self.height, self.width), (other.height, other.width));
+        self.data.extend_from_slice(&other.data);
+        self.channels += other.channels;
+        self
+    }
+}
+
+/// A convolution with its batch norm folded in: `y = W x + b`, then ReLU when `relu`.
+#[derive(Debug, Clone)]
+pub struct FoldedConv {
+    /// Input channels.
+    pub c_in: usize,
+    /// Output channels.
+    pub c_out: usize,
+    /// Kernel side: 1 or 3 (a 3x3 kernel is zero-padded by one pixel).
+    pub kernel: usize,
+    /// Stride (1 or 2).
+    pub stride: usize,
+    /// `[c_out, c_in * kernel * kernel]`, row-major (burn's `[out, in, kh, kw]` flattened).
+    pub weight: Vec<f32>,
+    /// One per output channel.
+    pub bias: Vec<f32>,
+    /// Whether a ReLU follows.
+    pub relu: bool,
+}
+
+impl FoldedConv {
+    /// Folds `gamma (W x - mean) / sqrt(var + eps) + beta` into one weight and bias.
+    pub fn with_batch_norm(
+        c_in: usize,
+        c_out: usize,
+        kernel: usize,
+        stride: usize,
+        weight: Vec<f32>,
+        bn: &BatchNormParams,
+    ) -> Self {
+        let k = c_in * kernel * kernel;
+        let mut w = weight;
+        let mut bias = vec![0.0; c_out];
+        for o in 0..c_out {
+            let scale = bn.gamma[o] / (bn.running_var[o] + bn.epsilon).sqrt();
+            for v in &mut w[o * k..(o + 1) * k] {
+                *v *= scale;
+            }
+            bias[o] = bn.beta[o] - bn.running_mean[o] * scale;
+        }
+        Self {
+            c_in,
+            c_out,
+            kernel,
+            stride,
+            weight: w,
+            bias,
+            relu: true,
+        }
+    }
+
+    /// Output side for an input side `n` (padding 1 for 3x3, none for 1x1).
+    fn out_side(&self, n: usize) -> usize {
+        let pad = self.kernel / 2;
+        (n + 2 * pad - self.kernel) / self.stride + 1
+    }
+
+    /// Applies the convolution; `cols` is scratch space for the im2col matrix.
+    fn forward(&self, x: &FeatureMap, cols: &mut Vec<f32>) -> FeatureMap {
+        let (ho, wo) = (self.out_side(x.height), self.out_side(x.width));
+        let n = ho * wo;
+        let k = self.c_in * self.kernel * self.kernel;
+        let b: &[f32] = if self.kernel == 1 && self.stride == 1 {
+            &x.data
+        } else {
+            im2col3x3(x, self.stride, ho, wo, cols);
+            cols
+        };
+        let mut out = vec![0.0f32; self.c_out * n];
+        for (plane, &bias) in out.chunks_exact_mut(n).zip(&self.bias) {
+            plane.fill(bias);
+        }
+        // The shapes agree by construction (`k` and `n` are how the slices
+        // were sized), so the views cannot fail; stay total anyway.
+        if let (Ok(a), Ok(bm), Ok(mut c)) = (
+            ArrayView2::from_shape((self.c_out, k), &self.weight),
+            ArrayView2::from_shape((k, n), b),
+            ArrayViewMut2::from_shape((self.c_out, n), &mut out),
+        ) {
+            general_mat_mul(1.0, &a, &bm, 1.0, &mut c);
+        }
+        if self.relu {
+            for v in &mut out {
+                *v = v.max(0.0);
+            }
+        }
+        FeatureMap {
+            channels: self.c_out,
+            height: ho,
+            width: wo,
+            data: out,
+        }
+    }
+}
+
+/// Batch-norm parameters of one layer (inference: running statistics).
+#[derive(Debug, Clone)]
+pub struct BatchNormParams {
+    /// Scale.
+    pub gamma: Vec<f32>,
+    /// Shift.
+    pub beta: Vec<f32>,
+    /// Running mean.
+    pub running_mean: Vec<f32>,
+    /// Running variance.
+    pub running_var: Vec<f32>,
+    /// Added to the variance.
+    pub epsilon: f32,
+}
+
+/// The im2col matrix of a 3x3, padding-1 convolution: row `(ci*3 + ky)*3 + kx`,
+/// column `oy*wo + ox` holds `x[ci][oy*s + ky - 1][ox*s + kx - 1]` (0 outside).
+fn im2col3x3(x: &FeatureMap, stride: usize, ho: usize, wo: usize, cols: &mut Vec<f32>) {
+    let n = ho * wo;
+    cols.clear();
+    cols.resize(x.channels * 9 * n, 0.0);
+    let (h, w) = (x.height as isize, x.width as isize);
+    for ci in 0..x.channels {
+        let src = &x.data[ci * x.plane()..(ci + 1) * x.plane()];
+        for ky in 0..3isize {
+            for kx in 0..3isize {
+                let row = (ci * 9) + (ky as usize) * 3 + kx as usize;
+                let dst = &mut cols[row * n..(row + 1) * n];
+                for oy in 0..ho {
+                    let iy = (oy * stride) as isize + ky - 1;
+                    if iy < 0 || iy >= h {
+                        continue; // stays 0
+                    }
+                    let src_row = &src[(iy as usize) * x.width..(iy as usize + 1) * x.width];
+                    let dst_row = &mut dst[oy * wo..(oy + 1) * wo];
+                    if stride == 1 {
+                        // Columns ox with 0 <= ox + kx - 1 < w: a contiguous copy.
+                        let shift = kx - 1;
+                        let lo = (-shift).max(0) as usize;
+                        let hi = (w - shift).min(wo as isize) as usize;
+                        if lo < hi {
+                            let s0 = (lo as isize + shift) as usize;
+                            dst_row[lo..hi].copy_from_slice(&src_row[s0..s0 + (hi - lo)]);
+                        }
+                    } else {
+                        for (ox, d) in dst_row.iter_mut().enumerate() {
+                            let ix = (ox * stride) as isize + kx - 1;
+                            if ix >= 0 && ix < w {
+                                *d = src_row[ix as usize];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// 2x2 max pooling with stride 2 (sides halved, rounding down).
+fn maxpool2x2(x: &FeatureMap) -> FeatureMap {
+    let (ho, wo) = (x.height / 2, x.width / 2);
+    let mut data = Vec::with_capacity(x.channels * ho * wo);
+    for c in 0..x.channels {
+        let p = &x.data[c * x.plane()..(c + 1) * x.plane()];
+        for oy in 0..ho {
+            let r0 = &p[(2 * oy) * x.width..(2 * oy + 1) * x.width];
+            let r1 = &p[(2 * oy + 1) * x.width..(2 * oy + 2) * x.width];
+            for ox in 0..wo {
+                let m = r0[2 * ox]
+                    .max(r0[2 * ox + 1])
+                    .max(r1[2 * ox])
+                    .max(r1[2 * ox + 1]);
+                data.push(m);
+            }
+        }
+    }
+    FeatureMap {
+        channels: x.channels,
+        height: ho,
+        width: wo,
+        data,
+    }
+}
+
+/// Source index pairs and the weight of the upper one, for bilinear resampling
+/// with half-pixel centres (`align_corners = false`), as burn computes them:
+/// `coord = (o + 0.5) in/out - 0.5`, clamped below at 0.
+fn bilinear_taps(n_in: usize, n_out: usize) -> Vec<(usize, usize, f32)> {
+    let ratio = n_in as f64 / n_out as f64;
+    (0..n_out)
+        .map(|o| {
+            let c = (o as f64 + 0.5) * ratio - 0.5;
+            let lo = c.floor().max(0.0) as usize;
+            let lo = lo.min(n_in - 1);
+            let hi = (lo + 1).min(n_in - 1);
+            let wgt = (c - lo as f64).max(0.0) as f32;
+            (lo, hi, wgt)
+        })
+        .collect()
+}
+
+/// Bilinear resampling of every plane to `height x width`, separably: each
+/// source row is resampled along x once, then output rows blend two of those
+/// (3 multiply-adds per output value instead of 8; same weights as burn, only
+/// the float rounding order differs).
+fn upsample_bilinear(x: &FeatureMap, height: usize, width: usize) -> FeatureMap {
+    let ys = bilinear_taps(x.height, height);
+    let xs = bilinear_taps(x.width, width);
+    let mut data = vec![0.0f32; x.channels * height * width];
+    let mut rows = vec![0.0f32; x.height * width];
+    for (c, out) in data.chunks_exact_mut(height * width).enumerate() {
+        let p = &x.data[c * x.plane()..(c + 1) * x.plane()];
+        for (src, dst) in p.chunks_exact(x.width).zip(rows.chunks_exact_mut(width)) {
+            for (d, &(x0, x1, wx)) in dst.iter_mut().zip(&xs) {
+                *d = src[x0] + (src[x1] - src[x0]) * wx;
+            }
+        }
+        for (dst, &(y0, y1, wy)) in out.chunks_exact_mut(width).zip(&ys) {
+            let r0 = &rows[y0 * width..(y0 + 1) * width];
+            let r1 = &rows[y1 * width..(y1 + 1) * width];
+            for ((d, a), b) in dst.iter_mut().zip(r0).zip(r1) {
+                *d = a + (b - a) * wy;
+            }
+        }
+    }
+    FeatureMap {
+        channels: x.channels,
+        height,
+        width,
+        data,
+    }
+}
+
+/// The whole network, folded (built by [`super::unet::Unet::to_engine`]).
+#[derive(Debug, Clone)]
+pub struct EngineUnet {
+    /// Full-resolution branch, if any.
+    pub full: Option<FoldedConv>,
+    /// Encoder and decoder convolutions in forward order:
+    /// stem, enc1, enc2a, enc2b, enc3a, enc3b, bott_a, bott_b, dec3, dec2, dec1.
+    pub body: [FoldedConv; 11],
+    /// 1x1 head: hidden (with ReLU) and output (logits, no ReLU).
+    pub head: [FoldedConv; 2],
+}
+
+impl EngineUnet {
+    /// Output classes.
+    pub fn classes(&self) -> usize {
+        self.head[1].c_out
+    }
+
+    /// Logits `[classes, h, w]` of one planar `3 x h x w` input (h, w multiples of 16;
+    /// the caller checks).
+    pub fn forward(&self, input: &[f32], h: usize, w: usize) -> FeatureMap {
+        let mut cols = Vec::new();
+        let x = FeatureMap {
+            channels: 3,
+            height: h,
+            width: w,
+            data: input.to_vec(),
+        };
+        let [
+            stem,
+            enc1,
+            enc2a,
+            enc2b,
+            enc3a,
+            enc3b,
+            bott_a,
+            bott_b,
+            dec3,
+            dec2,
+            dec1,
+        ] = &self.body;
+        let full = self.full.as_ref().map(|c| c.forward(&x, &mut cols));
+        let s1 = enc1.forward(&stem.forward(&x, &mut cols), &mut cols);
+        let s2 = enc2b.forward(&enc2a.forward(&maxpool2x2(&s1), &mut cols), &mut cols);
+        let s3 = enc3b.forward(&enc3a.forward(&maxpool2x2(&s2), &mut cols), &mut cols);
+        let b = bott_b.forward(&bott_a.forward(&maxpool2x2(&s3), &mut cols), &mut cols);
+        let up = |t: &FeatureMap, like: &FeatureMap| upsample_bilinear(t, like.height, like.width);
+        let d3 = dec3.forward(&up(&b, &s3).cat(&s3), &mut cols);
+        let d2 = dec2.forward(&up(&d3, &s2).cat(&s2), &mut cols);
+        let d1 = dec1.forward(&up(&d2, &s1).cat(&s1), &mut cols);
+        let [hidden, out] = &self.head;
+        match full {
+            Some(full) => {
+                let top = upsample_bilinear(&d1, h, w).cat(&full);
+                out.forward(&hidden.forward(&top, &mut cols), &mut cols)
+            }
+            None => {
+                let logits = out.forward(&hidden.forward(&d1, &mut cols), &mut cols);
+                upsample_bilinear(&logits, h, w)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bilinear_taps_match_half_pixel_centres() {
+        // Doubling 4 -> 8: output 0 sits at input -0.25 (clamped to 0), output 1
+        // at 0.25, output 7 at 3.25 (upper tap clamped to 3).
+        let t = bilinear_taps(4, 8);
+        assert_eq!((t[0].0, t[0].1), (0, 1));
+        assert!(t[0].2.abs() < 1e-6);
+        assert_eq!((t[1].0, t[1].1), (0, 1));
+        assert!((t[1].2 - 0.25).abs() < 1e-6);
+        assert_eq!((t[2].0, t[2].1), (0, 1));
+        assert!((t[2].2 - 0.75).abs() < 1e-6);
+        assert_eq!((t[7].0, t[7].1), (3, 3));
+    }
+
+    #[test]
+    fn im2col_and_one_product_make_a_3x3_convolution() {
+        // A 1-channel 3x3 image and a kernel that picks the left neighbour:
+        // the output is the image shifted right by one, with a zero column.
+        let x = FeatureMap {
+            channels: 1,
+            height: 3,
+            width: 3,
+            data: (1..=9).map(|v| v as f32).collect(),
+        };
+        let mut weight = vec![0.0; 9];
+        weight[3] = 1.0; // ky = 1, kx = 0: the pixel to the left
+        let conv = FoldedConv {
+            c_in: 1,
+            c_out: 1,
+            kernel: 3,
+            stride: 1,
+            weight,
+            bias: vec![0.5],
+            relu: false,
+        };
+        let y = conv.forward(&x, &mut Vec::new());
+        assert_eq!(
+            y.data,
+            vec![0.5, 1.5, 2.5, 0.5, 4.5, 5.5, 0.5, 7.5, 8.5]
+        );
+    }
+
+    #[test]
+    fn max_pooling_keeps_the_largest_of_each_square() {
+        let x = FeatureMap {
+            channels: 1,
+            height: 2,
+            width: 4,
+            data: vec![1.0, 5.0, -1.0, -2.0, 3.0, 2.0, -3.0, -0.5],
+        };
+        assert_eq!(maxpool2x2(&x).data, vec![5.0, -0.5]);
+    }
+}
