@@ -1,5 +1,11 @@
-//! Times the U-Net forward pass at the sidecar's input size (random weights).
+//! Times the U-Net forward pass, engine against burn, on one 256x256 frame.
+//!
+//! `cargo run --release -p doorstep-perception --example bench_forward` times
+//! the shipped weights; `... -- SIZE C F` a random network of that input size,
+//! base channels and full-resolution channels. Run it with
+//! `RAYON_NUM_THREADS=1` for the per-core figure.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+use doorstep_perception::image_ops::rgb_to_planar;
 use doorstep_perception::segment::{ModelSpec, Unet, UnetSegmenter, cpu_device};
 use std::time::Instant;
 
@@ -8,24 +14,41 @@ fn main() {
         .skip(1)
         .map(|a| a.parse().unwrap())
         .collect();
-    let (size, c, f) = (args[0], args[1], args[2]);
-    let spec = ModelSpec::new(size as u32, size as u32, c, f);
-    let seg = UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec).unwrap();
-    let img = image::RgbImage::from_fn(size as u32, size as u32, |u, v| {
-        image::Rgb([(u % 255) as u8, (v % 255) as u8, 100])
-    });
-    let _ = seg.segment_image(&img).unwrap();
-    let n = 10;
-    let c0 = cpu_s();
-    let t0 = Instant::now();
-    for _ in 0..n {
-        let _ = seg.segment_image(&img).unwrap();
-    }
-    println!(
-        "size {size} c {c} f {f}: {:.1} ms/frame wall, {:.1} ms/frame cpu",
-        t0.elapsed().as_secs_f64() * 1e3 / n as f64,
-        (cpu_s() - c0) * 1e3 / n as f64
+    let seg = if let [size, c, f] = args[..] {
+        let spec = ModelSpec::new(size as u32, size as u32, c, f);
+        UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec).unwrap()
+    } else {
+        UnetSegmenter::load_default().unwrap()
+    };
+    let (w, h) = (
+        seg.spec().input_width as usize,
+        seg.spec().input_height as usize,
     );
+    let img = image::RgbImage::from_fn(w as u32, h as u32, |u, v| {
+        image::Rgb([(u % 255) as u8, (v % 255) as u8, ((u * v) % 251) as u8])
+    });
+    let x = vec![rgb_to_planar(&img)];
+    let n = 20;
+    for (name, reference) in [("engine", false), ("burn", true)] {
+        let run = || {
+            if reference {
+                seg.predict_logits_reference(&x, w, h).unwrap()
+            } else {
+                seg.predict_logits_sized(&x, w, h).unwrap()
+            }
+        };
+        let _ = run();
+        let c0 = cpu_s();
+        let t0 = Instant::now();
+        for _ in 0..n {
+            let _ = run();
+        }
+        println!(
+            "{name:6} {w}x{h}: {:.1} ms/frame wall, {:.1} ms/frame CPU",
+            t0.elapsed().as_secs_f64() * 1e3 / n as f64,
+            (cpu_s() - c0) * 1e3 / n as f64
+        );
+    }
 }
 
 /// User + system CPU time of this process (s), from /proc/self/stat.

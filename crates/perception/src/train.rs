@@ -36,7 +36,7 @@ use std::time::Instant;
 /// Sub-directory of the output holding the most recent (not necessarily best) weights.
 pub const LAST_CHECKPOINT_DIR: &str = "checkpoint-last";
 /// Validation images segmented per forward pass.
-const VAL_BATCH: usize = 4;
+const VAL_BATCH: usize = 8;
 
 /// Training settings (serde; `Default` is the shipped model's recipe).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -127,7 +127,11 @@ fn engine_vs_burn(seg: &UnetSegmenter, w: usize, h: usize) -> (f32, f32) {
     let fast = seg.predict_logits_sized(&x, w, h).unwrap();
     let slow = seg.predict_logits_reference(&x, w, h).unwrap();
     assert_eq!(fast.len(), slow.len());
-    let diff = fast.iter().zip(&slow).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+    let diff = fast
+        .iter()
+        .zip(&slow)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f32::max);
     let scale = slow.iter().map(|v| v.abs()).fold(0.0, f32::max);
     (diff, scale)
 }
@@ -139,11 +143,17 @@ fn the_engine_computes_what_burn_computes() {
     let seg = UnetSegmenter::load_default().unwrap();
     let (diff, scale) = engine_vs_burn(&seg, 96, 64);
     assert!(scale > 1.0, "logits of scale {scale} test nothing");
-    assert!(diff <= 1e-4 * scale.max(1.0), "engine differs from burn by {diff} (scale {scale})");
+    assert!(
+        diff <= 1e-4 * scale.max(1.0),
+        "engine differs from burn by {diff} (scale {scale})"
+    );
     // Without the full-resolution branch the logits are up-sampled instead.
     let spec = ModelSpec::new(32, 32, 4, 0);
     let seg = UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec).unwrap();
     let (diff, scale) = engine_vs_burn(&seg, 48, 32);
     assert!(scale > 0.0);
-    assert!(diff <= 1e-4 * scale.max(1.0), "engine differs from burn by {diff} (scale {scale})");
+    assert!(
+        diff <= 1e-4 * scale.max(1.0),
+        "engine differs from burn by {diff} (scale {scale})"
+    );
 }

@@ -374,10 +374,7 @@ mod tests {
             relu: false,
         };
         let y = conv.forward(&x, &mut Vec::new());
-        assert_eq!(
-            y.data,
-            vec![0.5, 1.5, 2.5, 0.5, 4.5, 5.5, 0.5, 7.5, 8.5]
-        );
+        assert_eq!(y.data, vec![0.5, 1.5, 2.5, 0.5, 4.5, 5.5, 0.5, 7.5, 8.5]);
     }
 
     #[test]

@@ -27,6 +27,7 @@ use crate::{PerceptionError, Segmenter};
 use burn::prelude::*;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use doorstep_core::{CameraFrame, LabelMap, RgbImage};
+use rayon::prelude::*;
 use std::path::Path;
 
 /// File name of the sidecar inside a model directory.
@@ -271,8 +272,9 @@ impl UnetSegmenter {
     ) -> Result<Vec<LabelMap>, PerceptionError> {
         self.check_inputs(inputs, w, h)?;
         let bias = &self.spec.class_bias;
+        // One image per task on rayon's pool (one thread under `--threads 1`).
         Ok(inputs
-            .iter()
+            .par_iter()
             .map(|x| {
                 let logits = self.engine.forward(x, h, w);
                 argmax_labels(&logits.data, logits.channels, w, h, bias)
@@ -289,10 +291,11 @@ impl UnetSegmenter {
         h: usize,
     ) -> Result<Vec<f32>, PerceptionError> {
         self.check_inputs(inputs, w, h)?;
-        Ok(inputs
-            .iter()
-            .flat_map(|x| self.engine.forward(x, h, w).data)
-            .collect())
+        let per_image: Vec<Vec<f32>> = inputs
+            .par_iter()
+            .map(|x| self.engine.forward(x, h, w).data)
+            .collect();
+        Ok(per_image.concat())
     }
 
     /// The raw logits computed by burn instead of the engine (slow; the

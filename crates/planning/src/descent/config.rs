@@ -52,6 +52,19 @@ pub struct DescentConfig {
     pub road_fit_radius_m: f32,
     /// The front regions stop this far before the first street-like band (m).
     pub street_margin_m: f32,
+    /// A band beyond the facade is street-like (sidewalk or road) when at least
+    /// this fraction of its visible, unobstructed pixels across the house's
+    /// width plus 4 m each side is paved (a wide driveway alone fills well
+    /// under half of such a band). For the yards; see the next field.
+    pub street_band_fraction: f32,
+    /// The same for the front paved area. Lower, because there the sidewalk
+    /// joins the driveway in one paved segment, so a sidewalk missed as a
+    /// street band is taken as driveway: the learned segmenter reads a few
+    /// sidewalk pixels (tree shade, a verge's edge) as grass, and at 0.9 it
+    /// missed whole sidewalks (6 of 60 empirical front-paved deliveries
+    /// released on public land; 0 at 0.75). A lawn is not paved, so for the
+    /// yards a missed sidewalk does not extend the region.
+    pub paved_street_band_fraction: f32,
     /// The same for the front paved area (m). A driveway runs into the street
     /// with no verge between, so its region may reach the street's edge; a
     /// lawn ends at the verge, 0.5 m short of it on OpenStreetMap lots.
@@ -93,6 +106,13 @@ pub struct DescentConfig {
     /// lawn, lawn to driveway) is no obstacle, but landing across it is the
     /// wrong region. 0 disables the preference.
     pub region_margin_m: f32,
+    /// Parts of the front paved region narrower than this are dropped (m; a
+    /// morphological opening; 0 disables). A strip under a metre wide is no
+    /// place to land, and the sliver of sidewalk a segmenter leaves before a
+    /// street edge found a pixel late is far from every obstacle, so it looked
+    /// best (seed 12 of paper-20). Lawns are left alone: their thin parts lie
+    /// between obstacles or lot lines, which the clearance already handles.
+    pub paved_min_width_m: f32,
     /// For a front-door delivery, descend in the front yard when the front
     /// paved area has no safe spot (both lead to the front door).
     pub front_door_yard_fallback: bool,
@@ -123,6 +143,8 @@ impl Default for DescentConfig {
             road_min_length_m: 12.0,
             road_fit_radius_m: 0.0,
             street_margin_m: 0.5,
+            street_band_fraction: 0.9,
+            paved_street_band_fraction: 0.75,
             paved_street_margin_m: 0.0,
             axis_snap_max_deg: 20.0,
             lateral_margin_m: 0.0,
@@ -131,6 +153,7 @@ impl Default for DescentConfig {
             fallback_lot_line_clearance_m: PAPER_CLEARANCE_M,
             spot_lateral_weight: 1.0,
             region_margin_m: 1.0,
+            paved_min_width_m: 1.0,
             front_door_yard_fallback: true,
             max_yard_distance_m: 25.0,
             max_front_paved_distance_m: 15.0,
@@ -142,6 +165,14 @@ impl Default for DescentConfig {
 }
 
 impl DescentConfig {
+    /// The street-band fraction the front estimate uses when planning for `kind`.
+    pub fn street_band_fraction_for(&self, kind: super::region::RegionKind) -> f32 {
+        match kind {
+            super::region::RegionKind::FrontPaved => self.paved_street_band_fraction,
+            _ => self.street_band_fraction,
+        }
+    }
+
     /// Checks every field; the error names the field and the valid range.
     pub fn validate(&self) -> Result<(), DescentError> {
         let positive = [
@@ -178,6 +209,7 @@ impl DescentConfig {
             ),
             ("spot_lateral_weight", self.spot_lateral_weight),
             ("region_margin_m", self.region_margin_m),
+            ("paved_min_width_m", self.paved_min_width_m),
             ("road_fit_radius_m", self.road_fit_radius_m),
             ("axis_snap_max_deg", self.axis_snap_max_deg),
         ];
@@ -189,7 +221,14 @@ impl DescentConfig {
                 });
             }
         }
-        let fractions = [("track_min_overlap", self.track_min_overlap)];
+        let fractions = [
+            ("track_min_overlap", self.track_min_overlap),
+            ("street_band_fraction", self.street_band_fraction),
+            (
+                "paved_street_band_fraction",
+                self.paved_street_band_fraction,
+            ),
+        ];
         for (field, x) in fractions {
             if !(x.is_finite() && x > 0.0 && x <= 1.0) {
                 return Err(DescentError::InvalidConfig {

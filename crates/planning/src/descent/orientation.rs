@@ -109,11 +109,10 @@ const ROAD_CONFIDENCE: f32 = 1.0;
 const PAVED_EXIT_CONFIDENCE: f32 = 0.5;
 const LARGEST_BORDER_CONFIDENCE: f32 = 0.3;
 const PAVED_CENTROID_CONFIDENCE: f32 = 0.2;
-/// A street band row is paved over at least this fraction of its visible,
-/// unobstructed pixels ...
-const STREET_BAND_PAVED_FRACTION: f32 = 0.9;
-/// ... across the house's width plus this much on each side (m): a sidewalk or
-/// road crosses the whole lot, a wide driveway does not.
+/// A street band row is paved over `street_band_fraction` of its
+/// visible, unobstructed pixels (see [`DescentConfig`]) across the house's
+/// width plus this much on each side (m): a sidewalk or road crosses the
+/// whole lot, a wide driveway does not.
 const STREET_BAND_SIDE_EXTENSION_M: f32 = 4.0;
 /// ... and at least this fraction of the row lies inside the image.
 const STREET_BAND_MIN_VISIBLE: f32 = 0.5;
@@ -252,7 +251,14 @@ pub fn estimate_front(
         }
         _ => (raw_front, false),
     };
-    let street_offset_px = street_band_offset(roof, &all_paved, obstacles, front_px, m_per_px);
+    let street_offset_px = street_band_offset(
+        roof,
+        &all_paved,
+        obstacles,
+        front_px,
+        m_per_px,
+        config.street_band_fraction,
+    );
     Ok(FrontEstimate {
         front_px,
         roof_centroid_px: c_roof,
@@ -449,6 +455,7 @@ fn street_band_offset(
     obstacles: &PixelMask,
     front: Vec2,
     m_per_px: f32,
+    paved_fraction: f32,
 ) -> Option<f32> {
     let c = roof.centroid_px;
     let side = front.perp();
@@ -500,12 +507,17 @@ fn street_band_offset(
     let full_row = width_px * step;
     let k = total.iter().zip(&on).position(|(&n, &p)| {
         let visible = n as f32 >= STREET_BAND_MIN_VISIBLE * full_row;
-        visible && p as f32 >= STREET_BAND_PAVED_FRACTION * n as f32
+        visible && p as f32 >= paved_fraction * n as f32
     })?;
-    // The street's edge usually falls inside the band before the first fully
-    // paved one, whose paved share says how far: without this the edge is
-    // found up to 0.9 of a band (0.45 m) inside the street, as wide as the
-    // unpaved verge between a real street and its lots.
+    // The street's edge usually falls inside the band before the first
+    // street-like one, whose paved share says how far: without this the edge
+    // is found up to 0.9 of a band (0.45 m) inside the street, as wide as the
+    // unpaved verge between a real street and its lots. (Splitting that
+    // share into the driveway's part and the street's, and looking for the
+    // edge inside the first street-like band itself when it is only partly
+    // paved, was tried: it recovered the oracle's three seed-12 front-paved
+    // holds but put the learned segmenter's noisy sidewalks later, 55 -> 52
+    // of 60 front-paved deliveries, more of them on public land.)
     let partial = match (k.checked_sub(1), total.get(k.wrapping_sub(1))) {
         (Some(j), Some(&n)) if n > 0 => on.get(j).map_or(0.0, |&p| p as f32 / n as f32),
         _ => 0.0,
@@ -627,7 +639,10 @@ mod tests {
     }
 
     fn estimate(m: &LabelMap) -> FrontEstimate {
-        let cfg = DescentConfig::default();
+        estimate_with(m, &DescentConfig::default())
+    }
+
+    fn estimate_with(m: &LabelMap, cfg: &DescentConfig) -> FrontEstimate {
         let roofs = class_segments(m, AerialClass::Roof, Connectivity::Four, 4);
         let p = super::super::mask::p_drone(m.width(), m.height());
         let (i, _) = super::super::roof::identify_roof(&roofs, p).unwrap();
@@ -638,7 +653,7 @@ mod tests {
         };
         let d = distance_transform(&roof.to_mask(m.width(), m.height()), s);
         let paved = class_segments(m, AerialClass::Paved, Connectivity::Four, 4);
-        estimate_front(roof, &d, &paved, &PixelMask::obstacles(m), 0.25, &cfg).unwrap()
+        estimate_front(roof, &d, &paved, &PixelMask::obstacles(m), 0.25, cfg).unwrap()
     }
 
     /// 200x200 px at 0.25 m/px (50 m across), house rotated so that its front
@@ -701,6 +716,43 @@ mod tests {
         let f = estimate(&m);
         let off_m = f.street_offset_px.unwrap() * 0.25;
         assert!((off_m - 12.125).abs() < 0.05, "street edge at {off_m} m");
+    }
+
+    #[test]
+    fn a_sidewalk_read_a_fifth_as_grass_still_ends_the_front_paved_area() {
+        // The scene's sidewalk (12-13.5 m in front of the roof centre) with
+        // every fifth column read as grass, as a segmenter misreads a shaded
+        // sidewalk: 80 % paved. At the yards' 0.9 the street edge is found at
+        // the road (14 m) and the sidewalk would count as driveway; at the
+        // paved area's 0.75 it is found at the sidewalk.
+        let (m, _) = rotated_scene(std::f32::consts::FRAC_PI_2);
+        let m = LabelMap::from_fn(m.width(), m.height(), |u, v| {
+            let y = (v as f32 + 0.5 - 100.0) * 0.25;
+            let label = m.get(u, v).unwrap_or(AerialClass::Other);
+            if (12.0..=13.5).contains(&y) && u % 5 == 0 && label == AerialClass::Paved {
+                AerialClass::Grass
+            } else {
+                label
+            }
+        });
+        let cfg = DescentConfig::default();
+        let at = |fraction: f32| {
+            let cfg = DescentConfig {
+                street_band_fraction: fraction,
+                ..cfg.clone()
+            };
+            estimate_with(&m, &cfg).street_offset_px.unwrap() * 0.25
+        };
+        let yards = at(cfg.street_band_fraction);
+        let paved = at(cfg.paved_street_band_fraction);
+        assert!(
+            (yards - 14.0).abs() < 0.3,
+            "yards' street edge at {yards} m"
+        );
+        assert!(
+            (paved - 12.0).abs() < 0.3,
+            "paved area's street edge at {paved} m"
+        );
     }
 
     #[test]

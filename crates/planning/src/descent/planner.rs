@@ -254,13 +254,18 @@ impl DescentPlanner {
         // Eq. 2.
         let paved = class_segments(labels, AerialClass::Paved, cfg.connectivity, min_area_px);
         let obstacles = PixelMask::obstacles(labels);
+        // The street band is looked for with the target region's threshold.
+        let front_cfg = DescentConfig {
+            street_band_fraction: cfg.street_band_fraction_for(RegionKind::for_target(target)),
+            ..cfg.clone()
+        };
         let front = match estimate_front(
             &roof,
             &roof_distance_m,
             &paved,
             &obstacles,
             m_per_px_mean,
-            cfg,
+            &front_cfg,
         ) {
             Ok(front) => tracker.fuse_front(front, &camera, m_per_px_mean),
             // No paved pixel in view (over a back yard): the front seen before.

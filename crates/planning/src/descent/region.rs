@@ -37,7 +37,7 @@
 
 use super::components::{Components, Segment, connected_components};
 use super::config::DescentConfig;
-use super::edt::DistanceField;
+use super::edt::{DistanceField, PixelSpacing, distance_transform};
 use super::mask::PixelMask;
 use super::orientation::{FrontEstimate, FrontMethod};
 use super::yards::YardSplit;
@@ -217,6 +217,10 @@ pub fn descent_region_widened(
                 }
             }
     });
+    let mask = match kind {
+        RegionKind::FrontPaved => open_mask(&mask, 0.5 * config.paved_min_width_m / m_per_px),
+        RegionKind::FrontYard | RegionKind::BackYard => mask,
+    };
     let parts = connected_components(&mask, config.connectivity, house.min_area_px);
     let mut clean = PixelMask::new(w, h);
     for seg in &parts.segments {
@@ -232,9 +236,49 @@ pub fn descent_region_widened(
     }
 }
 
+/// Morphological opening by a disc of `radius_px`: the pixels of `mask` within
+/// `radius_px` of a pixel that lies more than `radius_px` inside it. Parts
+/// narrower than twice the radius vanish, the rest keeps its shape. It drops
+/// the slivers a segmenter leaves along a region's cut-off line (a one-pixel
+/// strip of sidewalk left before a street edge found a pixel late), which are
+/// far from every obstacle and so look like the best spot.
+fn open_mask(mask: &PixelMask, radius_px: f32) -> PixelMask {
+    if radius_px.is_nan() || radius_px <= 0.0 {
+        return mask.clone();
+    }
+    let (w, h) = (mask.width(), mask.height());
+    let unit = PixelSpacing {
+        along_u: 1.0,
+        along_v: 1.0,
+    };
+    let outside = PixelMask::from_fn(w, h, |u, v| !mask.get(u, v));
+    let to_outside = distance_transform(&outside, unit);
+    let core = PixelMask::from_fn(w, h, |u, v| {
+        to_outside.get(u, v).is_some_and(|d| d > radius_px)
+    });
+    if core.is_empty() {
+        return core;
+    }
+    let to_core = distance_transform(&core, unit);
+    PixelMask::from_fn(w, h, |u, v| {
+        mask.get(u, v) && to_core.get(u, v).is_some_and(|d| d <= radius_px)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn opening_drops_a_one_pixel_sliver_and_keeps_the_driveway() {
+        // A 6 px wide driveway (rows 0..20, columns 2..8) with a 1 px strip
+        // running off along row 19 to column 30.
+        let m = PixelMask::from_fn(32, 20, |u, v| (2..8).contains(&u) || (v == 19 && u < 30));
+        let opened = open_mask(&m, 1.5);
+        assert!(opened.get(4, 10) && opened.get(2, 0) && opened.get(7, 19));
+        assert!((12..30).all(|u| !opened.get(u, 19)), "the sliver survived");
+        assert_eq!(open_mask(&m, 0.0), m);
+    }
 
     #[test]
     fn targets_map_to_regions_as_in_the_paper() {
