@@ -15,6 +15,7 @@
 use ndarray::ArrayView2;
 use ndarray::ArrayViewMut2;
 use ndarray::linalg::general_mat_mul;
+use ndarray::{Axis, Slice};
 
 /// A feature map: `channels` planes of `height x width` values.
 #[derive(Debug, Clone, PartialEq)]
@@ -101,27 +102,44 @@ impl FoldedConv {
 
     /// Applies the convolution; `cols` is scratch space for the im2col matrix.
     fn forward(&self, x: &FeatureMap, cols: &mut Vec<f32>) -> FeatureMap {
+        self.forward_blocked(x, cols, MAX_IM2COL_VALUES)
+    }
+
+    /// [`Self::forward`] with the im2col matrix built for as many output rows
+    /// at a time as fit in `max_cols` values (at least one row), so a large
+    /// photo (up to 2048 px a side) does not need gigabytes of scratch.
+    fn forward_blocked(&self, x: &FeatureMap, cols: &mut Vec<f32>, max_cols: usize) -> FeatureMap {
         let (ho, wo) = (self.out_side(x.height), self.out_side(x.width));
         let n = ho * wo;
         let k = self.c_in * self.kernel * self.kernel;
-        let b: &[f32] = if self.kernel == 1 && self.stride == 1 {
-            &x.data
-        } else {
-            im2col3x3(x, self.stride, ho, wo, cols);
-            cols
-        };
         let mut out = vec![0.0f32; self.c_out * n];
         for (plane, &bias) in out.chunks_exact_mut(n).zip(&self.bias) {
             plane.fill(bias);
         }
         // The shapes agree by construction (`k` and `n` are how the slices
         // were sized), so the views cannot fail; stay total anyway.
-        if let (Ok(a), Ok(bm), Ok(mut c)) = (
+        if let (Ok(a), Ok(mut c)) = (
             ArrayView2::from_shape((self.c_out, k), &self.weight),
-            ArrayView2::from_shape((k, n), b),
             ArrayViewMut2::from_shape((self.c_out, n), &mut out),
         ) {
-            general_mat_mul(1.0, &a, &bm, 1.0, &mut c);
+            if self.kernel == 1 && self.stride == 1 {
+                if let Ok(b) = ArrayView2::from_shape((k, n), &x.data[..]) {
+                    general_mat_mul(1.0, &a, &b, 1.0, &mut c);
+                }
+            } else {
+                let rows_per_block = (max_cols / (k * wo).max(1)).max(1);
+                let mut oy0 = 0;
+                while oy0 < ho {
+                    let oy1 = (oy0 + rows_per_block).min(ho);
+                    im2col3x3(x, self.stride, oy0..oy1, wo, cols);
+                    let m = (oy1 - oy0) * wo;
+                    if let Ok(b) = ArrayView2::from_shape((k, m), &cols[..]) {
+                        let mut block = c.slice_axis_mut(Axis(1), Slice::from(oy0 * wo..oy1 * wo));
+                        general_mat_mul(1.0, &a, &b, 1.0, &mut block);
+                    }
+                    oy0 = oy1;
+                }
+            }
         }
         if self.relu {
             for v in &mut out {
@@ -136,6 +154,10 @@ impl FoldedConv {
         }
     }
 }
+
+/// Largest im2col matrix built at once (values; 16 MB): a 256x256 frame's
+/// layers fit whole, larger photos are done in bands of output rows.
+const MAX_IM2COL_VALUES: usize = 4 << 20;
 
 /// Batch-norm parameters of one layer (inference: running statistics).
 #[derive(Debug, Clone)]
@@ -152,10 +174,17 @@ pub struct BatchNormParams {
     pub epsilon: f32,
 }
 
-/// The im2col matrix of a 3x3, padding-1 convolution: row `(ci*3 + ky)*3 + kx`,
-/// column `oy*wo + ox` holds `x[ci][oy*s + ky - 1][ox*s + kx - 1]` (0 outside).
-fn im2col3x3(x: &FeatureMap, stride: usize, ho: usize, wo: usize, cols: &mut Vec<f32>) {
-    let n = ho * wo;
+/// The im2col matrix of a 3x3, padding-1 convolution for output rows `rows`:
+/// row `(ci*3 + ky)*3 + kx`, column `(oy - rows.start)*wo + ox` holds
+/// `x[ci][oy*s + ky - 1][ox*s + kx - 1]` (0 outside).
+fn im2col3x3(
+    x: &FeatureMap,
+    stride: usize,
+    rows: std::ops::Range<usize>,
+    wo: usize,
+    cols: &mut Vec<f32>,
+) {
+    let n = rows.len() * wo;
     cols.clear();
     cols.resize(x.channels * 9 * n, 0.0);
     let (h, w) = (x.height as isize, x.width as isize);
@@ -165,13 +194,13 @@ fn im2col3x3(x: &FeatureMap, stride: usize, ho: usize, wo: usize, cols: &mut Vec
             for kx in 0..3isize {
                 let row = (ci * 9) + (ky as usize) * 3 + kx as usize;
                 let dst = &mut cols[row * n..(row + 1) * n];
-                for oy in 0..ho {
+                for (r, oy) in rows.clone().enumerate() {
                     let iy = (oy * stride) as isize + ky - 1;
                     if iy < 0 || iy >= h {
                         continue; // stays 0
                     }
                     let src_row = &src[(iy as usize) * x.width..(iy as usize + 1) * x.width];
-                    let dst_row = &mut dst[oy * wo..(oy + 1) * wo];
+                    let dst_row = &mut dst[r * wo..(r + 1) * wo];
                     if stride == 1 {
                         // Columns ox with 0 <= ox + kx - 1 < w: a contiguous copy.
                         let shift = kx - 1;
@@ -375,6 +404,38 @@ mod tests {
         };
         let y = conv.forward(&x, &mut Vec::new());
         assert_eq!(y.data, vec![0.5, 1.5, 2.5, 0.5, 4.5, 5.5, 0.5, 7.5, 8.5]);
+    }
+
+    #[test]
+    fn a_convolution_in_bands_of_rows_equals_it_whole() {
+        // 2 channels in, 3 out, stride 1 and 2, on a 7x5 input: one output
+        // row per band against all rows at once.
+        let x = FeatureMap {
+            channels: 2,
+            height: 7,
+            width: 5,
+            data: (0..70).map(|v| ((v * 37) % 11) as f32 - 5.0).collect(),
+        };
+        for stride in [1, 2] {
+            let conv = FoldedConv {
+                c_in: 2,
+                c_out: 3,
+                kernel: 3,
+                stride,
+                weight: (0..54)
+                    .map(|v| ((v * 13) % 7) as f32 * 0.25 - 0.75)
+                    .collect(),
+                bias: vec![0.1, -0.2, 0.3],
+                relu: true,
+            };
+            let whole = conv.forward(&x, &mut Vec::new());
+            let banded = conv.forward_blocked(&x, &mut Vec::new(), 1);
+            assert_eq!(whole, banded);
+            assert_eq!(
+                (whole.height, whole.width),
+                if stride == 1 { (7, 5) } else { (4, 3) }
+            );
+        }
     }
 
     #[test]
