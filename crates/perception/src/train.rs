@@ -9,8 +9,10 @@
 //! best validation mean IoU is kept, and the loss and IoU curves are redrawn.
 //! At the end the per-class logit offsets of the kept checkpoint are fitted on
 //! the validation split ([`crate::calibrate`]) and stored in its sidecar.
-//! Everything random is seeded from `seed`, so a run is repeatable on one
-//! machine (thread scheduling may still change float summation order).
+//! The gradients are computed by [`crate::segment::backprop`] (burn initialises
+//! and stores the network). Everything random is seeded from `seed`, and every
+//! sum over the batch is taken in a fixed order, so a run is repeatable
+//! whatever the number of threads.
 
 use crate::PerceptionError;
 use crate::augment::{AugmentConfig, Example, augment_around};
@@ -19,10 +21,9 @@ use crate::data::{Dataset, Sample};
 use crate::eval::ConfusionMatrix;
 use crate::image_ops::{resize_labels_nearest, resize_rgb, rgb_to_planar};
 use crate::plots::{Series, plot_curves};
+use crate::segment::backprop::{Adam, LossConfig};
+use crate::segment::engine::FeatureMap;
 use crate::segment::{ModelSpec, UNET_STRIDE, Unet, UnetSegmenter, cpu_device, save_model};
-use burn::optim::{AdamConfig, GradientsParams};
-use burn::prelude::*;
-use burn::tensor::activation::{log_softmax, softmax};
 use doorstep_core::AerialClass;
 use doorstep_core::dataset::Split;
 use doorstep_core::rng::derive_seed;
@@ -360,10 +361,17 @@ pub fn train_on_samples(
     let weights = class_weights(&hist, cfg.class_weight_power, cfg.max_class_weight);
     let rare = RareCrops::find(&train, &hist, cfg.rare_class_fraction);
 
-    let device = cpu_device().autodiff();
+    // burn initialises the network (and stores it); the hand-written pass in
+    // `segment::backprop` trains it (see that module for why).
+    let device = cpu_device();
     device.seed(derive_seed(cfg.seed, "segmenter-init"));
-    let mut model = Unet::new(cfg.spec().shape(), &device);
-    let mut optim = AdamConfig::new().init();
+    let template = Unet::new(cfg.spec().shape(), &device);
+    let mut net = template.to_trainable()?;
+    let mut adam = Adam::default();
+    let loss_cfg = LossConfig {
+        class_weights: weights.to_vec(),
+        dice_weight: cfg.dice_weight,
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, "segmenter-batches"));
     let mut spec = cfg.spec();
 
@@ -381,7 +389,6 @@ pub fn train_on_samples(
     };
 
     let crop = cfg.crop_px;
-    let classes = AerialClass::COUNT;
     let mut report = TrainReport {
         config: cfg.clone(),
         steps_done: 0,
@@ -417,71 +424,32 @@ pub fn train_on_samples(
                 augment_around(&p.image, &p.labels, crop, around, &cfg.augment, &mut rng)
             })
             .collect();
-        let n = examples.len();
-        let area = crop * crop;
-        let flat: Vec<f32> = examples
+        let labels: Vec<&[u8]> = examples.iter().map(|e| &e.labels[..]).collect();
+        let crops: Vec<FeatureMap> = examples
             .iter()
-            .flat_map(|e| e.planar.iter().copied())
+            .map(|e| FeatureMap {
+                channels: 3,
+                height: crop,
+                width: crop,
+                data: e.planar.clone(),
+            })
             .collect();
-        // Weighted one-hot targets [N, C, H, W]: the cross-entropy is
-        // -sum(target * log p) / sum(target); the plain one-hot feeds the Dice term.
-        let mut target = vec![0.0f32; n * classes * area];
-        let mut onehot = vec![0.0f32; n * classes * area];
-        let mut present = vec![0.0f32; classes];
-        let mut weight_sum = 0.0f64;
-        for (b, e) in examples.iter().enumerate() {
-            for (i, &l) in e.labels.iter().enumerate() {
-                let w = weights[l as usize];
-                let at = (b * classes + l as usize) * area + i;
-                target[at] = w as f32;
-                onehot[at] = 1.0;
-                present[l as usize] = 1.0;
-                weight_sum += w;
-            }
-        }
-        let x = Tensor::<4>::from_data(TensorData::new(flat, [n, 3, crop, crop]), &device);
-        let t = Tensor::<4>::from_data(TensorData::new(target, [n, classes, crop, crop]), &device);
-        let logits = model.forward(x);
-        let pred = logits.clone().detach().argmax(1);
-        let cross_entropy = (log_softmax(logits.clone(), 1) * t)
-            .sum()
-            .neg()
-            .div_scalar(weight_sum.max(1e-9) as f32);
-        let loss = if cfg.dice_weight > 0.0 {
-            let y =
-                Tensor::<4>::from_data(TensorData::new(onehot, [n, classes, crop, crop]), &device);
-            let mask = Tensor::<1>::from_data(TensorData::new(present.clone(), [classes]), &device);
-            let n_present = present.iter().sum::<f32>().max(1.0);
-            let dice = soft_dice_loss(softmax(logits, 1), y, mask, n_present);
-            cross_entropy + dice.mul_scalar(cfg.dice_weight as f32)
-        } else {
-            cross_entropy
-        };
-        let loss_value: f32 = loss.clone().into_scalar();
+        let stats = net.forward_backward(crops, &labels, &loss_cfg);
+        let loss_value = stats.loss;
         if !loss_value.is_finite() {
             return Err(PerceptionError::Network(format!(
                 "loss became {loss_value} at step {step}; lower the learning rate"
             )));
         }
-        let grads = GradientsParams::from_grads(loss.backward(), &model);
         let time_fraction = cfg
             .time_budget_s
             .map_or(0.0, |b| started.elapsed().as_secs_f64() / b.max(1e-9));
         let lr = cfg.lr_at_progress(step, time_fraction);
-        model = optim.step(lr, model, grads);
-
-        let pred: Vec<i64> = pred
-            .into_data()
-            .try_into_vec_as::<i64>()
-            .map_err(|e| PerceptionError::Network(format!("cannot read predictions: {e:?}")))?;
-        let truth = examples.iter().flat_map(|e| e.labels.iter());
-        let correct = pred
-            .iter()
-            .zip(truth)
-            .filter(|(p, t)| **p == **t as i64)
-            .count();
+        adam.step(&mut net, lr);
+        let correct = stats.correct;
+        let pred_len = stats.pixels;
         acc_loss += loss_value as f64;
-        acc_acc += correct as f64 / pred.len().max(1) as f64;
+        acc_acc += correct as f64 / pred_len.max(1) as f64;
         acc_n += 1;
         bar.inc(1);
         report.steps_done = step + 1;
@@ -514,7 +482,8 @@ pub fn train_on_samples(
             interval_start = Instant::now();
         }
         if (step + 1) % cfg.val_every == 0 || last_step || out_of_time {
-            let seg = UnetSegmenter::from_model(model.clone(), spec.clone())?;
+            let model = template.clone().with_trained(&net, &device);
+            let seg = UnetSegmenter::from_model(model, spec.clone())?;
             let v = validate(&seg, &val, &val_inputs, step + 1)?;
             last_val = format!(" | val mIoU {:.3} acc {:.3}", v.mean_iou, v.pixel_accuracy);
             if show_progress {
@@ -577,18 +546,6 @@ pub fn train_on_samples(
     report.elapsed_s = started.elapsed().as_secs_f64();
     write_history(&report, out_dir)?;
     Ok(report)
-}
-
-/// Mean over the classes present in the batch (`mask`, `[C]`, 1 = present)
-/// of `1 - (2 sum(p y) + 1) / (sum(p) + sum(y) + 1)`, sums over batch and pixels.
-fn soft_dice_loss(probs: Tensor<4>, y: Tensor<4>, mask: Tensor<1>, n_present: f32) -> Tensor<1> {
-    let per_class = |t: Tensor<4>| t.sum_dim(0).sum_dim(2).sum_dim(3).flatten::<1>(0, 3);
-    let inter = per_class(probs.clone() * y.clone());
-    let denom = per_class(probs) + per_class(y);
-    let dice = (inter.mul_scalar(2.0).add_scalar(1.0)) / denom.add_scalar(1.0);
-    (dice.neg().add_scalar(1.0) * mask)
-        .sum()
-        .div_scalar(n_present)
 }
 
 /// A pixel of a training image: `(image index, x, y)`.

@@ -8,7 +8,8 @@
 //! 100 ms per 256x256 frame on one core. This engine computes the same function
 //! ([`super::unet::Unet::forward`] in inference mode) from the same weights; the
 //! test `the_engine_computes_what_burn_computes` holds it to burn's logits.
-//! Training still runs in burn, which has the gradients.
+//! Training runs in [`super::backprop`], the same layers with batch statistics
+//! and their gradients; burn is the reference for both.
 //!
 //! Layout: one image at a time, planar (channel-major) `f32`, row-major rows.
 
@@ -31,12 +32,12 @@ pub struct FeatureMap {
 }
 
 impl FeatureMap {
-    fn plane(&self) -> usize {
+    pub(crate) fn plane(&self) -> usize {
         self.height * self.width
     }
 
     /// Channel-wise concatenation (`self` first), as the U-Net's skip connections.
-    fn cat(mut self, other: &FeatureMap) -> FeatureMap {
+    pub(crate) fn cat(mut self, other: &FeatureMap) -> FeatureMap {
         debug_assert_eq!((self.height, self.width), (other.height, other.width));
         self.data.extend_from_slice(&other.data);
         self.channels += other.channels;
@@ -177,7 +178,7 @@ pub struct BatchNormParams {
 /// The im2col matrix of a 3x3, padding-1 convolution for output rows `rows`:
 /// row `(ci*3 + ky)*3 + kx`, column `(oy - rows.start)*wo + ox` holds
 /// `x[ci][oy*s + ky - 1][ox*s + kx - 1]` (0 outside).
-fn im2col3x3(
+pub(crate) fn im2col3x3(
     x: &FeatureMap,
     stride: usize,
     rows: std::ops::Range<usize>,
@@ -253,7 +254,7 @@ fn maxpool2x2(x: &FeatureMap) -> FeatureMap {
 /// Source index pairs and the weight of the upper one, for bilinear resampling
 /// with half-pixel centres (`align_corners = false`), as burn computes them:
 /// `coord = (o + 0.5) in/out - 0.5`, clamped below at 0.
-fn bilinear_taps(n_in: usize, n_out: usize) -> Vec<(usize, usize, f32)> {
+pub(crate) fn bilinear_taps(n_in: usize, n_out: usize) -> Vec<(usize, usize, f32)> {
     let ratio = n_in as f64 / n_out as f64;
     (0..n_out)
         .map(|o| {
@@ -271,7 +272,7 @@ fn bilinear_taps(n_in: usize, n_out: usize) -> Vec<(usize, usize, f32)> {
 /// source row is resampled along x once, then output rows blend two of those
 /// (3 multiply-adds per output value instead of 8; same weights as burn, only
 /// the float rounding order differs).
-fn upsample_bilinear(x: &FeatureMap, height: usize, width: usize) -> FeatureMap {
+pub(crate) fn upsample_bilinear(x: &FeatureMap, height: usize, width: usize) -> FeatureMap {
     let ys = bilinear_taps(x.height, height);
     let xs = bilinear_taps(x.width, width);
     let mut data = vec![0.0f32; x.channels * height * width];

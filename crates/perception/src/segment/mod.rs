@@ -15,6 +15,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod backprop;
 pub mod engine;
 pub mod spec;
 pub mod unet;

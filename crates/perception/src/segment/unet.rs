@@ -19,8 +19,10 @@
 //! Every 3x3 convolution is followed by batch norm and ReLU. Up-sampling is
 //! bilinear. The input height and width must be multiples of [`UNET_STRIDE`].
 
+use super::backprop::{ConvBnLayer, Dense1x1, Param as TrainParam, TrainNet};
 use super::engine::{BatchNormParams, EngineUnet, FoldedConv};
 use crate::PerceptionError;
+use burn::module::{Param, RunningState};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
@@ -88,6 +90,61 @@ impl ConvBnRelu {
             &bn,
         ))
     }
+}
+
+impl ConvBnRelu {
+    /// This layer in trainable form (weights and batch-norm state copied out).
+    fn to_trainable(&self) -> Result<ConvBnLayer, PerceptionError> {
+        let [c_out, c_in, _, _] = self.conv.weight.dims();
+        Ok(ConvBnLayer {
+            c_in,
+            c_out,
+            stride: self.conv.stride[0],
+            weight: TrainParam::new(values(self.conv.weight.val())?),
+            gamma: TrainParam::new(values(self.bn.gamma.val())?),
+            beta: TrainParam::new(values(self.bn.beta.val())?),
+            running_mean: values(self.bn.running_mean.value())?,
+            running_var: values(self.bn.running_var.value())?,
+            epsilon: self.bn.epsilon as f32,
+            momentum: self.bn.momentum as f32,
+        })
+    }
+
+    /// This layer with the trained values of `l`.
+    fn with_trained(mut self, l: &ConvBnLayer, device: &Device) -> Self {
+        self.conv.weight =
+            Param::from_tensor(tensor4(&l.weight.value, self.conv.weight.dims(), device));
+        self.bn.gamma = Param::from_tensor(tensor1(&l.gamma.value, device));
+        self.bn.beta = Param::from_tensor(tensor1(&l.beta.value, device));
+        self.bn.running_mean = RunningState::new(tensor1(&l.running_mean, device));
+        self.bn.running_var = RunningState::new(tensor1(&l.running_var, device));
+        self
+    }
+}
+
+fn tensor1(v: &[f32], device: &Device) -> Tensor<1> {
+    Tensor::from_data(TensorData::new(v.to_vec(), [v.len()]), device)
+}
+
+fn tensor4(v: &[f32], dims: [usize; 4], device: &Device) -> Tensor<4> {
+    Tensor::from_data(TensorData::new(v.to_vec(), dims), device)
+}
+
+fn dense_to_trainable(conv: &Conv2d, relu: bool) -> Result<Dense1x1, PerceptionError> {
+    let f = fold_1x1(conv, relu)?;
+    Ok(Dense1x1 {
+        c_in: f.c_in,
+        c_out: f.c_out,
+        weight: TrainParam::new(f.weight),
+        bias: TrainParam::new(f.bias),
+        relu,
+    })
+}
+
+fn dense_with_trained(mut conv: Conv2d, d: &Dense1x1, device: &Device) -> Conv2d {
+    conv.weight = Param::from_tensor(tensor4(&d.weight.value, conv.weight.dims(), device));
+    conv.bias = Some(Param::from_tensor(tensor1(&d.bias.value, device)));
+    conv
 }
 
 /// A tensor's values, row-major.
@@ -196,6 +253,74 @@ impl Unet {
         })
     }
 
+    /// The network in trainable form for [`super::backprop`] (call on a
+    /// freshly initialised or loaded network).
+    pub fn to_trainable(&self) -> Result<TrainNet, PerceptionError> {
+        Ok(TrainNet {
+            full: self
+                .full
+                .as_ref()
+                .map(ConvBnRelu::to_trainable)
+                .transpose()?,
+            body: [
+                self.stem.to_trainable()?,
+                self.enc1.to_trainable()?,
+                self.enc2a.to_trainable()?,
+                self.enc2b.to_trainable()?,
+                self.enc3a.to_trainable()?,
+                self.enc3b.to_trainable()?,
+                self.bott_a.to_trainable()?,
+                self.bott_b.to_trainable()?,
+                self.dec3.to_trainable()?,
+                self.dec2.to_trainable()?,
+                self.dec1.to_trainable()?,
+            ],
+            head: [
+                dense_to_trainable(&self.head_hidden, true)?,
+                dense_to_trainable(&self.head_out, false)?,
+            ],
+        })
+    }
+
+    /// This network with the values trained in `net` (same shape: `net` came
+    /// from [`Self::to_trainable`] of a network of this shape).
+    pub fn with_trained(self, net: &TrainNet, device: &Device) -> Self {
+        let [
+            stem,
+            enc1,
+            enc2a,
+            enc2b,
+            enc3a,
+            enc3b,
+            bott_a,
+            bott_b,
+            dec3,
+            dec2,
+            dec1,
+        ] = &net.body;
+        let [hidden, out] = &net.head;
+        Self {
+            full: match (self.full, &net.full) {
+                (Some(f), Some(t)) => Some(f.with_trained(t, device)),
+                (f, _) => f,
+            },
+            stem: self.stem.with_trained(stem, device),
+            enc1: self.enc1.with_trained(enc1, device),
+            enc2a: self.enc2a.with_trained(enc2a, device),
+            enc2b: self.enc2b.with_trained(enc2b, device),
+            enc3a: self.enc3a.with_trained(enc3a, device),
+            enc3b: self.enc3b.with_trained(enc3b, device),
+            bott_a: self.bott_a.with_trained(bott_a, device),
+            bott_b: self.bott_b.with_trained(bott_b, device),
+            dec3: self.dec3.with_trained(dec3, device),
+            dec2: self.dec2.with_trained(dec2, device),
+            dec1: self.dec1.with_trained(dec1, device),
+            head_hidden: dense_with_trained(self.head_hidden, hidden, device),
+            head_out: dense_with_trained(self.head_out, out, device),
+            pool: self.pool,
+        }
+    }
+
     /// Per-pixel class logits for a batch `[N, 3, H, W]` (H, W multiples of [`UNET_STRIDE`]).
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let [_, _, h, w] = x.dims();
@@ -230,5 +355,220 @@ impl Unet {
                 w,
             ),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::backprop::LossConfig;
+    use super::super::engine::FeatureMap;
+    use super::*;
+    use crate::segment::cpu_device;
+    use burn::tensor::Gradients;
+    use burn::tensor::activation::{log_softmax, softmax};
+
+    /// Burn's gradient of every parameter, in [`TrainNet::params_mut`]'s order.
+    fn burn_grads(model: &Unet, grads: &Gradients) -> Vec<Vec<f32>> {
+        let mut out = Vec::new();
+        let layers = model.full.iter().chain([
+            &model.stem,
+            &model.enc1,
+            &model.enc2a,
+            &model.enc2b,
+            &model.enc3a,
+            &model.enc3b,
+            &model.bott_a,
+            &model.bott_b,
+            &model.dec3,
+            &model.dec2,
+            &model.dec1,
+        ]);
+        let grad = |t: Option<Vec<f32>>| t.unwrap_or_default();
+        for l in layers {
+            out.push(grad(
+                l.conv.weight.val().grad(grads).and_then(|g| values(g).ok()),
+            ));
+            out.push(grad(
+                l.bn.gamma.val().grad(grads).and_then(|g| values(g).ok()),
+            ));
+            out.push(grad(
+                l.bn.beta.val().grad(grads).and_then(|g| values(g).ok()),
+            ));
+        }
+        for c in [&model.head_hidden, &model.head_out] {
+            out.push(grad(
+                c.weight.val().grad(grads).and_then(|g| values(g).ok()),
+            ));
+            let b = c.bias.as_ref().and_then(|b| b.val().grad(grads));
+            out.push(grad(b.and_then(|g| values(g).ok())));
+        }
+        out
+    }
+
+    /// The loss that training minimised in burn before `backprop` existed:
+    /// weighted cross-entropy plus `dice_weight` times the soft Dice over present classes.
+    fn burn_loss(logits: Tensor<4>, labels: &[u8], cfg: &LossConfig, device: &Device) -> Tensor<1> {
+        let [n, classes, h, w] = logits.dims();
+        let area = h * w;
+        let mut target = vec![0.0f32; n * classes * area];
+        let mut onehot = vec![0.0f32; n * classes * area];
+        let mut present = vec![0.0f32; classes];
+        let mut weight_sum = 0.0f64;
+        for (j, &l) in labels.iter().enumerate() {
+            let (b, i) = (j / area, j % area);
+            let at = (b * classes + l as usize) * area + i;
+            target[at] = cfg.class_weights[l as usize] as f32;
+            onehot[at] = 1.0;
+            present[l as usize] = 1.0;
+            weight_sum += cfg.class_weights[l as usize];
+        }
+        let t = Tensor::<4>::from_data(TensorData::new(target, [n, classes, h, w]), device);
+        let y = Tensor::<4>::from_data(TensorData::new(onehot, [n, classes, h, w]), device);
+        let ce = (log_softmax(logits.clone(), 1) * t)
+            .sum()
+            .neg()
+            .div_scalar(weight_sum as f32);
+        let n_present = present.iter().sum::<f32>();
+        let mask = Tensor::<1>::from_data(TensorData::new(present, [classes]), device);
+        let probs = softmax(logits, 1);
+        let per_class = |t: Tensor<4>| t.sum_dim(0).sum_dim(2).sum_dim(3).flatten::<1>(0, 3);
+        let inter = per_class(probs.clone() * y.clone());
+        let denom = per_class(probs) + per_class(y);
+        let dice = (inter.mul_scalar(2.0).add_scalar(1.0)) / denom.add_scalar(1.0);
+        let dice = (dice.neg().add_scalar(1.0) * mask)
+            .sum()
+            .div_scalar(n_present);
+        ce + dice.mul_scalar(cfg.dice_weight as f32)
+    }
+
+    #[test]
+    fn hand_gradients_equal_burns_autodiff() {
+        for full_res_channels in [3, 0] {
+            let shape = UnetShape {
+                in_channels: 3,
+                base_channels: 4,
+                full_res_channels,
+                classes: 8,
+            };
+            let device = cpu_device().autodiff();
+            device.seed(7);
+            let model = Unet::new(shape, &device);
+            let mut net = match model.to_trainable() {
+                Ok(n) => n,
+                Err(e) => panic!("to_trainable: {e}"),
+            };
+            let (n, h, w) = (2, 32, 48);
+            let input: Vec<f32> = (0..n * 3 * h * w)
+                .map(|i| ((i * 7919 + 13) % 101) as f32 / 50.0 - 1.0)
+                .collect();
+            // Blocky labels so every class shows up and regions have interiors.
+            let labels: Vec<u8> = (0..n * h * w)
+                .map(|j| {
+                    let (b, y, x) = (j / (h * w), (j / w) % h, j % w);
+                    ((x / 6 + 2 * (y / 8) + b) % 8) as u8
+                })
+                .collect();
+            let cfg = LossConfig {
+                class_weights: vec![0.6, 0.7, 0.3, 5.0, 1.0, 2.6, 1.8, 1.5],
+                dice_weight: 0.5,
+            };
+
+            let x = Tensor::<4>::from_data(TensorData::new(input.clone(), [n, 3, h, w]), &device);
+            let loss = burn_loss(model.forward(x), &labels, &cfg, &device);
+            let burn_value: f32 = loss.clone().into_scalar();
+            let grads = loss.backward();
+            let expected = burn_grads(&model, &grads);
+
+            let crops: Vec<FeatureMap> = input
+                .chunks_exact(3 * h * w)
+                .map(|c| FeatureMap {
+                    channels: 3,
+                    height: h,
+                    width: w,
+                    data: c.to_vec(),
+                })
+                .collect();
+            let label_refs: Vec<&[u8]> = labels.chunks_exact(h * w).collect();
+            let stats = net.forward_backward(crops, &label_refs, &cfg);
+            assert!(
+                (stats.loss - burn_value).abs() < 1e-4 * burn_value.abs().max(1.0),
+                "loss {} vs burn {burn_value}",
+                stats.loss
+            );
+            let got: Vec<Vec<f32>> = net
+                .params_mut()
+                .into_iter()
+                .map(|p| p.grad.clone())
+                .collect();
+            assert_eq!(got.len(), expected.len());
+            for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
+                assert_eq!(
+                    g.len(),
+                    e.len(),
+                    "parameter {i}: burn has no gradient or another shape"
+                );
+                let scale = e.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-6);
+                let worst = g
+                    .iter()
+                    .zip(e)
+                    .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+                assert!(
+                    worst <= 2e-3 * scale,
+                    "f={full_res_channels} parameter {i}: max difference {worst} against a scale of {scale}"
+                );
+            }
+            // The training forward pass moved the running statistics as burn's did.
+            let burn_mean = values(model.stem.bn.running_mean.value_sync()).unwrap_or_default();
+            for (a, b) in net.body[0].running_mean.iter().zip(&burn_mean) {
+                assert!((a - b).abs() < 1e-5, "running mean {a} vs burn {b}");
+            }
+            let burn_var = values(model.dec1.bn.running_var.value_sync()).unwrap_or_default();
+            for (a, b) in net.body[10].running_var.iter().zip(&burn_var) {
+                assert!((a - b).abs() < 1e-4, "running variance {a} vs burn {b}");
+            }
+            assert_eq!(burn_mean.len(), 4);
+        }
+    }
+
+    #[test]
+    fn trained_values_go_back_into_the_burn_network() {
+        let shape = UnetShape {
+            in_channels: 3,
+            base_channels: 4,
+            full_res_channels: 2,
+            classes: 8,
+        };
+        let device = cpu_device();
+        device.seed(3);
+        let model = Unet::new(shape, &device);
+        let mut net = match model.to_trainable() {
+            Ok(n) => n,
+            Err(e) => panic!("to_trainable: {e}"),
+        };
+        for (k, p) in net.params_mut().into_iter().enumerate() {
+            for (i, v) in p.value.iter_mut().enumerate() {
+                *v = (k * 31 + i) as f32 * 1e-3;
+            }
+        }
+        net.body[4].running_var[1] = 2.5;
+        let back = model.with_trained(&net, &device);
+        let again = match back.to_trainable() {
+            Ok(n) => n,
+            Err(e) => panic!("to_trainable: {e}"),
+        };
+        let mut a = net.clone();
+        let mut b = again;
+        let va: Vec<Vec<f32>> = a
+            .params_mut()
+            .into_iter()
+            .map(|p| p.value.clone())
+            .collect();
+        let vb: Vec<Vec<f32>> = b
+            .params_mut()
+            .into_iter()
+            .map(|p| p.value.clone())
+            .collect();
+        assert_eq!(va, vb);
+        assert_eq!(b.body[4].running_var[1], 2.5);
     }
 }
