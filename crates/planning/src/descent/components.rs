@@ -8,10 +8,12 @@
 //! the image border (the paper's test for "extends to the boundary of the
 //! image"). Segments smaller than a threshold are dropped as segmentation noise.
 
+use super::edt::{PixelSpacing, distance_transform};
 use super::mask::{Pixel, PixelMask};
 use doorstep_core::{AerialClass, LabelMap};
 use glam::{DVec2, Vec2};
 use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
 
 /// Which neighbours join a pixel to a segment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -126,25 +128,10 @@ pub fn connected_components(
     min_area_px: usize,
 ) -> Components {
     let (w, h) = (mask.width(), mask.height());
-    let mut index = vec![NO_SEGMENT; w * h];
     let mut visited = vec![false; w * h];
     let mut found: Vec<Segment> = Vec::new();
     let mut stack: Vec<(usize, usize)> = Vec::new();
-    const FOUR: [(isize, isize); 4] = [(1, 0), (-1, 0), (0, 1), (0, -1)];
-    const EIGHT: [(isize, isize); 8] = [
-        (1, 0),
-        (-1, 0),
-        (0, 1),
-        (0, -1),
-        (1, 1),
-        (1, -1),
-        (-1, 1),
-        (-1, -1),
-    ];
-    let offsets: &[(isize, isize)] = match connectivity {
-        Connectivity::Four => &FOUR,
-        Connectivity::Eight => &EIGHT,
-    };
+    let offsets = neighbours(connectivity);
     for v0 in 0..h {
         for u0 in 0..w {
             let i0 = v0 * w + u0;
@@ -200,21 +187,120 @@ pub fn connected_components(
             }
         }
     }
-    // Largest first; flood fill visits seeds row-major, so the stable sort keeps
-    // equal areas in row-major order of their first pixel.
-    found.sort_by_key(|s| std::cmp::Reverse(s.area_px()));
-    for (k, s) in found.iter().enumerate() {
+    Components::from_segments(w, h, found)
+}
+
+impl Components {
+    /// Sorts `segments` largest first (stable: equal areas keep their order)
+    /// and indexes their pixels.
+    fn from_segments(w: usize, h: usize, mut segments: Vec<Segment>) -> Self {
+        segments.sort_by_key(|s| std::cmp::Reverse(s.area_px()));
+        let mut index = vec![NO_SEGMENT; w * h];
+        for (k, s) in segments.iter().enumerate() {
+            for p in &s.pixels {
+                if let Some(x) = index.get_mut(p.v as usize * w + p.u as usize) {
+                    *x = k as u32;
+                }
+            }
+        }
+        Components {
+            width: w,
+            height: h,
+            segments,
+            index,
+        }
+    }
+}
+
+/// [`connected_components`], with a component split where it narrows to less
+/// than `neck_m` between two wide parts.
+///
+/// The mask is eroded by half the neck width (pixels farther than `neck_m / 2`
+/// from every pixel outside the mask survive); each connected part of what is
+/// left, of at least `min_area_px` pixels, is a core, and the cores grow back
+/// over the mask breadth first, so each pixel joins the core it is nearest to
+/// through the mask. A component with one core (one house, however thin its
+/// porch) comes back whole; pixels no core reaches (a component thin
+/// everywhere) keep their own connected components.
+pub fn split_at_necks(
+    mask: &PixelMask,
+    spacing: PixelSpacing,
+    neck_m: f32,
+    connectivity: Connectivity,
+    min_area_px: usize,
+) -> Components {
+    let (w, h) = (mask.width(), mask.height());
+    if neck_m.is_nan() || neck_m <= 0.0 {
+        return connected_components(mask, connectivity, min_area_px);
+    }
+    let outside = PixelMask::from_fn(w, h, |u, v| !mask.get(u, v));
+    let depth = distance_transform(&outside, spacing);
+    let r = 0.5 * neck_m;
+    let core = PixelMask::from_fn(w, h, |u, v| {
+        mask.get(u, v) && depth.get(u, v).is_some_and(|d| d > r)
+    });
+    let cores = connected_components(&core, connectivity, min_area_px);
+    let whole = connected_components(mask, connectivity, min_area_px);
+    // Only a component holding two cores or more changes.
+    let mut cores_in = vec![0usize; whole.len()];
+    for s in &cores.segments {
+        if let Some(p) = s.pixels.first()
+            && let Some(k) = whole.segment_at(p.u as usize, p.v as usize)
+        {
+            cores_in[k] += 1;
+        }
+    }
+    if cores_in.iter().all(|&n| n < 2) {
+        return whole;
+    }
+    let mut group = vec![NO_SEGMENT; w * h];
+    let mut queue = VecDeque::new();
+    for (k, s) in cores.segments.iter().enumerate() {
         for p in &s.pixels {
-            if let Some(x) = index.get_mut(p.v as usize * w + p.u as usize) {
-                *x = k as u32;
+            group[p.v as usize * w + p.u as usize] = k as u32;
+            queue.push_back((p.u as usize, p.v as usize));
+        }
+    }
+    while let Some((u, v)) = queue.pop_front() {
+        let g = group[v * w + u];
+        for (du, dv) in neighbours(connectivity) {
+            let (Some(nu), Some(nv)) = (u.checked_add_signed(*du), v.checked_add_signed(*dv))
+            else {
+                continue;
+            };
+            if nu < w && nv < h && mask.get(nu, nv) && group[nv * w + nu] == NO_SEGMENT {
+                group[nv * w + nu] = g;
+                queue.push_back((nu, nv));
             }
         }
     }
-    Components {
-        width: w,
-        height: h,
-        segments: found,
-        index,
+    let mut segments = Vec::new();
+    for k in 0..cores.len() as u32 {
+        let part = PixelMask::from_fn(w, h, |u, v| group[v * w + u] == k);
+        segments.extend(connected_components(&part, connectivity, min_area_px).segments);
+    }
+    let rest = PixelMask::from_fn(w, h, |u, v| {
+        mask.get(u, v) && group[v * w + u] == NO_SEGMENT
+    });
+    segments.extend(connected_components(&rest, connectivity, min_area_px).segments);
+    Components::from_segments(w, h, segments)
+}
+
+fn neighbours(connectivity: Connectivity) -> &'static [(isize, isize)] {
+    const FOUR: [(isize, isize); 4] = [(1, 0), (-1, 0), (0, 1), (0, -1)];
+    const EIGHT: [(isize, isize); 8] = [
+        (1, 0),
+        (-1, 0),
+        (0, 1),
+        (0, -1),
+        (1, 1),
+        (1, -1),
+        (-1, 1),
+        (-1, -1),
+    ];
+    match connectivity {
+        Connectivity::Four => &FOUR,
+        Connectivity::Eight => &EIGHT,
     }
 }
 
@@ -293,5 +379,64 @@ mod tests {
         let one = class_segments(&LabelMap::filled(1, 1, R), R, Connectivity::Four, 1);
         assert_eq!(one.len(), 1);
         assert!(one.segments[0].touches_border);
+    }
+
+    /// Two 8x8 houses whose gap a segmenter bridged with a 2-pixel strip.
+    fn bridged(bridge_rows: std::ops::Range<usize>) -> PixelMask {
+        PixelMask::from_fn(22, 10, |u, v| {
+            let house = (1..9).contains(&v) && ((1..9).contains(&u) || (13..21).contains(&u));
+            let strip = (9..13).contains(&u) && bridge_rows.contains(&v);
+            house || strip
+        })
+    }
+
+    #[test]
+    fn a_thin_bridge_between_two_roofs_is_cut_and_each_keeps_its_pixels() {
+        let mask = bridged(4..6);
+        let unit = PixelSpacing {
+            along_u: 1.0,
+            along_v: 1.0,
+        };
+        let plain = connected_components(&mask, Connectivity::Four, 1);
+        assert_eq!(plain.len(), 1, "flood fill sees one roof");
+        let split = split_at_necks(&mask, unit, 4.0, Connectivity::Four, 1);
+        assert_eq!(split.len(), 2);
+        assert_eq!(
+            split.segments.iter().map(Segment::area_px).sum::<usize>(),
+            mask.count(),
+            "every pixel stays on a roof"
+        );
+        let left = split.segment_at(2, 2);
+        let right = split.segment_at(19, 7);
+        assert!(left.is_some() && right.is_some() && left != right);
+        // The bridge is shared out by nearness: its left end joins the left house.
+        assert_eq!(split.segment_at(9, 4), left);
+        assert_eq!(split.segment_at(12, 5), right);
+    }
+
+    #[test]
+    fn a_wide_join_and_a_thin_porch_are_left_alone() {
+        let unit = PixelSpacing {
+            along_u: 1.0,
+            along_v: 1.0,
+        };
+        // The same two blocks joined over 6 rows: one L-ish house.
+        let wide = bridged(2..8);
+        assert_eq!(
+            split_at_necks(&wide, unit, 4.0, Connectivity::Four, 1).len(),
+            1
+        );
+        // One house with a 1-pixel porch sticking out: one core, one roof.
+        let porch = PixelMask::from_fn(14, 10, |u, v| {
+            ((1..9).contains(&v) && (1..9).contains(&u)) || (v == 4 && (9..13).contains(&u))
+        });
+        let split = split_at_necks(&porch, unit, 4.0, Connectivity::Four, 1);
+        assert_eq!(split.len(), 1);
+        assert_eq!(split.segments[0].area_px(), porch.count());
+        // Off (0) is plain flood fill.
+        assert_eq!(
+            split_at_necks(&bridged(4..6), unit, 0.0, Connectivity::Four, 1),
+            connected_components(&bridged(4..6), Connectivity::Four, 1)
+        );
     }
 }

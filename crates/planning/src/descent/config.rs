@@ -113,6 +113,14 @@ pub struct DescentConfig {
     /// best (seed 12 of paper-20). Lawns are left alone: their thin parts lie
     /// between obstacles or lot lines, which the clearance already handles.
     pub paved_min_width_m: f32,
+    /// Roofs joined only by a neck narrower than this are two roofs (m; 0 = off).
+    /// A segmenter that reads a few pixels of the gap between two houses as
+    /// roof (a wall, a shadow) merges them into one segment: its centroid and
+    /// extent then belong to neither house, and the neighbour's driveway looks
+    /// like ours (seed 11 of the empirical suite, through the U-Net). Real roof
+    /// wings are wider than this, so a single house is not cut; see
+    /// [`super::components::split_at_necks`].
+    pub roof_min_neck_m: f32,
     /// For a front-door delivery, descend in the front yard when the front
     /// paved area has no safe spot (both lead to the front door).
     pub front_door_yard_fallback: bool,
@@ -154,6 +162,7 @@ impl Default for DescentConfig {
             spot_lateral_weight: 1.0,
             region_margin_m: 1.0,
             paved_min_width_m: 1.0,
+            roof_min_neck_m: 2.0,
             front_door_yard_fallback: true,
             max_yard_distance_m: 25.0,
             max_front_paved_distance_m: 15.0,
@@ -210,6 +219,7 @@ impl DescentConfig {
             ("spot_lateral_weight", self.spot_lateral_weight),
             ("region_margin_m", self.region_margin_m),
             ("paved_min_width_m", self.paved_min_width_m),
+            ("roof_min_neck_m", self.roof_min_neck_m),
             ("road_fit_radius_m", self.road_fit_radius_m),
             ("axis_snap_max_deg", self.axis_snap_max_deg),
         ];

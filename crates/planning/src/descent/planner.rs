@@ -1,6 +1,6 @@
 //! The whole descent estimator (paper Sec. IV-A) in one call.
 
-use super::components::{Segment, class_segments};
+use super::components::{Segment, class_segments, split_at_necks};
 use super::config::DescentConfig;
 use super::edt::{DistanceField, distance_transform};
 use super::error::{DescentError, NoSafeSpot};
@@ -223,7 +223,14 @@ impl DescentPlanner {
         let p_drone_px = Vec2::new(intrinsics.cx, intrinsics.cy);
 
         // Eq. 1 (robust) and tracking.
-        let roofs = class_segments(labels, AerialClass::Roof, cfg.connectivity, min_area_px);
+        // Roof segments, two houses bridged by a few misread pixels split apart.
+        let roofs = split_at_necks(
+            &PixelMask::of_class(labels, AerialClass::Roof),
+            spacing,
+            cfg.roof_min_neck_m,
+            cfg.connectivity,
+            min_area_px,
+        );
         if roofs.is_empty() {
             return Err(DescentError::NoRoof {
                 min_area_px,
@@ -246,8 +253,10 @@ impl DescentPlanner {
             .map(|s| s.centroid_px);
         let roof_mask = roof.to_mask(w, h);
         let roof_distance_m = distance_transform(&roof_mask, spacing);
+        // Other houses: the other roof segments, not every roof-labelled pixel
+        // (a speckle of roof read on a driveway is not a neighbour's house).
         let other_roofs = PixelMask::from_fn(w, h, |u, v| {
-            labels.get(u, v) == Some(AerialClass::Roof) && !roof_mask.get(u, v)
+            roofs.segment_at(u, v).is_some_and(|k| k != roof_index)
         });
         let other_roofs_distance_m = distance_transform(&other_roofs, spacing);
 

@@ -28,10 +28,15 @@
 //! * **Back yard**: grass classified back by Eq. 5, wholly behind the roof's rear
 //!   extent.
 //! * **Front paved area**: paved pixels of the paved segment that touches the roof
-//!   (Eq. 2's segment; any paved pixel when there is none), on the
+//!   (Eq. 2's segment, and any other paved segment touching the roof; any paved
+//!   pixel when there is none), on the
 //!   front half-plane of Eq. 5, within
 //!   [`DescentConfig::max_front_paved_distance_m`] of the roof and short of the
-//!   first street-like band: the driveway and walkway, not the street.
+//!   first street-like band: the driveway and walkway, not the street. Its
+//!   ownership is decided per connected part: a part that touches the
+//!   recipient's roof and no other is the recipient's whole (a driveway may run
+//!   nearer the neighbour's house than ours), any other part keeps only its
+//!   pixels in the roof's Voronoi cell.
 //!
 //! Segments of the region smaller than the noise threshold are dropped.
 
@@ -177,6 +182,22 @@ pub fn descent_region_widened(
         FrontMethod::LargestBorderPaved => None,
         _ => house.front.paved_segment,
     };
+    // Paved segments that touch the roof besides Eq. 2's: a driveway whose
+    // link to the street the segmenter broke (a curb, a shadow read as grass)
+    // still leads to the house.
+    let touching_roof: Vec<bool> = house
+        .paved
+        .segments
+        .iter()
+        .map(|seg| {
+            seg.pixels.iter().any(|p| {
+                house
+                    .roof_distance_m
+                    .get(p.u as usize, p.v as usize)
+                    .is_some_and(|d| d <= config.touch_gap_m)
+            })
+        })
+        .collect();
     let side = f.perp();
     let (mut t_min, mut t_max) = (f32::INFINITY, f32::NEG_INFINITY);
     for p in &house.roof.pixels {
@@ -207,18 +228,31 @@ pub fn descent_region_widened(
                 RegionKind::FrontPaved => {
                     let s = s_of(u, v);
                     let in_segment = match paved_segment {
-                        Some(i) => house.paved.segment_at(u, v) == Some(i),
+                        Some(i) => house.paved.segment_at(u, v).is_some_and(|k| {
+                            k == i || touching_roof.get(k).copied().unwrap_or(false)
+                        }),
                         None => labels.get(u, v) == Some(AerialClass::Paved),
                     };
+                    // Ownership is settled per part below.
                     in_segment
                         && s >= 0.0
                         && s < street_limit_s
-                        && ours(u, v, config.max_front_paved_distance_m)
+                        && house.roof_distance_m.get(u, v).unwrap_or(f32::INFINITY)
+                            <= config.max_front_paved_distance_m
                 }
             }
     });
     let mask = match kind {
-        RegionKind::FrontPaved => open_mask(&mask, 0.5 * config.paved_min_width_m / m_per_px),
+        RegionKind::FrontPaved => {
+            let mask = paved_parts_we_own(
+                &mask,
+                house.roof_distance_m,
+                house.other_roofs_distance_m,
+                config,
+                &ours,
+            );
+            open_mask(&mask, 0.5 * config.paved_min_width_m / m_per_px)
+        }
         RegionKind::FrontYard | RegionKind::BackYard => mask,
     };
     let parts = connected_components(&mask, config.connectivity, house.min_area_px);
@@ -234,6 +268,45 @@ pub fn descent_region_widened(
         area_px: clean.count(),
         mask: clean,
     }
+}
+
+/// The front paved candidates (cut at the street) that are the recipient's: a
+/// connected part that touches the recipient's roof (within
+/// [`DescentConfig::touch_gap_m`]) and no other roof is a driveway or walkway
+/// leading to this house only, and is kept whole even where it passes nearer
+/// a neighbour's roof (two houses close together, the driveway between them);
+/// every other part keeps only its pixels in the roof's Voronoi cell (`ours`).
+fn paved_parts_we_own(
+    candidates: &PixelMask,
+    roof_distance_m: &DistanceField,
+    other_roofs_distance_m: &DistanceField,
+    config: &DescentConfig,
+    ours: &dyn Fn(usize, usize, f32) -> bool,
+) -> PixelMask {
+    let (w, h) = (candidates.width(), candidates.height());
+    let parts = connected_components(candidates, config.connectivity, 1);
+    let mut out = PixelMask::new(w, h);
+    for part in &parts.segments {
+        let nearest = |field: &DistanceField| {
+            part.pixels
+                .iter()
+                .map(|p| {
+                    field
+                        .get(p.u as usize, p.v as usize)
+                        .unwrap_or(f32::INFINITY)
+                })
+                .fold(f32::INFINITY, f32::min)
+        };
+        let attached_to_us_only = nearest(roof_distance_m) <= config.touch_gap_m
+            && nearest(other_roofs_distance_m) > config.touch_gap_m;
+        for p in &part.pixels {
+            let (u, v) = (p.u as usize, p.v as usize);
+            if attached_to_us_only || ours(u, v, config.max_front_paved_distance_m) {
+                out.set(u, v, true);
+            }
+        }
+    }
+    out
 }
 
 /// Morphological opening by a disc of `radius_px`: the pixels of `mask` within
@@ -299,5 +372,45 @@ mod tests {
             RegionKind::BackYard
         );
         assert_eq!(RegionKind::BackYard.name(), "back-yard");
+    }
+
+    #[test]
+    fn a_driveway_touching_only_our_roof_is_ours_even_nearer_the_neighbour() {
+        // Our roof: columns 0..8 of rows 0..6; the neighbour's, deeper: columns
+        // 13..24 of rows 0..12. Our driveway leaves our roof at columns 7..10 and
+        // runs down between the houses, lower down nearer the neighbour's roof
+        // than ours; a second strip (columns 16..19) leaves the neighbour's roof.
+        // 0.25 m pixels: adjacent pixels touch (touch_gap_m 0.75), 4 apart do not.
+        let (w, h) = (24, 20);
+        let unit = PixelSpacing {
+            along_u: 0.25,
+            along_v: 0.25,
+        };
+        let our_roof = PixelMask::from_fn(w, h, |u, v| v < 6 && u < 8);
+        let their_roof = PixelMask::from_fn(w, h, |u, v| v < 12 && u >= 13);
+        let ours_d = distance_transform(&our_roof, unit);
+        let theirs_d = distance_transform(&their_roof, unit);
+        let drive = |u: usize, v: usize| {
+            (v >= 6 && (7..10).contains(&u)) || (v >= 12 && (16..19).contains(&u))
+        };
+        let candidates = PixelMask::from_fn(w, h, drive);
+        let voronoi = |u: usize, v: usize, _max: f32| {
+            ours_d.get(u, v).unwrap_or(f32::INFINITY) <= theirs_d.get(u, v).unwrap_or(f32::INFINITY)
+        };
+        let cfg = DescentConfig::default();
+        let kept = paved_parts_we_own(&candidates, &ours_d, &theirs_d, &cfg, &voronoi);
+        assert!(!voronoi(9, 15, 0.0), "the fixture must test the rule");
+        assert!(
+            (6..20).all(|v| (7..10).all(|u| kept.get(u, v))),
+            "our driveway is ours whole"
+        );
+        assert!(
+            (12..20).all(|v| (16..19).all(|u| !kept.get(u, v))),
+            "theirs is not"
+        );
+        // A part touching both roofs keeps only its Voronoi pixels.
+        let shared = PixelMask::from_fn(w, h, |u, v| (6..9).contains(&v) && (7..13).contains(&u));
+        let kept = paved_parts_we_own(&shared, &ours_d, &theirs_d, &cfg, &voronoi);
+        assert!(kept.get(8, 7) && !kept.get(12, 7));
     }
 }
