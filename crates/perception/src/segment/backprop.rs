@@ -644,7 +644,7 @@ fn loss_and_grad(
         let n = z.plane();
         let mut p = z.clone();
         for i in 0..n {
-            let l = lab[i] as usize;
+            let l = lab.get(i).map_or(usize::MAX, |&l| l as usize);
             let mut m = f32::NEG_INFINITY;
             let mut arg = 0;
             for c in 0..classes {
@@ -662,6 +662,11 @@ fn loss_and_grad(
             }
             for c in 0..classes {
                 p.data[c * n + i] /= s;
+            }
+            if l >= classes {
+                continue; // no (valid) label: the pixel does not count
+            }
+            for c in 0..classes {
                 psum[c] += p.data[c * n + i] as f64;
             }
             let wl = cfg.class_weights.get(l).copied().unwrap_or(1.0);
@@ -699,7 +704,13 @@ fn loss_and_grad(
             let n = p.plane();
             let mut g = vec![0.0f32; classes];
             for i in 0..n {
-                let l = lab[i] as usize;
+                let l = lab.get(i).map_or(usize::MAX, |&l| l as usize);
+                if l >= classes {
+                    for c in 0..classes {
+                        p.data[c * n + i] = 0.0;
+                    }
+                    continue;
+                }
                 let wl = (cfg.class_weights.get(l).copied().unwrap_or(1.0) / weight_sum) as f32;
                 // Through the softmax: dz_k = p_k (g_k - sum_j p_j g_j).
                 let mut dot = 0.0f32;
@@ -741,14 +752,44 @@ impl TrainNet {
     /// One forward and backward pass over a batch of planar `3 x h x w` crops
     /// (h, w multiples of 16) with their labels: returns the loss and accuracy
     /// and leaves every parameter's gradient in [`Param::grad`]. Running
-    /// statistics are updated as by a training forward pass.
+    /// statistics are updated as by a training forward pass. Crops of other
+    /// sizes, another channel count or a label count that does not match give
+    /// a NaN loss and change nothing; an empty batch gives a zero loss.
     pub fn forward_backward(
         &mut self,
         crops: Vec<FeatureMap>,
         labels: &[&[u8]],
         loss: &LossConfig,
     ) -> StepStats {
-        let (h, w) = (crops[0].height, crops[0].width);
+        let Some(first) = crops.first() else {
+            return StepStats {
+                loss: 0.0,
+                correct: 0,
+                pixels: 0,
+            };
+        };
+        let (h, w) = (first.height, first.width);
+        // The caller's contract; broken, nothing is computed (NaN loss, which
+        // the training loop reports as an error) rather than a panic.
+        let well_formed = labels.len() == crops.len()
+            && h % 16 == 0
+            && w % 16 == 0
+            && h > 0
+            && w > 0
+            && crops.iter().zip(labels).all(|(c, l)| {
+                c.channels == 3
+                    && c.height == h
+                    && c.width == w
+                    && l.len() == h * w
+                    && c.data.len() == 3 * h * w
+            });
+        if !well_formed {
+            return StepStats {
+                loss: f32::NAN,
+                correct: 0,
+                pixels: 0,
+            };
+        }
         let [
             stem,
             enc1,
@@ -1031,5 +1072,50 @@ mod tests {
             vec![0.0; 9],
             "zero gradient, no move"
         );
+    }
+
+    #[test]
+    fn a_malformed_batch_is_refused_not_a_panic() {
+        let conv = ConvBnLayer {
+            c_in: 3,
+            c_out: 1,
+            stride: 1,
+            weight: Param::new(vec![0.0; 27]),
+            gamma: Param::new(vec![1.0]),
+            beta: Param::new(vec![0.0]),
+            running_mean: vec![0.0],
+            running_var: vec![1.0],
+            epsilon: 1e-5,
+            momentum: 0.1,
+        };
+        let dense = Dense1x1 {
+            c_in: 1,
+            c_out: 1,
+            weight: Param::new(vec![1.0]),
+            bias: Param::new(vec![0.0]),
+            relu: false,
+        };
+        let mut net = TrainNet {
+            full: None,
+            body: std::array::from_fn(|_| conv.clone()),
+            head: [dense.clone(), dense],
+        };
+        let cfg = LossConfig {
+            class_weights: vec![1.0],
+            dice_weight: 0.0,
+        };
+        assert_eq!(net.forward_backward(Vec::new(), &[], &cfg).pixels, 0);
+        let crop = ramp(3, 16, 16, 0);
+        let short = vec![0u8; 100]; // 16 x 16 needs 256 labels
+        let stats = net.forward_backward(vec![crop.clone()], &[&short], &cfg);
+        assert!(stats.loss.is_nan() && stats.pixels == 0);
+        let odd = ramp(3, 12, 16, 0); // not a multiple of 16
+        let labels = vec![0u8; 12 * 16];
+        assert!(
+            net.forward_backward(vec![odd], &[&labels], &cfg)
+                .loss
+                .is_nan()
+        );
+        assert!(net.forward_backward(vec![crop], &[], &cfg).loss.is_nan());
     }
 }
