@@ -62,6 +62,18 @@ pub struct MissionConfig {
     pub range_agreement_m: f32,
     /// Range below which the vehicle counts as landed (m).
     pub landed_range_m: f32,
+    /// A safe-spot search that finds no spot, but a best clearance of at least
+    /// this (m), flies over that best point at cruise height and searches
+    /// again from straight above it, instead of holding at once. Why: from
+    /// the side a car's or a wall's flank is in view and reads as obstacle,
+    /// so a driveway 2.7 m clear on the ground can measure 2.3-2.5 m from a
+    /// few metres off; from straight above, its roof alone is seen. The
+    /// flight is at cruise height over a point this far from everything seen,
+    /// so it is as safe as the transit. The bar itself never drops: a second
+    /// search that still finds nothing holds.
+    pub near_miss_clearance_m: f32,
+    /// How many such second looks one mission may take (0: never).
+    pub near_miss_looks: u32,
 }
 
 impl Default for MissionConfig {
@@ -81,6 +93,8 @@ impl Default for MissionConfig {
             spot_refinement_max_m: 2.0,
             range_agreement_m: 1.5,
             landed_range_m: 0.2,
+            near_miss_clearance_m: 2.0,
+            near_miss_looks: 1,
         }
     }
 }
@@ -108,6 +122,7 @@ impl MissionConfig {
             ("spot_refinement_max_m", self.spot_refinement_max_m),
             ("range_agreement_m", self.range_agreement_m),
             ("landed_range_m", self.landed_range_m),
+            ("near_miss_clearance_m", self.near_miss_clearance_m),
         ];
         for (name, v) in pos {
             if !(v.is_finite() && v > 0.0) {
@@ -143,6 +158,9 @@ pub enum Phase {
     Settle,
     /// Finding the safe spot (Eq. 7, clearance).
     SafeSpot,
+    /// No spot, but a near miss: flying over its best point at constant
+    /// altitude to search again from straight above it.
+    Reposition,
     /// Flying to the spot at constant altitude.
     MoveToSpot,
     /// Descending to the hover height.
@@ -195,6 +213,10 @@ pub struct Mission {
     cruise_z: f32,
     spot: Option<Vec3>,
     spot_refinements: u32,
+    /// Where a near miss is to be looked at again from, and how many such
+    /// looks were taken.
+    look_from: Option<Vec3>,
+    near_miss_looks: u32,
     /// Whether a re-check from above the spot found it clear.
     spot_verified: bool,
     outcome: Option<MissionOutcome>,
@@ -237,6 +259,8 @@ impl Mission {
             cruise_z: 0.0,
             spot: None,
             spot_refinements: 0,
+            look_from: None,
+            near_miss_looks: 0,
             spot_verified: false,
             outcome: None,
             trace: MissionTrace::default(),
@@ -371,12 +395,36 @@ impl Mission {
                             self.choose_spot(now, g, spot.clearance_m);
                             self.enter(now, Phase::MoveToSpot);
                         }
-                        Err(e) => self.hold_no_safe_spot(now, e.to_string()),
+                        Err(e) => {
+                            if let Some(g) = self.near_miss_point(&plan, p) {
+                                self.trace.snapshots.extend(self.last_snapshot("near-miss"));
+                                self.near_miss_looks += 1;
+                                self.look_from = Some(g);
+                                self.enter(now, Phase::Reposition);
+                            } else {
+                                self.hold_no_safe_spot(now, e.to_string());
+                            }
+                        }
                     }
                 } else {
                     self.check_failures(now);
                 }
                 Command::Hover
+            }
+            Phase::Reposition => {
+                let Some(g) = self.look_from else {
+                    self.fail(now, "no point to look from (internal)".into());
+                    return Command::Hover;
+                };
+                let goal = Vec3::new(g.x, g.y, self.cruise_z);
+                let arrived = (goal - p).length() < self.config.position_tolerance_m
+                    && odo.velocity.length() < self.config.settle_speed_mps;
+                if arrived {
+                    self.look_from = None;
+                    self.enter(now, Phase::SafeSpot);
+                    return Command::Hover;
+                }
+                Command::Position { p_world: goal, yaw }
             }
             Phase::MoveToSpot => {
                 let Some(spot) = self.spot else {
@@ -610,6 +658,20 @@ impl Mission {
                 Command::Hover
             }
         }
+    }
+
+    /// Where to search again from after a search found no spot (see
+    /// [`MissionConfig::near_miss_clearance_m`]): the best point of the
+    /// region, when its clearance came close, looks remain, and the drone is
+    /// not above it already.
+    fn near_miss_point(&self, plan: &DescentPlan, p_drone: Vec3) -> Option<Vec3> {
+        let miss = plan.safe_spot.as_ref().err()?;
+        let g = miss.best_ground_world_est?;
+        let off = Vec3::new(g.x - p_drone.x, g.y - p_drone.y, 0.0).length();
+        (self.near_miss_looks < self.config.near_miss_looks
+            && miss.best_clearance_m >= self.config.near_miss_clearance_m
+            && off > self.config.position_tolerance_m * 5.0)
+            .then_some(g)
     }
 
     /// The clearance (m) the plan's clearance map gives at world point `p`,

@@ -34,7 +34,28 @@ enum Commands {
     Osm(cmd::osm::OsmArgs),
 }
 
+/// `doorstep ... | head` closes the pipe early; `println!` then panics with
+/// "failed printing to stdout: Broken pipe" and a backtrace. Exit the way a
+/// program killed by SIGPIPE does (status 141, silently) instead. Rust ignores
+/// SIGPIPE and resetting it would need `unsafe`, which this workspace forbids.
+fn quiet_on_closed_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info);
+    }));
+}
+
 fn main() {
+    quiet_on_closed_pipe();
     let cli = Cli::parse();
     let result = match &cli.command {
         Commands::Scene(a) => cmd::scene::run(a),

@@ -118,6 +118,86 @@ fn a_back_yard_full_of_bushes_gives_no_safe_spot_not_a_landing() {
     assert!(!r.collision);
 }
 
+/// A back yard planted with bushes on a 4.2 m grid: nowhere is 2.5 m from
+/// every bush, but some points come within half a metre of it (about 2.3 m).
+fn back_yard_of_near_misses() -> Scene {
+    let mut scene = generate(DEFAULT_SEED, &GeneratorParams::default());
+    let lot = scene.recipient();
+    let c = scene.house_center(lot).unwrap();
+    let back = doorstep_sim::world::RegionHit {
+        lot: Some(lot),
+        region: Region::BackYard,
+    };
+    let bushes: Vec<Bush> = (-12..=12)
+        .flat_map(|i| (-12..=12).map(move |j| c + Vec2::new(i as f32, j as f32) * 4.2))
+        .filter(|&p| scene.region_at(p) == back)
+        .map(|p| Bush {
+            position: p,
+            radius_m: 0.7,
+            height_m: 1.2,
+        })
+        .collect();
+    assert!(
+        bushes.len() > 8,
+        "the back yard should have room for bushes"
+    );
+    if let Some(l) = scene.lots.get_mut(lot as usize) {
+        l.bushes.extend(bushes);
+    }
+    scene
+}
+
+fn phases_entered(ep: &doorstep::episode::Episode) -> Vec<doorstep_autonomy::Phase> {
+    ep.trace
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            doorstep_autonomy::TraceEvent::Phase { to, .. } => Some(*to),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn a_near_miss_is_looked_at_again_from_above_and_still_held_if_it_misses() {
+    use doorstep_autonomy::Phase;
+    let scene = back_yard_of_near_misses();
+    let run = |looks: u32| {
+        let mut s = spec(
+            scene.clone(),
+            DEFAULT_SEED,
+            DeliveryTarget::BackYard,
+            Vec2::ZERO,
+            25.0,
+        );
+        s.mission.near_miss_looks = looks;
+        run_episode(&s).unwrap()
+    };
+    // With the second look: one flight over the best point, one more search,
+    // and still no landing, because the bar does not drop.
+    let ep = run(1);
+    let r = &ep.result;
+    let phases = phases_entered(&ep);
+    assert_eq!(
+        phases.iter().filter(|p| **p == Phase::Reposition).count(),
+        1,
+        "{phases:?}"
+    );
+    assert_eq!(phases.last(), Some(&Phase::Hold), "{phases:?}");
+    assert!(r.release_point.is_none(), "it must not land: {r:#?}");
+    assert!(
+        matches!(r.mission_outcome, Some(MissionOutcome::NoSafeSpot { .. })),
+        "{r:#?}"
+    );
+    assert!(!r.collision);
+    // Without it, the first search's miss is the answer.
+    let ep = run(0);
+    let phases = phases_entered(&ep);
+    assert!(!phases.contains(&Phase::Reposition), "{phases:?}");
+    assert_eq!(phases.last(), Some(&Phase::Hold), "{phases:?}");
+    assert!(ep.result.release_point.is_none());
+}
+
 /// Plans on the true labels of one rendered image over the recipient's house.
 fn plan_over(
     scene: &Scene,

@@ -1,11 +1,18 @@
 //! Seeded training-time augmentation: random crop, flips, 90-degree rotations,
-//! colour jitter, blur and sensor noise.
+//! synthetic cast shadows, colour jitter, blur and sensor noise.
 //!
 //! The geometric part applies the same pixel mapping to the image and its labels
 //! (the dihedral group of the square: a down-looking camera has no preferred
 //! up, so all eight orientations are equally likely in flight). The photometric
 //! part changes the image only; it stands in for the real camera's exposure,
 //! white balance, focus and noise, which the simulator does not vary enough.
+//!
+//! Synthetic shadows darken a random polygon of the crop, labels unchanged. The
+//! paper's U-Net read shadowed roof as pavement, and so did ours (72 % of
+//! shadowed roof pixels read as roof before the class offsets): the renders hold
+//! shadows, but every shadow there has the shape and place the scene gives it,
+//! mostly on the ground beside the house. A polygon anywhere, roof included,
+//! teaches that a darker patch keeps its class.
 
 use crate::image_ops::INPUT_OFFSET;
 use doorstep_core::{AerialClass, LabelMap, RgbImage};
@@ -36,6 +43,11 @@ pub struct AugmentConfig {
     pub noise_probability: f32,
     /// Largest noise standard deviation (normalised units).
     pub noise_sigma_max: f32,
+    /// Probability of one synthetic cast shadow on a crop.
+    pub shadow_probability: f32,
+    /// Range of the light a shadow leaves (1 = no shadow). The renderer's
+    /// shadows leave the sky term only: about 0.3-0.6 of the lit value.
+    pub shadow_light: [f32; 2],
 }
 
 impl Default for AugmentConfig {
@@ -51,6 +63,8 @@ impl Default for AugmentConfig {
             blur_sigma_max_px: 1.2,
             noise_probability: 0.5,
             noise_sigma_max: 0.03,
+            shadow_probability: 0.4,
+            shadow_light: [0.3, 0.7],
         }
     }
 }
@@ -69,6 +83,8 @@ impl AugmentConfig {
             blur_sigma_max_px: 0.0,
             noise_probability: 0.0,
             noise_sigma_max: 0.0,
+            shadow_probability: 0.0,
+            shadow_light: [1.0, 1.0],
         }
     }
 }
@@ -149,6 +165,9 @@ pub fn augment_around(
             out_labels[i] = labels.get(x, y).unwrap_or(AerialClass::Other).index();
         }
     }
+    if cfg.shadow_probability > 0.0 && rng.random::<f32>() < cfg.shadow_probability {
+        cast_shadow(&mut planar, n, cfg.shadow_light, rng);
+    }
     photometric(&mut planar, n, cfg, rng);
     for x in &mut planar {
         *x -= INPUT_OFFSET;
@@ -185,6 +204,62 @@ fn standard_normal(rng: &mut impl Rng) -> f32 {
     let u1: f32 = rng.random_range(f32::EPSILON..1.0);
     let u2: f32 = rng.random();
     (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
+}
+
+/// Darkens a random convex polygon of a planar `[3, n, n]` image in `[0, 1]`.
+///
+/// The polygon is 3 to 6 points at sorted random angles around a random centre
+/// (radii 15-60 % of the crop), so it is star-shaped with straight edges like a
+/// cast shadow. Inside it each channel keeps a fraction `light` of its value,
+/// blue a little more and red a little less (what is left is blue sky light).
+fn cast_shadow(planar: &mut [f32], n: usize, light: [f32; 2], rng: &mut impl Rng) {
+    let area = n * n;
+    let (lo, hi) = (light[0].min(light[1]), light[0].max(light[1]));
+    let k = if hi > lo {
+        rng.random_range(lo..=hi)
+    } else {
+        lo
+    };
+    let tint = [0.94f32, 1.0, 1.08].map(|t| (k * t).min(1.0));
+    let size = n as f32;
+    let centre = (
+        rng.random_range(0.0..size.max(f32::EPSILON)),
+        rng.random_range(0.0..size.max(f32::EPSILON)),
+    );
+    let corners = rng.random_range(3..=6usize);
+    let mut angles: Vec<f32> = (0..corners)
+        .map(|_| rng.random_range(0.0..std::f32::consts::TAU))
+        .collect();
+    angles.sort_by(f32::total_cmp);
+    let polygon: Vec<(f32, f32)> = angles
+        .iter()
+        .map(|&a| {
+            let r = size * rng.random_range(0.15..0.6f32);
+            (centre.0 + r * a.cos(), centre.1 + r * a.sin())
+        })
+        .collect();
+    for v in 0..n {
+        for u in 0..n {
+            if inside(&polygon, u as f32 + 0.5, v as f32 + 0.5) {
+                let i = v * n + u;
+                for (c, t) in tint.iter().enumerate() {
+                    planar[c * area + i] *= t;
+                }
+            }
+        }
+    }
+}
+
+/// Whether `(x, y)` lies inside `polygon` (even-odd rule).
+fn inside(polygon: &[(f32, f32)], x: f32, y: f32) -> bool {
+    let mut odd = false;
+    for (i, &(xa, ya)) in polygon.iter().enumerate() {
+        let (xb, yb) = polygon[(i + 1) % polygon.len()];
+        if (ya > y) != (yb > y) && x < xa + (y - ya) / (yb - ya) * (xb - xa) {
+            odd = !odd;
+        }
+    }
+    odd
 }
 
 /// Colour jitter, blur and noise on a planar `[3, n, n]` image in `[0, 1]`.
@@ -343,6 +418,65 @@ mod tests {
         let c = augment(&img, &labels, 16, &cfg, &mut ChaCha8Rng::seed_from_u64(10));
         assert_eq!(a.planar, b.planar);
         assert_ne!(a.planar, c.planar);
+    }
+
+    #[test]
+    fn a_shadow_darkens_part_of_the_crop_and_keeps_the_labels() {
+        let img = RgbImage::from_fn(64, 64, |_, _| image::Rgb([200, 180, 160]));
+        let labels = LabelMap::from_fn(64, 64, |u, v| AerialClass::ALL[(u / 8 + v / 8) % 8]);
+        let cfg = AugmentConfig {
+            shadow_probability: 1.0,
+            shadow_light: [0.5, 0.5],
+            ..AugmentConfig::none()
+        };
+        let plain = augment(
+            &img,
+            &labels,
+            64,
+            &AugmentConfig::none(),
+            &mut ChaCha8Rng::seed_from_u64(4),
+        );
+        let mut darkened_somewhere = false;
+        for seed in 0..10 {
+            let ex = augment(
+                &img,
+                &labels,
+                64,
+                &cfg,
+                &mut ChaCha8Rng::seed_from_u64(seed),
+            );
+            assert_eq!(ex.labels, plain.labels, "a shadow must not move labels");
+            let area = 64 * 64;
+            let mut dark = 0;
+            for i in 0..area {
+                let g = ex.planar[area + i] + INPUT_OFFSET;
+                let g0 = 180.0 / 255.0;
+                if (g - g0).abs() < 1e-5 {
+                    continue;
+                }
+                // Inside: green keeps half; red a little less, blue a little more.
+                assert!((g - 0.5 * g0).abs() < 1e-5, "green {g}");
+                let r = ex.planar[i] + INPUT_OFFSET;
+                let b = ex.planar[2 * area + i] + INPUT_OFFSET;
+                assert!(r < 0.5 * 200.0 / 255.0 && b > 0.5 * 160.0 / 255.0);
+                dark += 1;
+            }
+            // A shadow covers some of the crop but never all of it... or nothing.
+            assert!(dark < area, "seed {seed}: the whole crop is dark");
+            darkened_somewhere |= dark > area / 20;
+        }
+        assert!(darkened_somewhere);
+    }
+
+    #[test]
+    fn the_polygon_test_knows_inside_from_outside() {
+        let square = [(0.0, 0.0), (4.0, 0.0), (4.0, 4.0), (0.0, 4.0)];
+        assert!(inside(&square, 2.0, 2.0));
+        assert!(!inside(&square, 5.0, 2.0));
+        assert!(!inside(&square, 2.0, -0.5));
+        let triangle = [(0.0, 0.0), (4.0, 0.0), (0.0, 4.0)];
+        assert!(inside(&triangle, 1.0, 1.0));
+        assert!(!inside(&triangle, 3.0, 3.0));
     }
 
     #[test]

@@ -519,12 +519,11 @@ pub fn train_on_samples(
         match fit_class_bias(&best, val_samples, cal) {
             Ok(fit) => {
                 let line = format!(
-                    "class bias fitted on {} validation images from {}-{} m: val mean IoU {:.4} -> {:.4}",
+                    "class bias fitted on {} validation images from {}-{} m: {}",
                     fit.images,
                     cal.height_range_m[0],
                     cal.height_range_m[1],
-                    fit.mean_iou_before,
-                    fit.mean_iou_after
+                    fit.describe()
                 );
                 if show_progress {
                     eprintln!("{line}; offsets {:?}", fit.class_bias);

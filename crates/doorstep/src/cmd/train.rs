@@ -118,11 +118,10 @@ fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
     let fit = fit_class_bias(&seg, &val, &cfg)?;
     let command: Vec<String> = std::env::args().collect();
     let line = format!(
-        "class bias fitted by `{}` on {} validation images from {lo}-{hi} m: val mean IoU {:.4} -> {:.4}",
+        "class bias fitted by `{}` on {} validation images from {lo}-{hi} m: {}",
         command.join(" "),
         fit.images,
-        fit.mean_iou_before,
-        fit.mean_iou_after
+        fit.describe()
     );
     // A refit replaces an earlier fit's note rather than piling them up.
     let base = seg

@@ -1,7 +1,7 @@
 //! Why the descent estimator could not give an answer.
 
 use super::region::RegionKind;
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// The safe-spot search found no pixel of the descent region with the required
@@ -16,6 +16,13 @@ pub struct NoSafeSpot {
     pub best_clearance_m: f32,
     /// The clearance that was required (m).
     pub required_m: f32,
+    /// Where the largest clearance was found: that pixel's ground point in the
+    /// world frame, through the estimated camera pose (Eq. 7); `None` when the
+    /// region is empty. A near miss seen from the side may clear the bar from
+    /// straight above (less of a car's or a wall's side in view); the mission
+    /// may look again from there (`MissionConfig::near_miss_clearance_m`).
+    #[serde(default)]
+    pub best_ground_world_est: Option<Vec3>,
 }
 
 /// Errors of the descent estimator.

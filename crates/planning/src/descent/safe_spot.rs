@@ -125,6 +125,7 @@ pub fn find_safe_spot(
         )
     });
     let mut best_clearance = 0.0f32;
+    let mut best_clearance_px: Option<Pixel> = None;
     // (preference tier, cost, drone distance, pixel, clearance, roof distance)
     let mut best: Option<(u8, f32, f32, Pixel, f32, f32)> = None;
     for p in region.mask.pixels() {
@@ -132,7 +133,10 @@ pub fn find_safe_spot(
         let Some(c) = clearance_m.get(u, v) else {
             continue;
         };
-        best_clearance = best_clearance.max(c);
+        if best_clearance_px.is_none() || c > best_clearance {
+            best_clearance = c;
+            best_clearance_px = Some(p);
+        }
         if c < required_m {
             continue;
         }
@@ -167,11 +171,17 @@ pub fn find_safe_spot(
         }
     }
     let Some((tier, _, _, pixel, clearance, roof_distance_m)) = best else {
+        let ground = |p: Pixel| {
+            let c = p.center();
+            let offset = camera.intrinsics.back_project(c.x, c.y, camera.height_m);
+            camera.t_world_cam.transform_point(offset)
+        };
         return Err(DescentError::NoSafeSpot(NoSafeSpot {
             region: region.kind,
             region_area_px: region.area_px,
             best_clearance_m: best_clearance,
             required_m,
+            best_ground_world_est: best_clearance_px.map(ground),
         }));
     };
     let center_px = pixel.center();
@@ -330,6 +340,14 @@ mod tests {
                     "{n:?}"
                 );
                 assert_eq!(n.required_m, 2.5);
+                // The best point is reported where the clearance map has its
+                // maximum over the region (identity camera pose: the camera
+                // frame, 0.1 m per pixel, centre at pixel 100).
+                let g = n.best_ground_world_est.expect("a best point");
+                let (u, v) = (g.x / 0.1 + 100.0 - 0.5, g.y / 0.1 + 100.0 - 0.5);
+                assert!((g.z - 10.0).abs() < 1e-4, "{g:?}");
+                let at = clear.get(u.round() as usize, v.round() as usize).unwrap();
+                assert!((at - n.best_clearance_m).abs() < 1e-5, "{at} at ({u}, {v})");
             }
             other => panic!("expected NoSafeSpot, got {other:?}"),
         }
