@@ -6,12 +6,14 @@
 //!   (drawn per house and start from the suite seed), heights drawn in 20-30 m.
 //! * `edge80`: paper-20, one start 80% of the way from the house centre to the
 //!   edge of its footprint toward a neighbor (the paper's failure case).
+//! * `dev`: the empirical layout on the development houses (`DEV_20`, seeds
+//!   101..=120): where variants are compared, so paper-20 stays unseen.
 //! * `osm`: houses drawn from an OpenStreetMap extract, one start over the
 //!   house centre each, heights drawn in 20-30 m.
 
 use doorstep_core::rng::derive_seed;
 use doorstep_core::{DeliveryTarget, Vec2};
-use doorstep_sim::generate::PAPER_20;
+use doorstep_sim::generate::{DEV_20, PAPER_20};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -33,6 +35,9 @@ pub enum Suite {
     Edge80,
     /// Houses of an OpenStreetMap extract (`--osm FILE`), one centre start each.
     Osm,
+    /// The empirical layout on the development houses (seeds 101..=120), for
+    /// choosing between variants without looking at paper-20.
+    Dev,
 }
 
 /// Where one episode of a suite starts, relative to the house.
@@ -81,12 +86,13 @@ pub fn episodes(
     let mut out = Vec::new();
     let houses: Vec<u64> = match suite {
         Suite::Osm => osm_houses.iter().map(|&i| i as u64).collect(),
-        _ => PAPER_20.collect(),
+        Suite::Dev => DEV_20.collect(),
+        Suite::Empirical | Suite::Edge80 => PAPER_20.collect(),
     };
     for house in houses {
         let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(suite_seed ^ house, "suite-starts"));
         let starts: Vec<SuiteStart> = match suite {
-            Suite::Empirical => (0..3)
+            Suite::Empirical | Suite::Dev => (0..3)
                 .map(|i| {
                     let (f, s) = if i == 0 {
                         (0.0, 0.0)
@@ -167,6 +173,15 @@ mod tests {
             episodes(Suite::Empirical, &t, 0, &[]),
             "suites are deterministic"
         );
+    }
+
+    #[test]
+    fn the_dev_suite_flies_other_houses_than_paper_20() {
+        let t = [DeliveryTarget::FrontYard];
+        let dev = episodes(Suite::Dev, &t, 0, &[]);
+        assert_eq!(dev.len(), 20 * 3);
+        assert!(dev.iter().all(|e| DEV_20.contains(&e.house_seed)));
+        assert!(dev.iter().all(|e| !PAPER_20.contains(&e.house_seed)));
     }
 
     #[test]

@@ -43,7 +43,7 @@ pub struct AugmentConfig {
     pub noise_probability: f32,
     /// Largest noise standard deviation (normalised units).
     pub noise_sigma_max: f32,
-    /// Probability of one synthetic cast shadow on a crop.
+    /// Probability of one synthetic cast shadow on a crop (0 by default).
     pub shadow_probability: f32,
     /// Range of the light a shadow leaves (1 = no shadow). The renderer's
     /// shadows leave the sky term only: about 0.3-0.6 of the lit value.
@@ -63,7 +63,10 @@ impl Default for AugmentConfig {
             blur_sigma_max_px: 1.2,
             noise_probability: 0.5,
             noise_sigma_max: 0.03,
-            shadow_probability: 0.4,
+            // Off by default: measured on, it helped the segmentation scores
+            // and hurt the deliveries (docs/segmenter.md, "Tried"); turn it on
+            // with `--config` (`"augment": {"shadow_probability": 0.4}`).
+            shadow_probability: 0.0,
             shadow_light: [0.3, 0.7],
         }
     }

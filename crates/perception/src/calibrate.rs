@@ -25,6 +25,14 @@
 //! `mean IoU - 10 x shortfall`, so the floor wins whenever it can be met
 //! and, when it cannot, the search still climbs toward it.
 //!
+//! The floor is off by default. It was measured with the weights trained
+//! with synthetic shadows (`augment`): on the test split it raised shadowed
+//! roof read as roof from 0.820 to 0.902 for 0.003 of mean IoU, but those
+//! weights, with or without the floor, released the package in the wrong
+//! place more often than the shipped ones on the front paved area (7-8
+//! against 4 of 60 episodes on the development houses), so they are not
+//! shipped, and the shipped weights' offsets were fitted without it.
+//!
 //! Only validation images are used, never the test split, so the test score
 //! stays an honest estimate. Grass (the most common class) is the reference
 //! and keeps offset 0: offsets are only defined up to a common constant.
@@ -53,8 +61,9 @@ pub struct CalibrateConfig {
     /// operating band, where the test bar is set.
     pub height_range_m: [f32; 2],
     /// The least fraction of shadowed roof pixels (where the dataset has
-    /// shadow masks) that must stay roof; 0 turns the floor off. 0.9 is the
-    /// issue's bar for the test split, applied here to validation.
+    /// shadow masks) that must stay roof; 0 (the default) turns the floor
+    /// off. 0.9, the bar for the test split applied to validation, is
+    /// what was measured (module docs).
     pub min_shadowed_roof_as_roof: f64,
 }
 
@@ -69,7 +78,8 @@ impl Default for CalibrateConfig {
             step: 0.125,
             sweeps: 3,
             height_range_m: [20.0, 30.0],
-            min_shadowed_roof_as_roof: 0.9,
+            // Off by default, with the shadow augmentation: see the module docs.
+            min_shadowed_roof_as_roof: 0.0,
         }
     }
 }

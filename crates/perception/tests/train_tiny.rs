@@ -49,12 +49,16 @@ fn a_tiny_unet_learns_synthetic_scenes() {
     assert_eq!(report.val.len(), 2);
     // The class offsets were fitted on the validation images (all from 25 m)
     // and can only have helped there, by the search's objective: mean IoU
-    // less 10x any shortfall of shadowed roof read as roof below 0.9
+    // less 10x any shortfall of shadowed roof read as roof below the floor
     // (`calibrate`'s module docs); the saved sidecar carries them.
     let cal = report.calibration.as_ref().expect("class bias fitted");
     assert_eq!(cal.images, 3);
+    let floor = cfg
+        .calibrate
+        .as_ref()
+        .map_or(0.0, |c| c.min_shadowed_roof_as_roof);
     let worth =
-        |iou: f64, shadow: Option<f64>| iou - 10.0 * shadow.map_or(0.0, |r| (0.9 - r).max(0.0));
+        |iou: f64, shadow: Option<f64>| iou - 10.0 * shadow.map_or(0.0, |r| (floor - r).max(0.0));
     assert!(
         worth(cal.mean_iou_after, cal.shadowed_roof_as_roof_after)
             >= worth(cal.mean_iou_before, cal.shadowed_roof_as_roof_before) - 1e-12,

@@ -11,7 +11,7 @@
 //! flag (stored for roof pixels only, the paper's failure case) says whether a
 //! ray toward the sun is blocked. The layout is [`doorstep_core::dataset`].
 
-use crate::generate::{GeneratorParams, PAPER_20, generate};
+use crate::generate::{DEV_20, GeneratorParams, PAPER_20, generate};
 use crate::geometry::Lighting;
 use crate::render::{CameraView, RenderOutput, Renderer};
 use doorstep_core::dataset::{
@@ -125,6 +125,17 @@ pub fn split_seeds(
         return Err(DatasetError::Seeds(format!(
             "{first}..{last} overlaps paper-20 ({}..{}), the evaluation suite; use seeds above {}",
             paper.first, paper.last, paper.last
+        )));
+    }
+    let dev = SeedRange {
+        first: *DEV_20.start(),
+        last: *DEV_20.end(),
+    };
+    if all.overlaps(&dev) {
+        return Err(DatasetError::Seeds(format!(
+            "{first}..{last} overlaps the development houses ({}..{}), on which variants are \
+             chosen; use seeds above {}",
+            dev.first, dev.last, dev.last
         )));
     }
     let n = all.len();
@@ -409,14 +420,17 @@ mod tests {
 
     #[test]
     fn seed_splits_are_disjoint_cover_the_range_and_avoid_paper_20() {
-        let s = split_seeds(100, 199, 0.1, 0.1).unwrap();
+        let s = split_seeds(200, 299, 0.1, 0.1).unwrap();
         assert!(s.are_disjoint());
-        assert_eq!(s.train.first, 100);
-        assert_eq!(s.test.last, 199);
+        assert_eq!(s.train.first, 200);
+        assert_eq!(s.test.last, 299);
         assert_eq!(s.train.len() + s.val.len() + s.test.len(), 100);
         assert_eq!((s.val.len(), s.test.len()), (10, 10));
         assert!(split_seeds(15, 60, 0.1, 0.1).is_err());
-        assert!(split_seeds(100, 101, 0.1, 0.1).is_err());
+        assert!(split_seeds(200, 201, 0.1, 0.1).is_err());
+        // Nor the development houses.
+        assert!(split_seeds(100, 199, 0.1, 0.1).is_err());
+        assert!(split_seeds(121, 220, 0.1, 0.1).is_ok());
     }
 
     #[test]

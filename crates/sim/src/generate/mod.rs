@@ -40,6 +40,12 @@ use lot::{LotFrame, LotPlan};
 /// The standard suite: seeds 1 to 20 with default parameters.
 pub const PAPER_20: std::ops::RangeInclusive<u64> = 1..=20;
 
+/// The development houses: seeds 101 to 120, default parameters. Choices
+/// between variants (weights, planner settings) are made on these, so that
+/// paper-20 stays a test the choices never saw. Disjoint from paper-20 and
+/// from the segmenter's data (`doorstep dataset aerial` refuses both).
+pub const DEV_20: std::ops::RangeInclusive<u64> = 101..=120;
+
 /// The built-in default house: a rectangular house with its front door in
 /// plain sight and an open front lawn (see docs/paper-20.md).
 pub const DEFAULT_SEED: u64 = 11;
