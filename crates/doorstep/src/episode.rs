@@ -101,6 +101,29 @@ pub struct EpisodeSpec {
     pub mission: MissionConfig,
     /// The segmenter.
     pub segmenter: SegmenterKind,
+    /// With [`SegmenterKind::Unet`]: a model directory to fly instead of the
+    /// weights compiled into the binary (e.g. one `doorstep train segmenter`
+    /// just wrote). `None`: the shipped weights.
+    pub segmenter_model: Option<std::path::PathBuf>,
+}
+
+/// Loads the U-Net the autonomy flies: `dir`'s weights, or the shipped ones.
+/// Weights from a directory are named `unet:DIR` in every report, so results
+/// flown through them are never mistaken for the shipped model's.
+pub fn load_unet(dir: Option<&std::path::Path>) -> Result<UnetSegmenter> {
+    match dir {
+        None => UnetSegmenter::load_default()
+            .context("loading the shipped segmenter (or run with --segmenter oracle)"),
+        Some(d) => {
+            let seg = UnetSegmenter::load(d).with_context(|| {
+                format!(
+                    "loading the segmenter in {} (a directory `doorstep train segmenter --out` wrote)",
+                    d.display()
+                )
+            })?;
+            Ok(seg.named(format!("unet:{}", d.display())))
+        }
+    }
 }
 
 /// A world point as JSON `{x, y, z}`.
@@ -222,11 +245,14 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
     let mut drone = SimDrone::new(renderer.clone(), spec.flight, start_est, spec.seed);
     let true_start = drone.true_pose().position;
 
+    if spec.segmenter_model.is_some() && spec.segmenter != SegmenterKind::Unet {
+        bail!(
+            "a segmenter model directory was given with --segmenter {}: it only applies to the U-Net",
+            spec.segmenter.cli_name()
+        );
+    }
     let segmenter: Box<dyn Segmenter + Send> = match spec.segmenter {
-        SegmenterKind::Unet => Box::new(
-            UnetSegmenter::load_default()
-                .context("loading the shipped segmenter (or run with --segmenter oracle)")?,
-        ),
+        SegmenterKind::Unet => Box::new(load_unet(spec.segmenter_model.as_deref())?),
         SegmenterKind::Oracle => Box::new(OracleAdapter(OracleSegmenter::new(
             drone.ground_truth(),
             ConfusionModel::default(),

@@ -32,6 +32,7 @@ fn spec(
         flight: FlightConfig::noiseless(),
         mission: MissionConfig::default(),
         segmenter: SegmenterKind::Oracle,
+        segmenter_model: None,
     }
 }
 

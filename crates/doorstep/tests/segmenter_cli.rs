@@ -20,6 +20,20 @@ fn doorstep(args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
+/// Runs doorstep expecting it to fail; returns its stderr.
+fn doorstep_fails(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_doorstep"))
+        .args(args)
+        .output()
+        .expect("run doorstep");
+    assert!(
+        !out.status.success(),
+        "doorstep {args:?} should have failed:\n{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
 fn temp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("doorstep-cli-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -134,6 +148,39 @@ fn dataset_train_eval_segment_round_trip() {
     for f in ["mask.png", "overlay.png", "labels.png", "summary.json"] {
         assert!(seg_out.join(f).exists(), "{f} missing");
     }
+
+    // The freshly trained weights fly without a rebuild, and the report says
+    // which weights flew (a 40-step network finds no paved area: that is fine,
+    // the name is what is checked here).
+    let flown = doorstep(&[
+        "deliver",
+        "--seed",
+        "7",
+        "--target",
+        "back-yard",
+        "--noiseless",
+        "--no-pictures",
+        "--segmenter-model",
+        s(&model),
+    ]);
+    assert!(
+        flown.contains(&format!("segmenter: unet:{}", model.display())),
+        "the report does not name the weights flown:\n{flown}"
+    );
+    let missing = root.join("no-such-model");
+    let err = doorstep_fails(&["deliver", "--segmenter-model", s(&missing)]);
+    assert!(
+        err.contains("loading the segmenter in") && err.contains("no-such-model"),
+        "{err}"
+    );
+    let err = doorstep_fails(&[
+        "deliver",
+        "--segmenter",
+        "oracle",
+        "--segmenter-model",
+        s(&model),
+    ]);
+    assert!(err.contains("only applies to the U-Net"), "{err}");
     let _ = std::fs::remove_dir_all(&root);
 }
 

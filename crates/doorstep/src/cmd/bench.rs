@@ -29,6 +29,10 @@ pub struct BenchArgs {
     /// `oracle` reads the simulator's ground-truth labels (reports say so).
     #[arg(long, value_enum, default_value_t = SegmenterKind::Unet)]
     pub segmenter: SegmenterKind,
+    /// Fly the U-Net weights in this directory (what `doorstep train segmenter
+    /// --out` wrote) instead of the shipped ones; reports name it `unet:DIR`.
+    #[arg(long, value_name = "DIR")]
+    pub segmenter_model: Option<std::path::PathBuf>,
     /// No sensor noise, GPS error, drift or wind.
     #[arg(long)]
     pub noiseless: bool,
@@ -75,11 +79,15 @@ fn reproduce_command(
     // the rerun starts exactly where the episode did (with three decimals a
     // fragile episode could come out differently).
     format!(
-        "doorstep deliver {scene} --target {target} --start={},{} --height {} --episode-seed {episode_seed} --segmenter {}{}{}",
+        "doorstep deliver {scene} --target {target} --start={},{} --height {} --episode-seed {episode_seed} --segmenter {}{}{}{}",
         offset.x,
         offset.y,
         height_m,
         args.segmenter.cli_name(),
+        args.segmenter_model
+            .as_ref()
+            .map(|p| format!(" --segmenter-model {}", p.display()))
+            .unwrap_or_default(),
         if args.noiseless { " --noiseless" } else { "" },
         args.mission_config
             .as_ref()
@@ -120,6 +128,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         eps.truncate(n);
     }
     let mission = doorstep::episode::load_mission_config(args.mission_config.as_deref())?;
+    if let Some(dir) = &args.segmenter_model {
+        // Fail before the suite starts, not once per episode.
+        anyhow::ensure!(
+            args.segmenter == SegmenterKind::Unet,
+            "--segmenter-model applies to the U-Net only, not --segmenter {}",
+            args.segmenter.cli_name()
+        );
+        doorstep::episode::load_unet(Some(dir))?;
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("could not create {}", args.out.display()))?;
     let flight = if args.noiseless {
@@ -189,6 +206,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 flight,
                 mission: mission.clone(),
                 segmenter: args.segmenter,
+                segmenter_model: args.segmenter_model.clone(),
             };
             let r = run_episode(&spec).map(|e| (e.result, repro));
             bar.inc(1);

@@ -37,6 +37,10 @@ pub struct DeliverArgs {
     /// `oracle` reads the simulator's ground-truth labels (reports say so).
     #[arg(long, value_enum, default_value_t = SegmenterKind::Unet)]
     pub segmenter: SegmenterKind,
+    /// Fly the U-Net weights in this directory (what `doorstep train segmenter
+    /// --out` wrote) instead of the shipped ones; reports name it `unet:DIR`.
+    #[arg(long, value_name = "DIR")]
+    pub segmenter_model: Option<std::path::PathBuf>,
     /// Start height above the ground (m); the paper uses 20-30 m.
     #[arg(long, default_value_t = 25.0)]
     pub height: f32,
@@ -110,6 +114,7 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
         flight,
         mission,
         segmenter: args.segmenter,
+        segmenter_model: args.segmenter_model.clone(),
     };
     let episode = run_episode(&spec)?;
     let r = &episode.result;

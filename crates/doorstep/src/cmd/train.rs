@@ -40,6 +40,10 @@ pub struct TrainCalibrateArgs {
     /// Lowest and highest camera height (m) of the validation images used.
     #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], default_values_t = [20.0, 30.0])]
     pub heights: Vec<f32>,
+    /// Keep at least this fraction of the shadowed roof pixels read as roof
+    /// (0-1; candidates below it pay 10x the shortfall in mean IoU). 0: off.
+    #[arg(long, default_value_t = 0.0)]
+    pub min_shadowed_roof: f64,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -106,6 +110,11 @@ fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
         lo.is_finite() && hi.is_finite() && lo <= hi,
         "--heights {lo} {hi}: give the lowest height first"
     );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&a.min_shadowed_roof),
+        "--min-shadowed-roof {}: give a fraction between 0 and 1 (0.9 for the issue's bar)",
+        a.min_shadowed_roof
+    );
     let mut seg = UnetSegmenter::load(&a.model)
         .with_context(|| format!("loading the model in {}", a.model.display()))?;
     let dataset = Dataset::open(&a.data)
@@ -113,6 +122,7 @@ fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
     let val = dataset.load_split(Split::Val, |_| true)?;
     let cfg = CalibrateConfig {
         height_range_m: [lo, hi],
+        min_shadowed_roof_as_roof: a.min_shadowed_roof,
         ..CalibrateConfig::default()
     };
     let fit = fit_class_bias(&seg, &val, &cfg)?;

@@ -177,6 +177,13 @@ impl UnetSegmenter {
         })
     }
 
+    /// The same segmenter under another name (what [`Segmenter::name`] and
+    /// so every report calls it).
+    pub fn named(mut self, name: impl Into<String>) -> Self {
+        self.name = name.into();
+        self
+    }
+
     /// The network (inference mode, CPU).
     pub fn model(&self) -> &Unet {
         &self.model
