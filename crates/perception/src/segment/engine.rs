@@ -113,9 +113,10 @@ impl FoldedConv {
         let (ho, wo) = (self.out_side(x.height), self.out_side(x.width));
         let n = ho * wo;
         let k = self.c_in * self.kernel * self.kernel;
-        let mut out = vec![0.0f32; self.c_out * n];
-        for (plane, &bias) in out.chunks_exact_mut(n).zip(&self.bias) {
-            plane.fill(bias);
+        // Each plane starts at its bias (the product below adds to it).
+        let mut out: Vec<f32> = Vec::with_capacity(self.c_out * n);
+        for &bias in &self.bias {
+            out.extend(std::iter::repeat_n(bias, n));
         }
         // The shapes agree by construction (`k` and `n` are how the slices
         // were sized), so the views cannot fail; stay total anyway.
@@ -178,6 +179,11 @@ pub struct BatchNormParams {
 /// The im2col matrix of a 3x3, padding-1 convolution for output rows `rows`:
 /// row `(ci*3 + ky)*3 + kx`, column `(oy - rows.start)*wo + ox` holds
 /// `x[ci][oy*s + ky - 1][ox*s + kx - 1]` (0 outside).
+///
+/// Every value is written exactly once, in order (`cols` is cleared, not
+/// zero-filled first): a profile of the engine put a third of a frame in
+/// `memset` and `memmove`, half of it zeroing this matrix before the copy
+/// overwrote it. Only the padding is written as zeros.
 pub(crate) fn im2col3x3(
     x: &FeatureMap,
     stride: usize,
@@ -187,42 +193,44 @@ pub(crate) fn im2col3x3(
 ) {
     let n = rows.len() * wo;
     cols.clear();
-    cols.resize(x.channels * 9 * n, 0.0);
+    cols.reserve(x.channels * 9 * n);
+    let zeros = |cols: &mut Vec<f32>, count: usize| cols.extend(std::iter::repeat_n(0.0, count));
     let (h, w) = (x.height as isize, x.width as isize);
     for ci in 0..x.channels {
         let src = &x.data[ci * x.plane()..(ci + 1) * x.plane()];
         for ky in 0..3isize {
             for kx in 0..3isize {
-                let row = (ci * 9) + (ky as usize) * 3 + kx as usize;
-                let dst = &mut cols[row * n..(row + 1) * n];
-                for (r, oy) in rows.clone().enumerate() {
+                for oy in rows.clone() {
                     let iy = (oy * stride) as isize + ky - 1;
                     if iy < 0 || iy >= h {
-                        continue; // stays 0
+                        zeros(cols, wo);
+                        continue;
                     }
                     let src_row = &src[(iy as usize) * x.width..(iy as usize + 1) * x.width];
-                    let dst_row = &mut dst[r * wo..(r + 1) * wo];
                     if stride == 1 {
                         // Columns ox with 0 <= ox + kx - 1 < w: a contiguous copy.
                         let shift = kx - 1;
-                        let lo = (-shift).max(0) as usize;
-                        let hi = (w - shift).min(wo as isize) as usize;
-                        if lo < hi {
-                            let s0 = (lo as isize + shift) as usize;
-                            dst_row[lo..hi].copy_from_slice(&src_row[s0..s0 + (hi - lo)]);
-                        }
+                        let lo = ((-shift).max(0) as usize).min(wo);
+                        let hi = ((w - shift).min(wo as isize).max(0) as usize).max(lo);
+                        zeros(cols, lo);
+                        let s0 = (lo as isize + shift) as usize;
+                        cols.extend_from_slice(&src_row[s0..s0 + (hi - lo)]);
+                        zeros(cols, wo - hi);
                     } else {
-                        for (ox, d) in dst_row.iter_mut().enumerate() {
+                        cols.extend((0..wo).map(|ox| {
                             let ix = (ox * stride) as isize + kx - 1;
                             if ix >= 0 && ix < w {
-                                *d = src_row[ix as usize];
+                                src_row[ix as usize]
+                            } else {
+                                0.0
                             }
-                        }
+                        }));
                     }
                 }
             }
         }
     }
+    debug_assert_eq!(cols.len(), x.channels * 9 * n);
 }
 
 /// 2x2 max pooling with stride 2 (sides halved, rounding down).
