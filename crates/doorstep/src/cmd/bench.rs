@@ -274,6 +274,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let mut summary = serde_json::Map::new();
     let needed_room_m = mission.descent.clearance_m;
     let mut no_room_lines = Vec::new();
+    let mut failure_lines = Vec::new();
     for t in &targets {
         let rs: Vec<&EpisodeResult> = results.iter().filter(|r| r.target == *t).collect();
         let n = rs.len();
@@ -309,12 +310,34 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             .collect();
         let held = no_room.iter().filter(|r| r.release_point.is_none()).count();
         let ok_with_room = ok - no_room.iter().filter(|r| r.success).count();
+        // The two failures are not alike: a hold keeps the parcel and reports,
+        // a wrong release leaves it somewhere it was not asked to go.
+        let failed: Vec<&&EpisodeResult> = rs.iter().filter(|r| !r.success).collect();
+        let wrong_releases = failed.iter().filter(|r| r.release_point.is_some()).count();
+        let holds = failed.len() - wrong_releases;
+        // Episodes of one house share its hard parts; counting houses shows
+        // how many different places the failures come from.
+        let houses: std::collections::BTreeSet<&str> =
+            rs.iter().map(|r| r.scene.as_str()).collect();
+        let failed_houses: std::collections::BTreeSet<&str> =
+            failed.iter().map(|r| r.scene.as_str()).collect();
+        if !failed.is_empty() {
+            failure_lines.push(format!(
+                "{:<12} failures: {wrong_releases} released in the wrong place, {holds} held or aborted; from {} of {} houses ({})",
+                t.name(),
+                failed_houses.len(),
+                houses.len(),
+                failed_houses.iter().copied().collect::<Vec<_>>().join(", ")
+            ));
+        }
         summary.insert(
             t.name().into(),
             serde_json::json!({"episodes": n, "successes": ok, "mean_time_s": mean, "std_time_s": std,
                 "median_time_s": median, "collisions": coll, "roof_on_recipient": roof_ok,
                 "no_room": no_room.len(), "no_room_held": held,
-                "successes_where_room": ok_with_room}),
+                "successes_where_room": ok_with_room,
+                "wrong_releases": wrong_releases, "holds": holds,
+                "houses": houses.len(), "houses_with_a_failure": failed_houses}),
         );
         if !no_room.is_empty() {
             no_room_lines.push(format!(
@@ -326,7 +349,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             ));
         }
     }
-    for line in &no_room_lines {
+    for line in failure_lines.iter().chain(&no_room_lines) {
         println!("{line}");
     }
     for (r, repro) in results.iter().zip(&repros).filter(|(r, _)| !r.success) {
