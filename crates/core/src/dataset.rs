@@ -113,6 +113,11 @@ pub struct SampleInfo {
     /// Optional shadow mask (8-bit grey, 255 = in shadow), relative to the dataset directory.
     #[serde(default)]
     pub shadow: Option<String>,
+    /// Optional full-resolution render (RGB, `render_scale` times the image's
+    /// side) the stored image was shrunk from, relative to the dataset
+    /// directory: the camera's own frame, for networks that read it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image_full: Option<String>,
     /// The split it belongs to.
     pub split: Split,
     /// Scene seed it was rendered from.

@@ -72,13 +72,18 @@ fn dataset_train_eval_segment_round_trip() {
             .unwrap();
     assert_eq!(manifest["samples"].as_array().unwrap().len(), 12);
     assert_eq!(manifest["seeds"]["test"]["first"], 3004);
+    // Each view is also kept as rendered (128 px), which the network below
+    // reads through its full-resolution branch (`full_res_scale` 2).
+    let full = manifest["samples"][0]["image_full"].as_str().unwrap();
+    let full = image::open(data.join(full)).unwrap();
+    assert_eq!((full.width(), full.height()), (128, 128));
 
     let cfg = root.join("tiny.json");
     std::fs::write(
         &cfg,
         r#"{"steps": 40, "batch_size": 4, "crop_px": 48, "input_px": 64, "base_channels": 4,
-            "full_res_channels": 4, "learning_rate": 0.01, "warmup_steps": 4, "val_every": 20,
-            "log_every": 5}"#,
+            "full_res_channels": 4, "full_res_scale": 2, "learning_rate": 0.01,
+            "warmup_steps": 4, "val_every": 20, "log_every": 5}"#,
     )
     .unwrap();
     doorstep(&[

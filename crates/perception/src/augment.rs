@@ -92,8 +92,9 @@ impl AugmentConfig {
     }
 }
 
-/// One augmented training example: a planar normalised `[3, crop, crop]` image and
-/// its `crop * crop` class indices.
+/// One augmented training example: a planar normalised `[3, s crop, s crop]`
+/// image (`s` the image's pixels per label pixel) and its `crop * crop` class
+/// indices.
 #[derive(Debug, Clone)]
 pub struct Example {
     /// Planar RGB (see [`crate::image_ops::rgb_to_planar`]).
@@ -134,6 +135,14 @@ pub fn augment(
 
 /// [`augment`], with the crop placed at random among those that contain pixel
 /// `around` (`None`: anywhere), so training can show rare classes more often.
+///
+/// The image may be a whole number `s` of times the labels' size (the
+/// camera's full frame for a network with `full_res_scale` 2): the crop then
+/// covers the same ground in both, `s crop` image pixels across; the
+/// eight orientations map image and label blocks alike; the polygon shadow
+/// covers the same ground; blur is `s` times wider in image pixels; noise is
+/// drawn per image pixel (it is the sensor's). The random draws are the same
+/// for every `s`, so `s` 1 gives exactly the crops it gave before `s` existed.
 pub fn augment_around(
     image: &RgbImage,
     labels: &LabelMap,
@@ -142,7 +151,9 @@ pub fn augment_around(
     cfg: &AugmentConfig,
     rng: &mut impl Rng,
 ) -> Example {
-    let (w, h) = (image.width() as usize, image.height() as usize);
+    let (w, h) = (labels.width(), labels.height());
+    let scale = (image.width() as usize / w.max(1)).max(1);
+    let (iw, ih) = (image.width().max(1) - 1, image.height().max(1) - 1);
     let n = crop.min(w).min(h).max(1);
     let u0 = crop_origin(around.map(|a| a.0), n, w, rng);
     let v0 = crop_origin(around.map(|a| a.1), n, h, rng);
@@ -153,25 +164,34 @@ pub fn augment_around(
     };
     let flip = cfg.flip && rng.random_bool(0.5);
 
-    let area = n * n;
-    let mut planar = vec![0.0f32; 3 * area];
-    let mut out_labels = vec![0u8; area];
+    let mut out_labels = vec![0u8; n * n];
     for v in 0..n {
         for u in 0..n {
             let (su, sv) = dihedral_source(u, v, n, turns, flip);
-            let (x, y) = (u0 + su, v0 + sv);
-            let p = image.get_pixel(x as u32, y as u32).0;
-            let i = v * n + u;
+            out_labels[v * n + u] = labels
+                .get(u0 + su, v0 + sv)
+                .unwrap_or(AerialClass::Other)
+                .index();
+        }
+    }
+    let ns = scale * n;
+    let area = ns * ns;
+    let mut planar = vec![0.0f32; 3 * area];
+    for v in 0..ns {
+        for u in 0..ns {
+            let (su, sv) = dihedral_source(u, v, ns, turns, flip);
+            let (x, y) = (scale * u0 + su, scale * v0 + sv);
+            let p = image.get_pixel((x as u32).min(iw), (y as u32).min(ih)).0;
+            let i = v * ns + u;
             for c in 0..3 {
                 planar[c * area + i] = p[c] as f32 / 255.0;
             }
-            out_labels[i] = labels.get(x, y).unwrap_or(AerialClass::Other).index();
         }
     }
     if cfg.shadow_probability > 0.0 && rng.random::<f32>() < cfg.shadow_probability {
-        cast_shadow(&mut planar, n, cfg.shadow_light, rng);
+        cast_shadow(&mut planar, ns, cfg.shadow_light, rng);
     }
-    photometric(&mut planar, n, cfg, rng);
+    photometric(&mut planar, ns, scale as f32, cfg, rng);
     for x in &mut planar {
         *x -= INPUT_OFFSET;
     }
@@ -265,8 +285,9 @@ fn inside(polygon: &[(f32, f32)], x: f32, y: f32) -> bool {
     odd
 }
 
-/// Colour jitter, blur and noise on a planar `[3, n, n]` image in `[0, 1]`.
-fn photometric(planar: &mut [f32], n: usize, cfg: &AugmentConfig, rng: &mut impl Rng) {
+/// Colour jitter, blur and noise on a planar `[3, n, n]` image in `[0, 1]`
+/// whose pixels are `1 / scale` of a label pixel (blur is scaled to match).
+fn photometric(planar: &mut [f32], n: usize, scale: f32, cfg: &AugmentConfig, rng: &mut impl Rng) {
     let area = n * n;
     let brightness = uniform_sym(rng, cfg.brightness);
     let contrast = 1.0 + uniform_sym(rng, cfg.contrast);
@@ -285,7 +306,7 @@ fn photometric(planar: &mut [f32], n: usize, cfg: &AugmentConfig, rng: &mut impl
     if cfg.blur_probability > 0.0 && rng.random::<f32>() < cfg.blur_probability {
         let sigma = rng.random_range(0.3..=cfg.blur_sigma_max_px.max(0.3));
         for c in 0..3 {
-            gaussian_blur(&mut planar[c * area..(c + 1) * area], n, n, sigma);
+            gaussian_blur(&mut planar[c * area..(c + 1) * area], n, n, sigma * scale);
         }
     }
     if cfg.noise_probability > 0.0 && rng.random::<f32>() < cfg.noise_probability {
@@ -407,6 +428,35 @@ mod tests {
             for (i, &l) in ex.labels.iter().enumerate() {
                 let red = ((ex.planar[i] + INPUT_OFFSET) * 255.0).round() as u32;
                 assert_eq!(red, l as u32 * 30);
+            }
+        }
+    }
+
+    #[test]
+    fn a_frame_twice_the_labels_size_is_cropped_over_the_same_ground() {
+        // Image pixel (x, y) of a 2x frame lies in label pixel (x / 2, y / 2),
+        // and its red level says which: after any crop and orientation, each
+        // 2 x 2 block of the image crop must carry its label pixel's code.
+        let labels = LabelMap::from_fn(16, 12, |u, v| AerialClass::ALL[(u + 3 * v) % 8]);
+        let img = RgbImage::from_fn(32, 24, |x, y| {
+            let (u, v) = (x as usize / 2, y as usize / 2);
+            image::Rgb([((u + 3 * v) % 8) as u8 * 30, 0, 0])
+        });
+        let cfg = AugmentConfig {
+            flip: true,
+            rotate90: true,
+            ..AugmentConfig::none()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..20 {
+            let ex = augment(&img, &labels, 8, &cfg, &mut rng);
+            assert_eq!(ex.labels.len(), 64);
+            assert_eq!(ex.planar.len(), 3 * 16 * 16);
+            for v in 0..16 {
+                for u in 0..16 {
+                    let red = ((ex.planar[v * 16 + u] + INPUT_OFFSET) * 255.0).round() as u32;
+                    assert_eq!(red, ex.labels[(v / 2) * 8 + u / 2] as u32 * 30);
+                }
             }
         }
     }

@@ -39,7 +39,7 @@
 
 use crate::data::Sample;
 use crate::eval::ConfusionMatrix;
-use crate::image_ops::{resize_labels_nearest, resize_rgb, rgb_to_planar};
+use crate::image_ops::resize_labels_nearest;
 use crate::{PerceptionError, UnetSegmenter};
 use doorstep_core::AerialClass;
 use serde::{Deserialize, Serialize};
@@ -337,8 +337,8 @@ fn collect_pixels(seg: &UnetSegmenter, used: &[&Sample]) -> Result<Pixels, Perce
     for chunk in used.chunks(BATCH) {
         let inputs: Vec<Vec<f32>> = chunk
             .iter()
-            .map(|s| rgb_to_planar(&resize_rgb(&s.image, w, h)))
-            .collect();
+            .map(|s| seg.sample_input(s))
+            .collect::<Result<_, _>>()?;
         let out = seg.predict_logits_sized(&inputs, w as usize, h as usize)?;
         if out.len() != chunk.len() * k * area {
             return Err(PerceptionError::Network(format!(

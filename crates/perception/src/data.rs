@@ -22,6 +22,10 @@ pub struct Sample {
     pub labels: LabelMap,
     /// Per-pixel "out of direct sunlight", row-major, if the dataset has it.
     pub shadow: Option<Vec<bool>>,
+    /// The full-resolution render `image` was shrunk from (the camera's own
+    /// frame), when the dataset has it and it was asked for
+    /// ([`Dataset::with_full_renders`]).
+    pub image_full: Option<RgbImage>,
     /// How it was taken.
     pub info: SampleInfo,
 }
@@ -31,6 +35,7 @@ pub struct Sample {
 pub struct Dataset {
     dir: PathBuf,
     manifest: DatasetManifest,
+    load_full: bool,
 }
 
 impl Dataset {
@@ -72,7 +77,15 @@ impl Dataset {
         Ok(Self {
             dir: dir.to_path_buf(),
             manifest,
+            load_full: false,
         })
+    }
+
+    /// Also load each sample's full-resolution render ([`Sample::image_full`]);
+    /// a sample without one is then an error that says how to make it.
+    pub fn with_full_renders(mut self, load: bool) -> Self {
+        self.load_full = load;
+        self
     }
 
     /// The manifest.
@@ -128,10 +141,38 @@ impl Dataset {
             }
             None => None,
         };
+        let image_full = if self.load_full {
+            let Some(rel) = &info.image_full else {
+                return Err(PerceptionError::Dataset {
+                    path: self.dir.join(MANIFEST_FILE),
+                    message: format!(
+                        "sample {} has no full-resolution render, which this network reads; \
+                         regenerate the dataset with `doorstep dataset aerial` (without \
+                         --no-full-render)",
+                        info.image
+                    ),
+                });
+            };
+            let p = self.dir.join(rel);
+            let full = read_rgb(&p)?;
+            let (fw, fh) = full.dimensions();
+            if fw % w != 0 || fw / w != fh / h || fh % h != 0 || fw < w {
+                return Err(PerceptionError::Dataset {
+                    path: p,
+                    message: format!(
+                        "full render is {fw}x{fh}, not a whole multiple of the {w}x{h} image"
+                    ),
+                });
+            }
+            Some(full)
+        } else {
+            None
+        };
         Ok(Sample {
             image,
             labels,
             shadow,
+            image_full,
             info: info.clone(),
         })
     }
@@ -147,6 +188,14 @@ impl Dataset {
             .filter(|s| keep(s))
             .map(|s| self.load_sample(s))
             .collect()
+    }
+}
+
+impl Sample {
+    /// The frame the camera took: the full-resolution render when loaded,
+    /// else the stored image.
+    pub fn camera_frame(&self) -> &RgbImage {
+        self.image_full.as_ref().unwrap_or(&self.image)
     }
 }
 

@@ -230,7 +230,7 @@ pub fn evaluate(
     let cpu0 = process_cpu_s();
     for s in samples {
         let t0 = Instant::now();
-        let pred = segmenter.segment_image(&s.image)?;
+        let pred = segmenter.segment_sample(s)?;
         elapsed_s += t0.elapsed().as_secs_f64();
         confusion.add_all(s.labels.as_slice(), pred.as_slice());
         if let Some(mask) = &s.shadow {

@@ -31,6 +31,59 @@ pub fn rgb_to_planar(img: &RgbImage) -> Vec<f32> {
     out
 }
 
+/// Halves a planar `[channels, 2h, 2w]` image to `[channels, h, w]` with the
+/// separable filter `[1, 3, 3, 1] / 8`: the triangle filter's weights for a
+/// factor of two (output pixel `u` sits between input pixels `2u` and `2u + 1`),
+/// renormalised over the taps inside the image at the edges, as
+/// [`resize_rgb`] does. A network whose full-resolution branch reads the camera
+/// frame gives its trunk this half-size frame, in training and in flight alike.
+/// Returns an empty buffer when `input` is not `channels * 2h * 2w` values.
+pub fn shrink2x_planar(input: &[f32], channels: usize, h: usize, w: usize) -> Vec<f32> {
+    let (h2, w2) = (2 * h, 2 * w);
+    if input.len() != channels * h2 * w2 || h == 0 || w == 0 {
+        return Vec::new();
+    }
+    // Per output index: the four input taps and their weights (0 outside).
+    let taps = |n_out: usize, n_in: usize| -> Vec<([usize; 4], [f32; 4])> {
+        (0..n_out)
+            .map(|u| {
+                let mut idx = [0usize; 4];
+                let mut wt = [0.0f32; 4];
+                for (k, base) in [1.0f32, 3.0, 3.0, 1.0].into_iter().enumerate() {
+                    let i = 2 * u as isize - 1 + k as isize;
+                    if (0..n_in as isize).contains(&i) {
+                        idx[k] = i as usize;
+                        wt[k] = base;
+                    }
+                }
+                let total: f32 = wt.iter().sum();
+                (idx, wt.map(|x| x / total))
+            })
+            .collect()
+    };
+    let (tx, ty) = (taps(w, w2), taps(h, h2));
+    let mut rows = vec![0.0f32; channels * h2 * w];
+    for (src, dst) in input.chunks_exact(w2).zip(rows.chunks_exact_mut(w)) {
+        for (d, (ix, wt)) in dst.iter_mut().zip(&tx) {
+            *d = (0..4).map(|k| wt[k] * src[ix[k]]).sum();
+        }
+    }
+    let mut out = vec![0.0f32; channels * h * w];
+    for c in 0..channels {
+        let plane = &rows[c * h2 * w..(c + 1) * h2 * w];
+        for (v, (iy, wt)) in ty.iter().enumerate() {
+            let dst = &mut out[(c * h + v) * w..(c * h + v + 1) * w];
+            for k in 0..4 {
+                let y = iy[k];
+                for (d, s) in dst.iter_mut().zip(&plane[y * w..(y + 1) * w]) {
+                    *d += wt[k] * s;
+                }
+            }
+        }
+    }
+    out
+}
+
 /// Resizes a label map by nearest neighbour on pixel centres: output pixel `u`
 /// takes the source pixel whose area contains the output pixel's centre.
 pub fn resize_labels_nearest(map: &LabelMap, width: usize, height: usize) -> LabelMap {
@@ -83,6 +136,33 @@ mod tests {
         assert!((p[1] - 0.5).abs() < 1e-6); // R of pixel 1
         assert!((p[3] + 0.5).abs() < 1e-6); // G of pixel 1
         assert!((p[5] - (0.2 - 0.5)).abs() < 1e-6); // B of pixel 1
+    }
+
+    #[test]
+    fn halving_a_frame_is_the_resize_the_dataset_uses() {
+        // A textured 64 x 48 frame: the planar shrink must agree with the
+        // image crate's triangle resize (what made the stored 256 px images)
+        // up to the latter's rounding to 8 bits, edges included.
+        let img = RgbImage::from_fn(64, 48, |u, v| {
+            let t = (u * 37 + v * 91 + u * v * 7) % 256;
+            image::Rgb([t as u8, (255 - t) as u8, ((u * 4) % 256) as u8])
+        });
+        let small = shrink2x_planar(&rgb_to_planar(&img), 3, 24, 32);
+        let reference = rgb_to_planar(&resize_rgb(&img, 32, 24));
+        assert_eq!(small.len(), reference.len());
+        let worst = small
+            .iter()
+            .zip(&reference)
+            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            worst <= 0.51 / 255.0,
+            "worst difference {} / 255",
+            worst * 255.0
+        );
+        // A constant stays constant; a wrong length gives nothing.
+        let flat = shrink2x_planar(&[0.25; 3 * 8 * 8], 3, 4, 4);
+        assert!(flat.iter().all(|&x| (x - 0.25).abs() < 1e-6));
+        assert!(shrink2x_planar(&[0.0; 10], 3, 4, 4).is_empty());
     }
 
     #[test]

@@ -59,6 +59,11 @@ pub struct TrainConfig {
     pub base_channels: usize,
     /// Channels of the full-resolution skip (0 = none).
     pub full_res_channels: usize,
+    /// Frame pixels per output pixel (1 or 2): with 2 the network reads the
+    /// camera frame at twice `input_px` (the dataset's `*_full.png`), its
+    /// full-resolution branch through a stride-2 convolution
+    /// ([`crate::segment::unet`]).
+    pub full_res_scale: usize,
     /// Peak Adam learning rate.
     pub learning_rate: f64,
     /// Linear warm-up steps.
@@ -108,6 +113,7 @@ impl Default for TrainConfig {
             input_px: 256,
             base_channels: 16,
             full_res_channels: 8,
+            full_res_scale: 1,
             learning_rate: 3e-3,
             warmup_steps: 100,
             final_lr_fraction: 0.03,
@@ -175,12 +181,14 @@ impl TrainConfig {
 
     /// The sidecar the trained weights will carry.
     pub fn spec(&self) -> ModelSpec {
-        ModelSpec::new(
+        let mut spec = ModelSpec::new(
             self.input_px,
             self.input_px,
             self.base_channels,
             self.full_res_channels,
-        )
+        );
+        spec.full_res_scale = self.full_res_scale;
+        spec
     }
 
     /// Learning rate at `step` (0-based): linear warm-up, then cosine decay.
@@ -267,6 +275,7 @@ pub fn train_on_dataset(
     provenance: &str,
     show_progress: bool,
 ) -> Result<TrainReport, PerceptionError> {
+    let dataset = dataset.clone().with_full_renders(cfg.full_res_scale > 1);
     let train = dataset.load_split(Split::Train, |_| true)?;
     let val = dataset.load_split(Split::Val, |_| true)?;
     let seeds = dataset.manifest().seeds;
@@ -281,18 +290,34 @@ pub fn train_on_dataset(
     train_on_samples(&train, &val, cfg, out_dir, &provenance, show_progress)
 }
 
-/// An image and labels resized to the network input.
+/// A frame resized to the network's input (`scale` times `side`) and its
+/// labels resized to the network's output (`side`).
 struct Prepared {
     image: doorstep_core::RgbImage,
     labels: doorstep_core::LabelMap,
 }
 
-fn prepare(samples: &[Sample], side: u32) -> Vec<Prepared> {
+fn prepare(samples: &[Sample], side: u32, scale: u32) -> Result<Vec<Prepared>, PerceptionError> {
     samples
         .iter()
-        .map(|s| Prepared {
-            image: resize_rgb(&s.image, side, side),
-            labels: resize_labels_nearest(&s.labels, side as usize, side as usize),
+        .map(|s| {
+            // A network that reads the camera frame at twice the output size
+            // must be given that frame, never the stored image blown up.
+            let frame = if scale > 1 {
+                s.image_full.as_ref().ok_or_else(|| {
+                    PerceptionError::BadConfig(format!(
+                        "full_res_scale {scale} reads the full-resolution renders, and sample \
+                         {} has none; regenerate the dataset with `doorstep dataset aerial`",
+                        s.info.image
+                    ))
+                })?
+            } else {
+                &s.image
+            };
+            Ok(Prepared {
+                image: resize_rgb(frame, scale * side, scale * side),
+                labels: resize_labels_nearest(&s.labels, side as usize, side as usize),
+            })
         })
         .collect()
 }
@@ -340,7 +365,8 @@ pub fn train_on_samples(
     std::fs::create_dir_all(out_dir).map_err(|e| PerceptionError::io(out_dir, e))?;
     let started = Instant::now();
     let side = cfg.input_px;
-    let train = prepare(train, side);
+    let scale = cfg.full_res_scale as u32;
+    let train = prepare(train, side, scale)?;
     let [lo, hi] = cfg.val_height_range_m;
     let in_band: Vec<Sample> = val_samples
         .iter()
@@ -353,7 +379,7 @@ pub fn train_on_samples(
     } else {
         &in_band[..]
     };
-    let val = prepare(val_for_choice, side);
+    let val = prepare(val_for_choice, side, scale)?;
     let val_inputs: Vec<Vec<f32>> = val.iter().map(|p| rgb_to_planar(&p.image)).collect();
 
     let mut hist = [0u64; AerialClass::COUNT];
@@ -433,8 +459,8 @@ pub fn train_on_samples(
             .iter()
             .map(|e| FeatureMap {
                 channels: 3,
-                height: crop,
-                width: crop,
+                height: scale as usize * crop,
+                width: scale as usize * crop,
                 data: e.planar.clone(),
             })
             .collect();

@@ -123,7 +123,8 @@ fn textured_input(w: usize, h: usize) -> Vec<f32> {
 
 /// Largest |engine - burn| over all logits, and the largest |burn| for scale.
 fn engine_vs_burn(seg: &UnetSegmenter, w: usize, h: usize) -> (f32, f32) {
-    let x = vec![textured_input(w, h)];
+    let s = seg.spec().full_res_scale;
+    let x = vec![textured_input(s * w, s * h)];
     let fast = seg.predict_logits_sized(&x, w, h).unwrap();
     let slow = seg.predict_logits_reference(&x, w, h).unwrap();
     assert_eq!(fast.len(), slow.len());
@@ -156,4 +157,24 @@ fn the_engine_computes_what_burn_computes() {
         diff <= 1e-4 * scale.max(1.0),
         "engine differs from burn by {diff} (scale {scale})"
     );
+    // A branch that reads the frame at twice the output size (stride 2), the
+    // trunk reading it halved: 96 x 64 in, 48 x 32 logits out.
+    let mut spec = ModelSpec::new(32, 32, 4, 4);
+    spec.full_res_scale = 2;
+    let seg = UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec).unwrap();
+    let (diff, scale) = engine_vs_burn(&seg, 48, 32);
+    assert!(scale > 0.0);
+    assert!(
+        diff <= 1e-4 * scale.max(1.0),
+        "engine (scale 2) differs from burn by {diff} (scale {scale})"
+    );
+    let labels = seg.segment_image(&RgbImage::from_pixel(100, 60, image::Rgb([90, 130, 60])));
+    let labels = labels.unwrap();
+    assert_eq!((labels.width(), labels.height()), (100, 60));
+    // The wrong input size is refused with the sizes in the message.
+    let e = seg
+        .predict_logits_sized(&[textured_input(48, 32)], 48, 32)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("reads 96x64 frames"), "{e}");
 }

@@ -87,3 +87,61 @@ fn a_tiny_unet_learns_synthetic_scenes() {
     assert!(rep.shadowed_roof_as_roof.is_some());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn a_network_reading_full_frames_refuses_samples_without_them() {
+    // `full_res_scale` 2 reads the camera frame at twice the output size; the
+    // synthetic samples have only their stored image, which must not be
+    // blown up in its place.
+    let train: Vec<_> = (0..2)
+        .map(|s| synthetic_sample(100 + s, 32, Split::Train))
+        .collect();
+    let cfg = TrainConfig {
+        steps: 2,
+        batch_size: 2,
+        crop_px: 32,
+        input_px: 32,
+        base_channels: 4,
+        full_res_channels: 4,
+        full_res_scale: 2,
+        ..TrainConfig::default()
+    };
+    let out = temp_dir("train-full-missing");
+    let e = train_on_samples(&train, &train, &cfg, &out, "test", false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("has none") && e.contains("doorstep dataset aerial"),
+        "{e}"
+    );
+
+    // With the frames (here the image at twice the size) it trains, and the
+    // sidecar says what it reads.
+    let with_frames: Vec<_> = train
+        .iter()
+        .cloned()
+        .map(|mut s| {
+            s.image_full = Some(image::imageops::resize(
+                &s.image,
+                64,
+                64,
+                image::imageops::FilterType::Nearest,
+            ));
+            s
+        })
+        .collect();
+    let cfg = TrainConfig {
+        calibrate: None,
+        ..cfg
+    };
+    let report = train_on_samples(&with_frames, &with_frames, &cfg, &out, "test", false).unwrap();
+    assert_eq!(report.steps_done, 2);
+    let seg = UnetSegmenter::load(&out).unwrap();
+    assert_eq!(seg.spec().frame_size(), (64, 64));
+    assert!(seg.needs_full_renders());
+    let e = evaluate(&seg, &train).unwrap_err().to_string();
+    assert!(e.contains("reads the camera frame at 64x64"), "{e}");
+    let (rep, _) = evaluate(&seg, &with_frames).unwrap();
+    assert_eq!(rep.images, 2);
+    let _ = std::fs::remove_dir_all(&out);
+}

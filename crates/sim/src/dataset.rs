@@ -60,6 +60,10 @@ pub struct AerialDatasetParams {
     pub wide_fraction: f32,
     /// Camera positions are drawn in the recipient lot grown by this margin (m).
     pub lot_margin_m: f32,
+    /// Also store each view as rendered, before shrinking (`*_full.png`):
+    /// the camera's own frame, which a network with a full-resolution input
+    /// branch reads beside the stored image.
+    pub keep_full_render: bool,
     /// The neighborhood generator's parameters.
     pub generator: GeneratorParams,
 }
@@ -76,6 +80,7 @@ impl Default for AerialDatasetParams {
             wide_height_m: [5.0, 40.0],
             wide_fraction: 0.25,
             lot_margin_m: 3.0,
+            keep_full_render: true,
             generator: GeneratorParams::default(),
         }
     }
@@ -363,6 +368,14 @@ pub fn write_aerial_dataset(
                     );
                     let labels = downsample_labels(&out.labels, scale);
                     let shadow = roof_shadow_mask(&renderer, view, out, &labels, scale, to_sun);
+                    let full = if params.keep_full_render && scale > 1 {
+                        let rel = format!("{stem}_full.png");
+                        let path = out_dir.join(&rel);
+                        out.rgb.save(&path).map_err(|e| write_err(&path, e))?;
+                        Some(rel)
+                    } else {
+                        None
+                    };
                     let files = [
                         (format!("{stem}.png"), image::DynamicImage::ImageRgb8(rgb)),
                         (
@@ -382,6 +395,7 @@ pub fn write_aerial_dataset(
                         image: files[0].0.clone(),
                         label: files[1].0.clone(),
                         shadow: Some(files[2].0.clone()),
+                        image_full: full,
                         split,
                         seed,
                         height_m: pose.position.z,
@@ -465,6 +479,8 @@ mod tests {
         for s in &m.samples {
             let img = image::open(dir.join(&s.image)).unwrap();
             assert_eq!((img.width(), img.height()), (32, 32));
+            let full = image::open(dir.join(s.image_full.as_ref().unwrap())).unwrap();
+            assert_eq!((full.width(), full.height()), (64, 64));
             let lab = image::open(dir.join(&s.label)).unwrap().to_luma8();
             assert!(LabelMap::from_index_image(&lab).is_ok());
             assert!((20.0..=40.0).contains(&s.height_m) || (5.0..=40.0).contains(&s.height_m));

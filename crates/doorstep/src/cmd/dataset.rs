@@ -49,6 +49,12 @@ pub struct AerialArgs {
     /// Views per sun.
     #[arg(long, default_value_t = 4)]
     pub views: usize,
+    /// Do not store the full-resolution renders (`*_full.png`, the camera's
+    /// own frames). Without them the dataset is a quarter of the size, but a
+    /// network whose full-resolution branch reads the camera frame cannot
+    /// train or be evaluated on it.
+    #[arg(long)]
+    pub no_full_render: bool,
 }
 
 /// Parses `A..B` or `A..=B` (both inclusive).
@@ -86,6 +92,7 @@ fn run_aerial(a: &AerialArgs) -> anyhow::Result<()> {
         render_scale: a.render_scale,
         suns_per_scene: a.suns,
         views_per_sun: a.views,
+        keep_full_render: !a.no_full_render,
         ..AerialDatasetParams::default()
     };
     let command: Vec<String> = std::env::args().collect();

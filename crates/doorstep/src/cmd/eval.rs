@@ -75,7 +75,9 @@ fn run_segmenter(a: &EvalSegmenterArgs) -> anyhow::Result<()> {
         Some(dir) => UnetSegmenter::load(dir)?,
         None => UnetSegmenter::load_default()?,
     };
-    let dataset = Dataset::open(&a.data).context("opening the evaluation data")?;
+    let dataset = Dataset::open(&a.data)
+        .context("opening the evaluation data")?
+        .with_full_renders(seg.needs_full_renders());
     let samples = dataset.load_split(split, |s| {
         s.height_m >= a.min_height && s.height_m <= a.max_height
     })?;

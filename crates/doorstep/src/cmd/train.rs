@@ -118,7 +118,8 @@ fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
     let mut seg = UnetSegmenter::load(&a.model)
         .with_context(|| format!("loading the model in {}", a.model.display()))?;
     let dataset = Dataset::open(&a.data)
-        .context("opening the data (make it with `doorstep dataset aerial`)")?;
+        .context("opening the data (make it with `doorstep dataset aerial`)")?
+        .with_full_renders(seg.needs_full_renders());
     let val = dataset.load_split(Split::Val, |_| true)?;
     let cfg = CalibrateConfig {
         height_range_m: [lo, hi],

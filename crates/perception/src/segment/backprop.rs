@@ -749,8 +749,15 @@ pub struct TrainNet {
 }
 
 impl TrainNet {
-    /// One forward and backward pass over a batch of planar `3 x h x w` crops
-    /// (h, w multiples of 16) with their labels: returns the loss and accuracy
+    /// Input pixels per output pixel along each axis: the full-resolution
+    /// branch's stride (1 without one).
+    pub fn input_scale(&self) -> usize {
+        self.full.as_ref().map_or(1, |f| f.stride)
+    }
+
+    /// One forward and backward pass over a batch of planar `3 x sh x sw`
+    /// crops (`s` = [`Self::input_scale`]; h, w multiples of 16) with their
+    /// `h x w` labels: returns the loss and accuracy
     /// and leaves every parameter's gradient in [`Param::grad`]. Running
     /// statistics are updated as by a training forward pass. Crops of other
     /// sizes, another channel count or a label count that does not match give
@@ -768,20 +775,24 @@ impl TrainNet {
                 pixels: 0,
             };
         };
-        let (h, w) = (first.height, first.width);
+        let scale = self.input_scale();
+        let (hs, ws) = (first.height, first.width);
+        let (h, w) = (hs / scale, ws / scale);
         // The caller's contract; broken, nothing is computed (NaN loss, which
         // the training loop reports as an error) rather than a panic.
         let well_formed = labels.len() == crops.len()
+            && hs == scale * h
+            && ws == scale * w
             && h % 16 == 0
             && w % 16 == 0
             && h > 0
             && w > 0
             && crops.iter().zip(labels).all(|(c, l)| {
                 c.channels == 3
-                    && c.height == h
-                    && c.width == w
+                    && c.height == hs
+                    && c.width == ws
                     && l.len() == h * w
-                    && c.data.len() == 3 * h * w
+                    && c.data.len() == 3 * hs * ws
             });
         if !well_formed {
             return StepStats {
@@ -804,6 +815,20 @@ impl TrainNet {
             dec1,
         ] = &mut self.body;
         let full = self.full.as_mut().map(|l| l.forward(&crops));
+        // With scale 2 the trunk reads the crops halved, as at inference.
+        let crops = if scale == 2 {
+            crops
+                .par_iter()
+                .map(|c| FeatureMap {
+                    channels: 3,
+                    height: h,
+                    width: w,
+                    data: crate::image_ops::shrink2x_planar(&c.data, 3, h, w),
+                })
+                .collect()
+        } else {
+            crops
+        };
         let (st, t_stem) = stem.forward(&crops);
         drop(crops);
         let (s1, t_e1) = enc1.forward(&st);

@@ -326,15 +326,33 @@ impl EngineUnet {
         self.head[1].c_out
     }
 
-    /// Logits `[classes, h, w]` of one planar `3 x h x w` input (h, w multiples of 16;
-    /// the caller checks).
+    /// Input pixels per output pixel along each axis: the full-resolution
+    /// branch's stride (1 without one).
+    pub fn input_scale(&self) -> usize {
+        self.full.as_ref().map_or(1, |f| f.stride)
+    }
+
+    /// Logits `[classes, h, w]` of one planar input of `3 x sh x sw` values,
+    /// `s` = [`Self::input_scale`] (h, w multiples of 16; the caller checks).
     pub fn forward(&self, input: &[f32], h: usize, w: usize) -> FeatureMap {
         let mut cols = Vec::new();
-        let x = FeatureMap {
+        let s = self.input_scale();
+        let frame = FeatureMap {
             channels: 3,
-            height: h,
-            width: w,
+            height: s * h,
+            width: s * w,
             data: input.to_vec(),
+        };
+        let full = self.full.as_ref().map(|c| c.forward(&frame, &mut cols));
+        let x = if s == 2 {
+            FeatureMap {
+                channels: 3,
+                height: h,
+                width: w,
+                data: crate::image_ops::shrink2x_planar(input, 3, h, w),
+            }
+        } else {
+            frame
         };
         let [
             stem,
@@ -349,7 +367,6 @@ impl EngineUnet {
             dec2,
             dec1,
         ] = &self.body;
-        let full = self.full.as_ref().map(|c| c.forward(&x, &mut cols));
         let s1 = enc1.forward(&stem.forward(&x, &mut cols), &mut cols);
         let s2 = enc2b.forward(&enc2a.forward(&maxpool2x2(&s1), &mut cols), &mut cols);
         let s3 = enc3b.forward(&enc3a.forward(&maxpool2x2(&s2), &mut cols), &mut cols);

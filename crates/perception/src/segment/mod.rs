@@ -208,9 +208,7 @@ impl UnetSegmenter {
                 img.height()
             )));
         }
-        let (w, h) = (self.spec.input_width, self.spec.input_height);
-        let input = resize_rgb(img, w, h);
-        let net = self.predict_batch(&[rgb_to_planar(&input)])?;
+        let net = self.predict_batch(&[self.planar_input(img)])?;
         let labels = net.into_iter().next().ok_or_else(|| {
             PerceptionError::Network("the network returned no output for one input".to_string())
         })?;
@@ -219,6 +217,59 @@ impl UnetSegmenter {
             img.width() as usize,
             img.height() as usize,
         ))
+    }
+
+    /// A frame as the network's planar input: resized to
+    /// [`ModelSpec::frame_size`] (a copy when it already has that size, as
+    /// the drone's 512 px frame has for a network with `full_res_scale` 2).
+    pub fn planar_input(&self, img: &RgbImage) -> Vec<f32> {
+        let (w, h) = self.spec.frame_size();
+        rgb_to_planar(&resize_rgb(img, w, h))
+    }
+
+    /// A dataset sample as the network's planar input: its camera frame
+    /// ([`crate::data::Sample::camera_frame`]) resized to [`ModelSpec::frame_size`].
+    /// A network with `full_res_scale` 2 needs the full-resolution render;
+    /// without it (not in the dataset, or not loaded) this is an error rather
+    /// than the stored image blown up.
+    pub fn sample_input(&self, sample: &crate::data::Sample) -> Result<Vec<f32>, PerceptionError> {
+        if self.spec.full_res_scale > 1 && sample.image_full.is_none() {
+            return Err(PerceptionError::BadFrame(format!(
+                "this network reads the camera frame at {}x{} and sample {} has only its \
+                 {}x{} image; load the dataset's full-resolution renders \
+                 (`Dataset::with_full_renders`) or regenerate it with `doorstep dataset aerial`",
+                self.spec.frame_size().0,
+                self.spec.frame_size().1,
+                sample.info.image,
+                sample.image.width(),
+                sample.image.height()
+            )));
+        }
+        Ok(self.planar_input(sample.camera_frame()))
+    }
+
+    /// Segments a dataset sample ([`Self::sample_input`]); the labels come
+    /// back at the size of the sample's label map.
+    pub fn segment_sample(
+        &self,
+        sample: &crate::data::Sample,
+    ) -> Result<LabelMap, PerceptionError> {
+        let labels = self
+            .predict_batch(&[self.sample_input(sample)?])?
+            .into_iter()
+            .next()
+            .ok_or_else(|| PerceptionError::Network("no output for one input".to_string()))?;
+        Ok(resize_labels_nearest(
+            &labels,
+            sample.labels.width(),
+            sample.labels.height(),
+        ))
+    }
+
+    /// Whether this network reads frames larger than its output
+    /// (`full_res_scale` > 1), so datasets must provide full-resolution renders.
+    pub fn needs_full_renders(&self) -> bool {
+        self.spec.full_res_scale > 1
     }
 
     /// Segments a photo whose ground sample distance is `gsd_m` (m per pixel):
@@ -247,7 +298,8 @@ impl UnetSegmenter {
             s.clamp(UNET_STRIDE as u32, spec::MAX_INPUT_SIDE)
         };
         let (w, h) = (side(img.width()), side(img.height()));
-        let input = resize_rgb(img, w, h);
+        let s = self.spec.full_res_scale as u32;
+        let input = resize_rgb(img, s * w, s * h);
         let labels = self
             .predict_sized(&[rgb_to_planar(&input)], w as usize, h as usize)?
             .into_iter()
@@ -270,8 +322,9 @@ impl UnetSegmenter {
         )
     }
 
-    /// Runs the network on `w x h` planar inputs (multiples of [`UNET_STRIDE`]):
-    /// the arg-max of the logits plus the sidecar's [`ModelSpec::class_bias`].
+    /// Runs the network on planar inputs of `s w x s h` pixels (`s` =
+    /// [`ModelSpec::full_res_scale`]; `w`, `h` multiples of [`UNET_STRIDE`]):
+    /// `w x h` label maps, the arg-max of the logits plus the sidecar's [`ModelSpec::class_bias`].
     pub fn predict_sized(
         &self,
         inputs: &[Vec<f32>],
@@ -335,23 +388,30 @@ impl UnetSegmenter {
             return Ok(None);
         }
         let flat: Vec<f32> = inputs.iter().flatten().copied().collect();
-        let x =
-            Tensor::<4>::from_data(TensorData::new(flat, [inputs.len(), 3, h, w]), &self.device);
+        let s = self.spec.full_res_scale;
+        let x = Tensor::<4>::from_data(
+            TensorData::new(flat, [inputs.len(), 3, s * h, s * w]),
+            &self.device,
+        );
         Ok(Some(self.model.forward(x)))
     }
 
-    /// Sizes must be multiples of [`UNET_STRIDE`] and every input `3 w h` values.
+    /// Sizes must be multiples of [`UNET_STRIDE`] and every input `3 (s w) (s h)` values.
     fn check_inputs(&self, inputs: &[Vec<f32>], w: usize, h: usize) -> Result<(), PerceptionError> {
         if w == 0 || h == 0 || !w.is_multiple_of(UNET_STRIDE) || !h.is_multiple_of(UNET_STRIDE) {
             return Err(PerceptionError::BadFrame(format!(
                 "network input {w}x{h} must be a positive multiple of {UNET_STRIDE}"
             )));
         }
-        let per = 3 * w * h;
+        let s = self.spec.full_res_scale;
+        let per = 3 * w * h * s * s;
         if let Some(bad) = inputs.iter().find(|x| x.len() != per) {
             return Err(PerceptionError::BadFrame(format!(
-                "planar input has {} values, the {w}x{h} network needs {per}",
-                bad.len()
+                "planar input has {} values, the network with {w}x{h} outputs reads \
+                 {}x{} frames, {per} values",
+                bad.len(),
+                s * w,
+                s * h
             )));
         }
         Ok(())

@@ -32,14 +32,23 @@ fn default_reference_gsd_m() -> f32 {
     DEFAULT_REFERENCE_GSD_M
 }
 
+fn default_full_res_scale() -> usize {
+    1
+}
+
+fn is_one(x: &usize) -> bool {
+    *x == 1
+}
+
 /// The sidecar JSON.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelSpec {
     /// Always [`MODEL_FORMAT`].
     pub format: String,
-    /// Network input width (pixels); frames are resized to it.
+    /// Width of the network's output and of its trunk's input (pixels); frames
+    /// are resized to `full_res_scale` times it.
     pub input_width: u32,
-    /// Network input height (pixels).
+    /// Height of the output and of the trunk's input (pixels).
     pub input_height: u32,
     /// Class names in output-channel order.
     pub classes: Vec<String>,
@@ -47,6 +56,12 @@ pub struct ModelSpec {
     pub base_channels: usize,
     /// Channels of the full-resolution skip branch.
     pub full_res_channels: usize,
+    /// Frame pixels per output pixel along each axis: 1 (the network reads an
+    /// `input_width x input_height` frame) or 2 (it reads the frame at twice
+    /// that, its full-resolution branch through a stride-2 convolution and its
+    /// trunk halved; see [`super::unet`]). Absent in older sidecars: 1.
+    #[serde(default = "default_full_res_scale", skip_serializing_if = "is_one")]
+    pub full_res_scale: usize,
     /// Ground sample distance the network was trained at (m per network pixel);
     /// [`super::UnetSegmenter::segment_image_at_gsd`] rescales photos to it.
     #[serde(default = "default_reference_gsd_m")]
@@ -80,6 +95,7 @@ impl ModelSpec {
                 .collect(),
             base_channels,
             full_res_channels,
+            full_res_scale: 1,
             reference_gsd_m: DEFAULT_REFERENCE_GSD_M,
             provenance: String::new(),
             class_bias: Vec::new(),
@@ -92,8 +108,15 @@ impl ModelSpec {
             in_channels: RGB_CHANNELS,
             base_channels: self.base_channels,
             full_res_channels: self.full_res_channels,
+            full_res_scale: self.full_res_scale,
             classes: self.classes.len(),
         }
+    }
+
+    /// Frame size the network reads: `full_res_scale` times the output size.
+    pub fn frame_size(&self) -> (u32, u32) {
+        let s = self.full_res_scale as u32;
+        (s * self.input_width, s * self.input_height)
     }
 
     /// Checks the spec against this build: format, input size, and that the class
@@ -124,6 +147,21 @@ impl ModelSpec {
         }
         if self.base_channels == 0 {
             return Err(bad("base_channels must be positive".to_string()));
+        }
+        match (self.full_res_scale, self.full_res_channels) {
+            (1, _) => {}
+            (2, f) if f > 0 => {}
+            (2, _) => {
+                return Err(bad(
+                    "full_res_scale 2 needs a full-resolution branch (full_res_channels > 0)"
+                        .to_string(),
+                ));
+            }
+            (s, _) => {
+                return Err(bad(format!(
+                    "full_res_scale {s} must be 1 or 2 (frame pixels per output pixel)"
+                )));
+            }
         }
         if !self.class_bias.is_empty() && self.class_bias.len() != self.classes.len() {
             return Err(bad(format!(
@@ -213,6 +251,19 @@ mod tests {
         assert!(e.contains("input width 250"), "{e}");
 
         assert!(ModelSpec::from_json_str("{\"format\": 3}", "x").is_err());
+
+        let mut spec = ModelSpec::new(256, 256, 16, 8);
+        spec.full_res_scale = 3;
+        let e = spec.validate("m.json").unwrap_err().to_string();
+        assert!(e.contains("full_res_scale 3 must be 1 or 2"), "{e}");
+        spec.full_res_scale = 2;
+        spec.validate("m.json").unwrap();
+        assert_eq!(spec.frame_size(), (512, 512));
+        let back = ModelSpec::from_json_str(&spec.to_json_pretty(), "m.json").unwrap();
+        assert_eq!(back.full_res_scale, 2);
+        spec.full_res_channels = 0;
+        let e = spec.validate("m.json").unwrap_err().to_string();
+        assert!(e.contains("needs a full-resolution branch"), "{e}");
 
         let mut spec = ModelSpec::new(256, 256, 16, 8);
         spec.class_bias = vec![0.0; 3];

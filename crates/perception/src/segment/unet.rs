@@ -5,7 +5,7 @@
 //! down-sampling:
 //!
 //! ```text
-//! full  : conv3x3 3->f             @ H      (a cheap full-resolution skip for crisp edges)
+//! full  : conv3x3/s 3->f           @ H      (a cheap full-resolution skip for crisp edges)
 //! stem  : conv3x3/2 3->c, conv c->c @ H/2
 //! enc2  : pool, conv c->2c, 2c->2c  @ H/4
 //! enc3  : pool, conv 2c->4c, 4c->4c @ H/8
@@ -17,7 +17,13 @@
 //! ```
 //!
 //! Every 3x3 convolution is followed by batch norm and ReLU. Up-sampling is
-//! bilinear. The input height and width must be multiples of [`UNET_STRIDE`].
+//! bilinear. The output height and width must be multiples of [`UNET_STRIDE`].
+//!
+//! With `full_res_scale` 1 the input is `H x W` and every branch reads it. With
+//! 2 the input is the camera frame at `2H x 2W`: the full-resolution branch
+//! reads it through a stride-2 convolution (so a bush of 2-8 output pixels
+//! shows it 4-16 pixels across), and the rest of the network reads it halved
+//! by [`crate::image_ops::shrink2x_planar`]; the logits are `H x W`.
 
 use super::backprop::{ConvBnLayer, Dense1x1, Param as TrainParam, TrainNet};
 use super::engine::{BatchNormParams, EngineUnet, FoldedConv};
@@ -44,6 +50,9 @@ pub struct UnetShape {
     /// Channels of the full-resolution skip branch, `f` (0: none; the logits are
     /// then computed at half resolution and up-sampled bilinearly).
     pub full_res_channels: usize,
+    /// Input pixels per output pixel along each axis, 1 or 2 (see the module
+    /// docs); 2 needs a full-resolution branch.
+    pub full_res_scale: usize,
     /// Output classes.
     pub classes: usize,
 }
@@ -196,6 +205,20 @@ fn conv1x1(c_in: usize, c_out: usize, device: &Device) -> Conv2d {
     Conv2dConfig::new([c_in, c_out], [1, 1]).init(device)
 }
 
+/// [`crate::image_ops::shrink2x_planar`] on every image of a batch (a new
+/// tensor, off any autodiff tape).
+fn shrink2x_tensor(x: Tensor<4>) -> Tensor<4> {
+    let [n, c, h2, w2] = x.dims();
+    let (h, w) = (h2 / 2, w2 / 2);
+    let device = x.device();
+    let flat: Vec<f32> = x.into_data().try_into_vec_as::<f32>().unwrap_or_default();
+    let small: Vec<f32> = flat
+        .chunks_exact(c * h2 * w2)
+        .flat_map(|img| crate::image_ops::shrink2x_planar(img, c, h, w))
+        .collect();
+    Tensor::from_data(TensorData::new(small, [n, c, h, w]), &device)
+}
+
 fn upsample_to(x: Tensor<4>, height: usize, width: usize) -> Tensor<4> {
     let mut options = InterpolateOptions::new(InterpolateMode::Bilinear);
     options.align_corners = false;
@@ -210,7 +233,9 @@ impl Unet {
         let c = shape.base_channels;
         let f = shape.full_res_channels;
         Self {
-            full: (f > 0).then(|| ConvBnRelu::new(shape.in_channels, f, 1, device)),
+            full: (f > 0).then(|| {
+                ConvBnRelu::new(shape.in_channels, f, shape.full_res_scale.max(1), device)
+            }),
             stem: ConvBnRelu::new(shape.in_channels, c, 2, device),
             enc1: ConvBnRelu::new(c, c, 1, device),
             enc2a: ConvBnRelu::new(c, 2 * c, 1, device),
@@ -321,10 +346,24 @@ impl Unet {
         }
     }
 
-    /// Per-pixel class logits for a batch `[N, 3, H, W]` (H, W multiples of [`UNET_STRIDE`]).
+    /// Input pixels per output pixel along each axis (the full-resolution
+    /// branch's stride; 1 without one).
+    pub fn input_scale(&self) -> usize {
+        self.full.as_ref().map_or(1, |f| f.conv.stride[0])
+    }
+
+    /// Per-pixel class logits `[N, classes, H, W]` for a batch of inputs
+    /// `[N, 3, sH, sW]`, `s` = [`Self::input_scale`] (H, W multiples of [`UNET_STRIDE`]).
+    /// With `s` 2 the trunk's half-size input is computed off the tape (by
+    /// [`crate::image_ops::shrink2x_planar`]): no gradient flows to the input.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let [_, _, h, w] = x.dims();
         let full = self.full.as_ref().map(|b| b.forward(x.clone()));
+        let x = if self.input_scale() == 2 {
+            shrink2x_tensor(x)
+        } else {
+            x
+        };
+        let [_, _, h, w] = x.dims();
         let s1 = self.enc1.forward(self.stem.forward(x));
         let s2 = self
             .enc2b
@@ -443,11 +482,12 @@ mod tests {
 
     #[test]
     fn hand_gradients_equal_burns_autodiff() {
-        for full_res_channels in [3, 0] {
+        for (full_res_channels, full_res_scale) in [(3, 1), (0, 1), (3, 2)] {
             let shape = UnetShape {
                 in_channels: 3,
                 base_channels: 4,
                 full_res_channels,
+                full_res_scale,
                 classes: 8,
             };
             let device = cpu_device().autodiff();
@@ -458,7 +498,9 @@ mod tests {
                 Err(e) => panic!("to_trainable: {e}"),
             };
             let (n, h, w) = (2, 32, 48);
-            let input: Vec<f32> = (0..n * 3 * h * w)
+            // The network reads frames `full_res_scale` times the labels' size.
+            let (hs, ws) = (full_res_scale * h, full_res_scale * w);
+            let input: Vec<f32> = (0..n * 3 * hs * ws)
                 .map(|i| ((i * 7919 + 13) % 101) as f32 / 50.0 - 1.0)
                 .collect();
             // Blocky labels so every class shows up and regions have interiors.
@@ -473,18 +515,18 @@ mod tests {
                 dice_weight: 0.5,
             };
 
-            let x = Tensor::<4>::from_data(TensorData::new(input.clone(), [n, 3, h, w]), &device);
+            let x = Tensor::<4>::from_data(TensorData::new(input.clone(), [n, 3, hs, ws]), &device);
             let loss = burn_loss(model.forward(x), &labels, &cfg, &device);
             let burn_value: f32 = loss.clone().into_scalar();
             let grads = loss.backward();
             let expected = burn_grads(&model, &grads);
 
             let crops: Vec<FeatureMap> = input
-                .chunks_exact(3 * h * w)
+                .chunks_exact(3 * hs * ws)
                 .map(|c| FeatureMap {
                     channels: 3,
-                    height: h,
-                    width: w,
+                    height: hs,
+                    width: ws,
                     data: c.to_vec(),
                 })
                 .collect();
@@ -536,6 +578,7 @@ mod tests {
             in_channels: 3,
             base_channels: 4,
             full_res_channels: 2,
+            full_res_scale: 1,
             classes: 8,
         };
         let device = cpu_device();

@@ -57,10 +57,12 @@ pub fn synthetic_sample(seed: u64, n: usize, split: Split) -> Sample {
         image,
         labels,
         shadow: Some(shadow),
+        image_full: None,
         info: SampleInfo {
             image: String::new(),
             label: String::new(),
             shadow: None,
+            image_full: None,
             split,
             seed,
             height_m: 25.0,
