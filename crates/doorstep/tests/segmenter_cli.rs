@@ -130,6 +130,8 @@ fn dataset_train_eval_segment_round_trip() {
         assert!(v.get(key).is_some(), "{key} missing from {json}");
     }
     assert_eq!(v["seeds"], serde_json::json!([3004]));
+    // It segmented the camera's frames (128 px), which this network reads.
+    assert_eq!(v["frame_px"], serde_json::json!([128, 128]));
     let acc = v["pixel_accuracy"].as_f64().unwrap();
     assert!(acc > 0.0 && acc <= 1.0);
     assert!(eval_out.join("confusion.png").exists());

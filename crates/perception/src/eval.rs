@@ -134,6 +134,11 @@ pub struct EvalReport {
     pub shadowed_roof_as_roof: Option<f64>,
     /// Shadowed roof pixels counted.
     pub shadowed_roof_pixels: u64,
+    /// Size of the frames segmented, `[width, height]` (of the first sample):
+    /// the camera's full frame when the dataset's full renders were loaded,
+    /// else the stored image. The times below include resizing it.
+    #[serde(default)]
+    pub frame_px: [u32; 2],
     /// Mean wall time per frame (ms), resize included, on this machine's threads.
     pub ms_per_frame: f64,
     /// Mean CPU time of this process per frame (ms; Linux only). On a shared
@@ -195,7 +200,8 @@ impl EvalReport {
         }
         let _ = writeln!(
             s,
-            "{} images, seeds {}..{}, heights {:.1}-{:.1} m, {:.1} ms/frame wall{}",
+            "{} images, seeds {}..{}, heights {:.1}-{:.1} m, {}x{} px frames (resize included): \
+             {:.1} ms/frame wall{}",
             self.images,
             self.seeds
                 .first()
@@ -203,6 +209,8 @@ impl EvalReport {
             self.seeds.last().map_or("-".to_string(), |s| s.to_string()),
             self.height_range_m[0],
             self.height_range_m[1],
+            self.frame_px[0],
+            self.frame_px[1],
             self.ms_per_frame,
             self.cpu_ms_per_frame
                 .map_or(String::new(), |c| format!(", {c:.1} ms/frame CPU"))
@@ -267,6 +275,10 @@ pub fn evaluate(
         shadowed_roof_as_roof: (any_shadow && shadow_roof > 0)
             .then(|| shadow_roof_ok as f64 / shadow_roof as f64),
         shadowed_roof_pixels: shadow_roof,
+        frame_px: [
+            samples[0].camera_frame().width(),
+            samples[0].camera_frame().height(),
+        ],
         ms_per_frame: 1e3 * elapsed_s / samples.len() as f64,
         cpu_ms_per_frame,
         seeds,

@@ -75,9 +75,17 @@ fn run_segmenter(a: &EvalSegmenterArgs) -> anyhow::Result<()> {
         Some(dir) => UnetSegmenter::load(dir)?,
         None => UnetSegmenter::load_default()?,
     };
-    let dataset = Dataset::open(&a.data)
-        .context("opening the evaluation data")?
-        .with_full_renders(seg.needs_full_renders());
+    let dataset = Dataset::open(&a.data).context("opening the evaluation data")?;
+    // Segment what the drone's camera takes, the full render, wherever the
+    // dataset keeps it (the stored image is that render shrunk by the same
+    // filter, so the scores do not change; the time then includes the resize
+    // a flight pays). A network that reads full frames requires them.
+    let has_full = dataset
+        .manifest()
+        .samples
+        .iter()
+        .all(|s| s.image_full.is_some());
+    let dataset = dataset.with_full_renders(seg.needs_full_renders() || has_full);
     let samples = dataset.load_split(split, |s| {
         s.height_m >= a.min_height && s.height_m <= a.max_height
     })?;
