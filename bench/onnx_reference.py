@@ -88,8 +88,19 @@ def build(weights, spec):
     H, W = spec["input_height"], spec["input_width"]
     c = spec["base_channels"]
     f = spec["full_res_channels"]
+    scale = spec.get("full_res_scale", 1)
     x = "input"
-    full = conv_bn_relu(x, "full") if f > 0 else None
+    full = conv_bn_relu(x, "full", scale) if f > 0 else None
+    if scale == 2:
+        # The trunk reads the frame halved by [1, 3, 3, 1] / 8 (image_ops::shrink2x_planar),
+        # here a depthwise stride-2 convolution. Its edges are zero-padded rather than
+        # renormalised: this graph is a timing reference, not a second implementation.
+        taps = np.array([1, 3, 3, 1], dtype=np.float32) / 8
+        k = np.tile(np.outer(taps, taps)[None, None], (3, 1, 1, 1)).astype(np.float32)
+        half = name("half")
+        nodes.append(helper.make_node("Conv", [x, const(k, "shrink2x")], [half], group=3,
+                                      kernel_shape=[4, 4], pads=[1, 1, 1, 1], strides=[2, 2]))
+        x = half
     s1 = conv_bn_relu(conv_bn_relu(x, "stem", 2), "enc1")
     s2 = conv_bn_relu(conv_bn_relu(pool(s1), "enc2a"), "enc2b")
     s3 = conv_bn_relu(conv_bn_relu(pool(s2), "enc3a"), "enc3b")
@@ -109,7 +120,7 @@ def build(weights, spec):
     nodes.append(helper.make_node("ArgMax", [logits], ["labels"], axis=1, keepdims=0))
     graph = helper.make_graph(
         nodes, "doorstep_unet",
-        [helper.make_tensor_value_info("input", TensorProto.FLOAT, [1, 3, H, W])],
+        [helper.make_tensor_value_info("input", TensorProto.FLOAT, [1, 3, scale * H, scale * W])],
         [helper.make_tensor_value_info("labels", TensorProto.INT64, [1, H, W])],
         inits)
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
@@ -127,7 +138,8 @@ def main():
     opts.intra_op_num_threads = threads
     opts.inter_op_num_threads = 1
     sess = ort.InferenceSession(model.SerializeToString(), opts, providers=["CPUExecutionProvider"])
-    H, W = spec["input_height"], spec["input_width"]
+    s = spec.get("full_res_scale", 1)
+    H, W = s * spec["input_height"], s * spec["input_width"]
     x = (np.random.default_rng(0).random((1, 3, H, W), dtype=np.float32) - 0.5)
     for _ in range(3):
         sess.run(None, {"input": x})

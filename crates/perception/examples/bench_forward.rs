@@ -1,4 +1,5 @@
-//! Times the U-Net forward pass, engine against burn, on one 256x256 frame.
+//! Times the U-Net forward pass, engine against burn, on one frame (256x256
+//! logits).
 //!
 //! `cargo run --release -p doorstep-perception --example bench_forward` times
 //! the shipped weights; `... -- SIZE C F` a random network of that input size,
@@ -24,7 +25,9 @@ fn main() {
         seg.spec().input_width as usize,
         seg.spec().input_height as usize,
     );
-    let img = image::RgbImage::from_fn(w as u32, h as u32, |u, v| {
+    // The frame the network reads (twice the output size for `full_res_scale` 2).
+    let (fw, fh) = seg.spec().frame_size();
+    let img = image::RgbImage::from_fn(fw, fh, |u, v| {
         image::Rgb([(u % 255) as u8, (v % 255) as u8, ((u * v) % 251) as u8])
     });
     let x = vec![rgb_to_planar(&img)];

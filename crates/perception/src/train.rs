@@ -112,8 +112,10 @@ impl Default for TrainConfig {
             crop_px: 128,
             input_px: 256,
             base_channels: 16,
-            full_res_channels: 8,
-            full_res_scale: 1,
+            // The shipped weights (2026-12-17): the full-resolution branch
+            // reads the camera's 512 px frame (docs/segmenter.md, "The network").
+            full_res_channels: 16,
+            full_res_scale: 2,
             learning_rate: 3e-3,
             warmup_steps: 100,
             final_lr_fraction: 0.03,

@@ -178,19 +178,3 @@ fn the_engine_computes_what_burn_computes() {
         .to_string();
     assert!(e.contains("reads 96x64 frames"), "{e}");
 }
-
-#[test]
-fn the_full_frame_experiment_weights_load_and_read_the_camera_frame() {
-    // docs/segmenter.md, "the camera's own frame": kept in the repository so
-    // their benchmark figures can be rechecked without a 56-minute retrain.
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../models/experiments/full-frame");
-    let seg = UnetSegmenter::load(&dir).unwrap();
-    assert_eq!(seg.spec().full_res_scale, 2);
-    assert_eq!(seg.spec().frame_size(), (512, 512));
-    let img = RgbImage::from_pixel(512, 512, image::Rgb([88, 128, 60]));
-    let m = seg.segment_image(&img).unwrap();
-    assert_eq!((m.width(), m.height()), (512, 512));
-    let grass = m.histogram()[AerialClass::Grass.index() as usize];
-    assert!(grass > 512 * 512 / 2, "only {grass} grass pixels");
-}

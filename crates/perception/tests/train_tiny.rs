@@ -26,6 +26,9 @@ fn a_tiny_unet_learns_synthetic_scenes() {
         input_px: 48,
         base_channels: 4,
         full_res_channels: 4,
+        // The branch on the stored image: these synthetic samples have no
+        // full-resolution frame (the CLI round trip trains the other kind).
+        full_res_scale: 1,
         learning_rate: 1e-2,
         warmup_steps: 5,
         val_every: 30,
