@@ -91,6 +91,8 @@ def build(weights, spec):
     scale = spec.get("full_res_scale", 1)
     x = "input"
     full = conv_bn_relu(x, "full", scale) if f > 0 else None
+    if full is not None and spec.get("full_res_depth", 1) == 2:
+        full = conv_bn_relu(full, "full_refine")
     if scale == 2:
         # The trunk reads the frame halved by [1, 3, 3, 1] / 8 (image_ops::shrink2x_planar),
         # here a depthwise stride-2 convolution. Its edges are zero-padded rather than

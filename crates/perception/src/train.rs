@@ -30,6 +30,7 @@ use doorstep_core::rng::derive_seed;
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
@@ -38,6 +39,10 @@ use std::time::Instant;
 pub const LAST_CHECKPOINT_DIR: &str = "checkpoint-last";
 /// Validation images segmented per forward pass.
 const VAL_BATCH: usize = 8;
+
+fn one() -> usize {
+    1
+}
 
 /// Training settings (serde; `Default` is the shipped model's recipe).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -64,6 +69,20 @@ pub struct TrainConfig {
     /// full-resolution branch through a stride-2 convolution
     /// ([`crate::segment::unet`]).
     pub full_res_scale: usize,
+    /// 3x3 convolutions in the full-resolution branch (1 or 2; with 2 a second
+    /// one at the output's resolution, [`crate::segment::unet`]). A config file
+    /// without the field (written before it existed) reads as 1, whatever the
+    /// default here.
+    #[serde(default = "one")]
+    pub full_res_depth: usize,
+    /// Augment each crop from its own random stream (seeded in order from the
+    /// run's stream), the crops of a batch in parallel on rayon; a run still
+    /// does not depend on the thread count. Off, one stream serves the crops
+    /// in turn on one thread: the shipped weights' recipe, kept so that it
+    /// makes them exactly. At `full_res_scale` 2 serial augmentation is about
+    /// a fifth of a step on this 2-core machine.
+    #[serde(default)]
+    pub per_crop_streams: bool,
     /// Peak Adam learning rate.
     pub learning_rate: f64,
     /// Linear warm-up steps.
@@ -116,6 +135,8 @@ impl Default for TrainConfig {
             // reads the camera's 512 px frame (docs/segmenter.md, "The network").
             full_res_channels: 16,
             full_res_scale: 2,
+            full_res_depth: 1,
+            per_crop_streams: false,
             learning_rate: 3e-3,
             warmup_steps: 100,
             final_lr_fraction: 0.03,
@@ -190,6 +211,7 @@ impl TrainConfig {
             self.full_res_channels,
         );
         spec.full_res_scale = self.full_res_scale;
+        spec.full_res_depth = self.full_res_depth;
         spec
     }
 
@@ -441,31 +463,64 @@ pub fn train_on_samples(
     let mut interval_start = Instant::now();
     let mut last_val = String::new();
     for step in 0..cfg.steps {
-        let examples: Vec<Example> = (0..cfg.batch_size)
-            .map(|_| {
-                let (image, around) = if rng.random_bool(cfg.rare_crop_probability) {
-                    rare.draw(&mut rng)
-                } else {
-                    None
-                }
-                .map_or_else(
-                    || (rng.random_range(0..train.len()), None),
-                    |(i, x, y)| (i, Some((x, y))),
-                );
-                let p = &train[image];
-                augment_around(&p.image, &p.labels, crop, around, &cfg.augment, &mut rng)
+        let pick = |rng: &mut ChaCha8Rng| {
+            if rng.random_bool(cfg.rare_crop_probability) {
+                rare.draw(rng)
+            } else {
+                None
+            }
+            .map_or_else(
+                || (rng.random_range(0..train.len()), None),
+                |(i, x, y)| (i, Some((x, y))),
+            )
+        };
+        let examples: Vec<Example> = if cfg.per_crop_streams {
+            // Which crops, drawn in order from the run's stream, each with a
+            // seed for its own stream: the crops then augment in parallel.
+            let picks: Vec<_> = (0..cfg.batch_size)
+                .map(|_| {
+                    let (image, around) = pick(&mut rng);
+                    (image, around, rng.random::<u64>())
+                })
+                .collect();
+            picks
+                .into_par_iter()
+                .map(|(image, around, seed)| {
+                    let p = &train[image];
+                    let mut crop_rng = ChaCha8Rng::seed_from_u64(seed);
+                    augment_around(
+                        &p.image,
+                        &p.labels,
+                        crop,
+                        around,
+                        &cfg.augment,
+                        &mut crop_rng,
+                    )
+                })
+                .collect()
+        } else {
+            // The shipped recipe: one stream, the crops in turn.
+            (0..cfg.batch_size)
+                .map(|_| {
+                    let (image, around) = pick(&mut rng);
+                    let p = &train[image];
+                    augment_around(&p.image, &p.labels, crop, around, &cfg.augment, &mut rng)
+                })
+                .collect()
+        };
+        let (crops, label_maps): (Vec<FeatureMap>, Vec<Vec<u8>>) = examples
+            .into_iter()
+            .map(|e| {
+                let fm = FeatureMap {
+                    channels: 3,
+                    height: scale as usize * crop,
+                    width: scale as usize * crop,
+                    data: e.planar,
+                };
+                (fm, e.labels)
             })
-            .collect();
-        let labels: Vec<&[u8]> = examples.iter().map(|e| &e.labels[..]).collect();
-        let crops: Vec<FeatureMap> = examples
-            .iter()
-            .map(|e| FeatureMap {
-                channels: 3,
-                height: scale as usize * crop,
-                width: scale as usize * crop,
-                data: e.planar.clone(),
-            })
-            .collect();
+            .unzip();
+        let labels: Vec<&[u8]> = label_maps.iter().map(|l| &l[..]).collect();
         let stats = net.forward_backward(crops, &labels, &loss_cfg);
         let loss_value = stats.loss;
         if !loss_value.is_finite() {

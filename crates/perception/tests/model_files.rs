@@ -168,6 +168,17 @@ fn the_engine_computes_what_burn_computes() {
         diff <= 1e-4 * scale.max(1.0),
         "engine (scale 2) differs from burn by {diff} (scale {scale})"
     );
+    // A second convolution in that branch, at the output's resolution.
+    let mut deep = ModelSpec::new(32, 32, 4, 4);
+    deep.full_res_scale = 2;
+    deep.full_res_depth = 2;
+    let deep_seg = UnetSegmenter::from_model(Unet::new(deep.shape(), &cpu_device()), deep).unwrap();
+    let (diff, scale) = engine_vs_burn(&deep_seg, 48, 32);
+    assert!(scale > 0.0);
+    assert!(
+        diff <= 1e-4 * scale.max(1.0),
+        "engine (branch depth 2) differs from burn by {diff} (scale {scale})"
+    );
     let labels = seg.segment_image(&RgbImage::from_pixel(100, 60, image::Rgb([90, 130, 60])));
     let labels = labels.unwrap();
     assert_eq!((labels.width(), labels.height()), (100, 60));

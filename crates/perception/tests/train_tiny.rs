@@ -148,3 +148,56 @@ fn a_network_reading_full_frames_refuses_samples_without_them() {
     assert_eq!(rep.images, 2);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn per_crop_streams_train_the_same_network_on_any_thread_count() {
+    // Each crop augments from its own stream, so a run must come out the same
+    // on one thread and on four; and it is a different run from the shared
+    // stream's (the recipe's), which it must not silently replace.
+    let train: Vec<_> = (0..4)
+        .map(|s| synthetic_sample(300 + s, 32, Split::Train))
+        .collect();
+    let cfg = TrainConfig {
+        steps: 3,
+        batch_size: 4,
+        crop_px: 32,
+        input_px: 32,
+        base_channels: 4,
+        full_res_channels: 4,
+        full_res_scale: 1,
+        per_crop_streams: true,
+        calibrate: None,
+        val_every: 100,
+        log_every: 1,
+        ..TrainConfig::default()
+    };
+    let run = |threads: usize, cfg: &TrainConfig, name: &str| {
+        let out = temp_dir(name);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let report = pool
+            .install(|| train_on_samples(&train, &train, cfg, &out, "test", false))
+            .unwrap();
+        // The trained function, not the file's bytes (the store's tensor
+        // order is not fixed): logits on a fixed input, and the losses.
+        let seg = UnetSegmenter::load(&out).unwrap();
+        let input = doorstep_perception::image_ops::rgb_to_planar(&train[0].image);
+        let logits = seg.predict_logits_sized(&[input], 32, 32).unwrap();
+        let _ = std::fs::remove_dir_all(&out);
+        let losses: Vec<f64> = report.train.iter().map(|p| p.loss).collect();
+        (losses, logits)
+    };
+    let one = run(1, &cfg, "streams-1");
+    let four = run(4, &cfg, "streams-4");
+    assert!(one == four, "per-crop streams depend on the thread count");
+    let shared = TrainConfig {
+        per_crop_streams: false,
+        ..cfg.clone()
+    };
+    assert!(
+        run(1, &shared, "streams-shared") != one,
+        "the per-crop streams drew the same crops as the shared stream"
+    );
+}

@@ -742,6 +742,8 @@ fn loss_and_grad(
 pub struct TrainNet {
     /// Full-resolution branch, if any.
     pub full: Option<ConvBnLayer>,
+    /// The branch's second convolution (`full_res_depth` 2), if any.
+    pub full_refine: Option<ConvBnLayer>,
     /// stem, enc1, enc2a, enc2b, enc3a, enc3b, bott_a, bott_b, dec3, dec2, dec1.
     pub body: [ConvBnLayer; 11],
     /// 1x1 head: hidden (ReLU) and output (logits).
@@ -815,6 +817,14 @@ impl TrainNet {
             dec1,
         ] = &mut self.body;
         let full = self.full.as_mut().map(|l| l.forward(&crops));
+        // The refining convolution's tape rides along with the branch's.
+        let (full, t_refine) = match (full, self.full_refine.as_mut()) {
+            (Some((fy, t)), Some(r)) => {
+                let (ry, tr) = r.forward(&fy);
+                (Some((ry, t)), Some(tr))
+            }
+            (f, _) => (f, None),
+        };
         // With scale 2 the trunk reads the crops halved, as at inference.
         let crops = if scale == 2 {
             crops
@@ -904,6 +914,10 @@ impl TrainNet {
         let dx = enc2a.backward(t_e2a, enc2b.backward(t_e2b, ds2, true), true);
         add_into(&mut ds1, &maxpool_backward(dx, &a1, s1d.0, s1d.1));
         stem.backward(t_stem, enc1.backward(t_e1, ds1, true), false);
+        let dfull = match (self.full_refine.as_mut(), t_refine, dfull) {
+            (Some(r), Some(tr), Some((tape, d))) => Some((tape, r.backward(tr, d, true))),
+            (_, _, d) => d,
+        };
         if let (Some(layer), Some((tape, d))) = (self.full.as_mut(), dfull) {
             layer.backward(tape, d, false);
         }
@@ -913,7 +927,12 @@ impl TrainNet {
     /// Every trainable parameter, in a fixed order.
     pub fn params_mut(&mut self) -> Vec<&mut Param> {
         let mut out = Vec::new();
-        for l in self.full.iter_mut().chain(self.body.iter_mut()) {
+        for l in self
+            .full
+            .iter_mut()
+            .chain(self.full_refine.iter_mut())
+            .chain(self.body.iter_mut())
+        {
             out.extend([&mut l.weight, &mut l.gamma, &mut l.beta]);
         }
         for d in &mut self.head {
@@ -1083,6 +1102,7 @@ mod tests {
         };
         let mut net = TrainNet {
             full: None,
+            full_refine: None,
             body: std::array::from_fn(|_| conv.clone()),
             head: [layer.clone(), layer],
         };
@@ -1122,6 +1142,7 @@ mod tests {
         };
         let mut net = TrainNet {
             full: None,
+            full_refine: None,
             body: std::array::from_fn(|_| conv.clone()),
             head: [dense.clone(), dense],
         };

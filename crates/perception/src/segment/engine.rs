@@ -158,7 +158,12 @@ impl FoldedConv {
 }
 
 /// Largest im2col matrix built at once (values; 16 MB): a 256x256 frame's
-/// layers fit whole, larger photos are done in bands of output rows.
+/// layers fit whole, larger photos are done in bands of output rows. (Bands
+/// small enough to stay in the 1 MB L2 cache, 96 K values, were tried on
+/// 2026-12-17: `bench_forward` ran faster with them, but `doorstep eval
+/// segmenter --threads 1` on the test frames ran slower, 109-117 ms a frame
+/// against 99-104 ms, three runs interleaved; a deep layer's band is then one
+/// output row, and its weights are packed again for every band.)
 const MAX_IM2COL_VALUES: usize = 4 << 20;
 
 /// Batch-norm parameters of one layer (inference: running statistics).
@@ -313,6 +318,8 @@ pub(crate) fn upsample_bilinear(x: &FeatureMap, height: usize, width: usize) -> 
 pub struct EngineUnet {
     /// Full-resolution branch, if any.
     pub full: Option<FoldedConv>,
+    /// The branch's second convolution (`full_res_depth` 2), if any.
+    pub full_refine: Option<FoldedConv>,
     /// Encoder and decoder convolutions in forward order:
     /// stem, enc1, enc2a, enc2b, enc3a, enc3b, bott_a, bott_b, dec3, dec2, dec1.
     pub body: [FoldedConv; 11],
@@ -344,6 +351,10 @@ impl EngineUnet {
             data: input.to_vec(),
         };
         let full = self.full.as_ref().map(|c| c.forward(&frame, &mut cols));
+        let full = match (full, &self.full_refine) {
+            (Some(f), Some(r)) => Some(r.forward(&f, &mut cols)),
+            (f, _) => f,
+        };
         let x = if s == 2 {
             FeatureMap {
                 channels: 3,

@@ -32,7 +32,7 @@ fn default_reference_gsd_m() -> f32 {
     DEFAULT_REFERENCE_GSD_M
 }
 
-fn default_full_res_scale() -> usize {
+fn default_one() -> usize {
     1
 }
 
@@ -60,8 +60,14 @@ pub struct ModelSpec {
     /// `input_width x input_height` frame) or 2 (it reads the frame at twice
     /// that, its full-resolution branch through a stride-2 convolution and its
     /// trunk halved; see [`super::unet`]). Absent in older sidecars: 1.
-    #[serde(default = "default_full_res_scale", skip_serializing_if = "is_one")]
+    #[serde(default = "default_one", skip_serializing_if = "is_one")]
     pub full_res_scale: usize,
+    /// 3x3 convolutions in the full-resolution branch: 1 (the one that reads
+    /// the frame) or 2 (a second, `full_res_channels` to `full_res_channels`,
+    /// at the output's resolution; see [`super::unet`]). Absent in older
+    /// sidecars: 1.
+    #[serde(default = "default_one", skip_serializing_if = "is_one")]
+    pub full_res_depth: usize,
     /// Ground sample distance the network was trained at (m per network pixel);
     /// [`super::UnetSegmenter::segment_image_at_gsd`] rescales photos to it.
     #[serde(default = "default_reference_gsd_m")]
@@ -96,6 +102,7 @@ impl ModelSpec {
             base_channels,
             full_res_channels,
             full_res_scale: 1,
+            full_res_depth: 1,
             reference_gsd_m: DEFAULT_REFERENCE_GSD_M,
             provenance: String::new(),
             class_bias: Vec::new(),
@@ -109,6 +116,7 @@ impl ModelSpec {
             base_channels: self.base_channels,
             full_res_channels: self.full_res_channels,
             full_res_scale: self.full_res_scale,
+            full_res_depth: self.full_res_depth,
             classes: self.classes.len(),
         }
     }
@@ -160,6 +168,21 @@ impl ModelSpec {
             (s, _) => {
                 return Err(bad(format!(
                     "full_res_scale {s} must be 1 or 2 (frame pixels per output pixel)"
+                )));
+            }
+        }
+        match (self.full_res_depth, self.full_res_channels) {
+            (1, _) => {}
+            (2, f) if f > 0 => {}
+            (2, _) => {
+                return Err(bad(
+                    "full_res_depth 2 needs a full-resolution branch (full_res_channels > 0)"
+                        .to_string(),
+                ));
+            }
+            (d, _) => {
+                return Err(bad(format!(
+                    "full_res_depth {d} must be 1 or 2 (3x3 convolutions in the full-resolution branch)"
                 )));
             }
         }
@@ -261,9 +284,26 @@ mod tests {
         assert_eq!(spec.frame_size(), (512, 512));
         let back = ModelSpec::from_json_str(&spec.to_json_pretty(), "m.json").unwrap();
         assert_eq!(back.full_res_scale, 2);
+        spec.full_res_depth = 3;
+        let e = spec.validate("m.json").unwrap_err().to_string();
+        assert!(e.contains("full_res_depth 3 must be 1 or 2"), "{e}");
+        spec.full_res_depth = 2;
+        spec.validate("m.json").unwrap();
+        let json = spec.to_json_pretty();
+        assert!(json.contains("\"full_res_depth\": 2"), "{json}");
+        assert_eq!(ModelSpec::from_json_str(&json, "m.json").unwrap(), spec);
         spec.full_res_channels = 0;
         let e = spec.validate("m.json").unwrap_err().to_string();
         assert!(e.contains("needs a full-resolution branch"), "{e}");
+        // An older sidecar without the field reads as one convolution.
+        let old = ModelSpec::new(256, 256, 16, 8).to_json_pretty();
+        assert!(!old.contains("full_res_depth"), "{old}");
+        assert_eq!(
+            ModelSpec::from_json_str(&old, "m.json")
+                .unwrap()
+                .full_res_depth,
+            1
+        );
 
         let mut spec = ModelSpec::new(256, 256, 16, 8);
         spec.class_bias = vec![0.0; 3];

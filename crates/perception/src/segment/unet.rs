@@ -6,6 +6,7 @@
 //!
 //! ```text
 //! full  : conv3x3/s 3->f           @ H      (a cheap full-resolution skip for crisp edges)
+//!         [conv f->f                @ H]     (full_res_depth 2 only)
 //! stem  : conv3x3/2 3->c, conv c->c @ H/2
 //! enc2  : pool, conv c->2c, 2c->2c  @ H/4
 //! enc3  : pool, conv 2c->4c, 4c->4c @ H/8
@@ -24,6 +25,11 @@
 //! reads it through a stride-2 convolution (so a bush of 2-8 output pixels
 //! shows it 4-16 pixels across), and the rest of the network reads it halved
 //! by [`crate::image_ops::shrink2x_planar`]; the logits are `H x W`.
+//!
+//! With `full_res_depth` 2 the branch has a second 3x3 convolution (`f -> f`,
+//! at `H x W`), so the features fused at the output's resolution see 7x7
+//! frame pixels rather than 3x3: a bush's whole outline rather than a corner
+//! of it, where the trunk's finest level (`H/2`) sees it 1-4 pixels across.
 
 use super::backprop::{ConvBnLayer, Dense1x1, Param as TrainParam, TrainNet};
 use super::engine::{BatchNormParams, EngineUnet, FoldedConv};
@@ -53,6 +59,8 @@ pub struct UnetShape {
     /// Input pixels per output pixel along each axis, 1 or 2 (see the module
     /// docs); 2 needs a full-resolution branch.
     pub full_res_scale: usize,
+    /// 3x3 convolutions in the full-resolution branch, 1 or 2 (see the module docs).
+    pub full_res_depth: usize,
     /// Output classes.
     pub classes: usize,
 }
@@ -185,6 +193,7 @@ fn fold_1x1(conv: &Conv2d, relu: bool) -> Result<FoldedConv, PerceptionError> {
 #[derive(Module, Debug)]
 pub struct Unet {
     full: Option<ConvBnRelu>,
+    full_refine: Option<ConvBnRelu>,
     stem: ConvBnRelu,
     enc1: ConvBnRelu,
     enc2a: ConvBnRelu,
@@ -236,6 +245,8 @@ impl Unet {
             full: (f > 0).then(|| {
                 ConvBnRelu::new(shape.in_channels, f, shape.full_res_scale.max(1), device)
             }),
+            full_refine: (f > 0 && shape.full_res_depth > 1)
+                .then(|| ConvBnRelu::new(f, f, 1, device)),
             stem: ConvBnRelu::new(shape.in_channels, c, 2, device),
             enc1: ConvBnRelu::new(c, c, 1, device),
             enc2a: ConvBnRelu::new(c, 2 * c, 1, device),
@@ -258,6 +269,11 @@ impl Unet {
     pub fn to_engine(&self) -> Result<EngineUnet, PerceptionError> {
         Ok(EngineUnet {
             full: self.full.as_ref().map(ConvBnRelu::fold).transpose()?,
+            full_refine: self
+                .full_refine
+                .as_ref()
+                .map(ConvBnRelu::fold)
+                .transpose()?,
             body: [
                 self.stem.fold()?,
                 self.enc1.fold()?,
@@ -284,6 +300,11 @@ impl Unet {
         Ok(TrainNet {
             full: self
                 .full
+                .as_ref()
+                .map(ConvBnRelu::to_trainable)
+                .transpose()?,
+            full_refine: self
+                .full_refine
                 .as_ref()
                 .map(ConvBnRelu::to_trainable)
                 .transpose()?,
@@ -329,6 +350,10 @@ impl Unet {
                 (Some(f), Some(t)) => Some(f.with_trained(t, device)),
                 (f, _) => f,
             },
+            full_refine: match (self.full_refine, &net.full_refine) {
+                (Some(f), Some(t)) => Some(f.with_trained(t, device)),
+                (f, _) => f,
+            },
             stem: self.stem.with_trained(stem, device),
             enc1: self.enc1.with_trained(enc1, device),
             enc2a: self.enc2a.with_trained(enc2a, device),
@@ -358,6 +383,10 @@ impl Unet {
     /// [`crate::image_ops::shrink2x_planar`]): no gradient flows to the input.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let full = self.full.as_ref().map(|b| b.forward(x.clone()));
+        let full = match (full, &self.full_refine) {
+            (Some(f), Some(r)) => Some(r.forward(f)),
+            (f, _) => f,
+        };
         let x = if self.input_scale() == 2 {
             shrink2x_tensor(x)
         } else {
@@ -409,7 +438,7 @@ mod tests {
     /// Burn's gradient of every parameter, in [`TrainNet::params_mut`]'s order.
     fn burn_grads(model: &Unet, grads: &Gradients) -> Vec<Vec<f32>> {
         let mut out = Vec::new();
-        let layers = model.full.iter().chain([
+        let layers = model.full.iter().chain(model.full_refine.iter()).chain([
             &model.stem,
             &model.enc1,
             &model.enc2a,
@@ -482,12 +511,15 @@ mod tests {
 
     #[test]
     fn hand_gradients_equal_burns_autodiff() {
-        for (full_res_channels, full_res_scale) in [(3, 1), (0, 1), (3, 2)] {
+        for (full_res_channels, full_res_scale, full_res_depth) in
+            [(3, 1, 1), (0, 1, 1), (3, 2, 1), (3, 2, 2)]
+        {
             let shape = UnetShape {
                 in_channels: 3,
                 base_channels: 4,
                 full_res_channels,
                 full_res_scale,
+                full_res_depth,
                 classes: 8,
             };
             let device = cpu_device().autodiff();
@@ -556,7 +588,7 @@ mod tests {
                     .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
                 assert!(
                     worst <= 2e-3 * scale,
-                    "f={full_res_channels} parameter {i}: max difference {worst} against a scale of {scale}"
+                    "f={full_res_channels} depth {full_res_depth} parameter {i}: max difference {worst} against a scale of {scale}"
                 );
             }
             // The training forward pass moved the running statistics as burn's did.
@@ -579,6 +611,7 @@ mod tests {
             base_channels: 4,
             full_res_channels: 2,
             full_res_scale: 1,
+            full_res_depth: 2,
             classes: 8,
         };
         let device = cpu_device();
