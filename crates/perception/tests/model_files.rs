@@ -137,48 +137,43 @@ fn engine_vs_burn(seg: &UnetSegmenter, w: usize, h: usize) -> (f32, f32) {
     (diff, scale)
 }
 
+/// Asserts that the engine's logits are burn's within 1e-4 of their scale,
+/// and that the logits are not all near zero (`min_scale`), which would test nothing.
+fn assert_engine_matches_burn(seg: &UnetSegmenter, w: usize, h: usize, what: &str, min_scale: f32) {
+    let (diff, scale) = engine_vs_burn(seg, w, h);
+    assert!(
+        scale > min_scale,
+        "{what}: logits of scale {scale} test nothing"
+    );
+    assert!(
+        diff <= 1e-4 * scale.max(1.0),
+        "{what}: engine differs from burn by {diff} (scale {scale})"
+    );
+}
+
+/// A freshly initialised network of this spec.
+fn random_network(spec: ModelSpec) -> UnetSegmenter {
+    UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec).unwrap()
+}
+
 #[test]
 fn the_engine_computes_what_burn_computes() {
     // The shipped weights carry real batch-norm statistics; a non-square input
     // catches a swapped width and height.
-    let seg = UnetSegmenter::load_default().unwrap();
-    let (diff, scale) = engine_vs_burn(&seg, 96, 64);
-    assert!(scale > 1.0, "logits of scale {scale} test nothing");
-    assert!(
-        diff <= 1e-4 * scale.max(1.0),
-        "engine differs from burn by {diff} (scale {scale})"
-    );
+    let shipped = UnetSegmenter::load_default().unwrap();
+    assert_engine_matches_burn(&shipped, 96, 64, "shipped weights", 1.0);
     // Without the full-resolution branch the logits are up-sampled instead.
-    let spec = ModelSpec::new(32, 32, 4, 0);
-    let seg = UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec).unwrap();
-    let (diff, scale) = engine_vs_burn(&seg, 48, 32);
-    assert!(scale > 0.0);
-    assert!(
-        diff <= 1e-4 * scale.max(1.0),
-        "engine differs from burn by {diff} (scale {scale})"
-    );
+    let no_branch = random_network(ModelSpec::new(32, 32, 4, 0));
+    assert_engine_matches_burn(&no_branch, 48, 32, "no branch", 0.0);
     // A branch that reads the frame at twice the output size (stride 2), the
     // trunk reading it halved: 96 x 64 in, 48 x 32 logits out.
     let mut spec = ModelSpec::new(32, 32, 4, 4);
     spec.full_res_scale = 2;
-    let seg = UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec).unwrap();
-    let (diff, scale) = engine_vs_burn(&seg, 48, 32);
-    assert!(scale > 0.0);
-    assert!(
-        diff <= 1e-4 * scale.max(1.0),
-        "engine (scale 2) differs from burn by {diff} (scale {scale})"
-    );
+    let seg = random_network(spec.clone());
+    assert_engine_matches_burn(&seg, 48, 32, "scale 2", 0.0);
     // A second convolution in that branch, at the output's resolution.
-    let mut deep = ModelSpec::new(32, 32, 4, 4);
-    deep.full_res_scale = 2;
-    deep.full_res_depth = 2;
-    let deep_seg = UnetSegmenter::from_model(Unet::new(deep.shape(), &cpu_device()), deep).unwrap();
-    let (diff, scale) = engine_vs_burn(&deep_seg, 48, 32);
-    assert!(scale > 0.0);
-    assert!(
-        diff <= 1e-4 * scale.max(1.0),
-        "engine (branch depth 2) differs from burn by {diff} (scale {scale})"
-    );
+    spec.full_res_depth = 2;
+    assert_engine_matches_burn(&random_network(spec), 48, 32, "branch depth 2", 0.0);
     let labels = seg.segment_image(&RgbImage::from_pixel(100, 60, image::Rgb([90, 130, 60])));
     let labels = labels.unwrap();
     assert_eq!((labels.width(), labels.height()), (100, 60));

@@ -156,33 +156,25 @@ impl ModelSpec {
         if self.base_channels == 0 {
             return Err(bad("base_channels must be positive".to_string()));
         }
-        match (self.full_res_scale, self.full_res_channels) {
-            (1, _) => {}
-            (2, f) if f > 0 => {}
-            (2, _) => {
-                return Err(bad(
-                    "full_res_scale 2 needs a full-resolution branch (full_res_channels > 0)"
-                        .to_string(),
-                ));
+        // Both options of the full-resolution branch are 1 or 2, and 2 needs the branch.
+        for (field, value, meaning) in [
+            (
+                "full_res_scale",
+                self.full_res_scale,
+                "frame pixels per output pixel",
+            ),
+            (
+                "full_res_depth",
+                self.full_res_depth,
+                "3x3 convolutions in the full-resolution branch",
+            ),
+        ] {
+            if !(1..=2).contains(&value) {
+                return Err(bad(format!("{field} {value} must be 1 or 2 ({meaning})")));
             }
-            (s, _) => {
+            if value == 2 && self.full_res_channels == 0 {
                 return Err(bad(format!(
-                    "full_res_scale {s} must be 1 or 2 (frame pixels per output pixel)"
-                )));
-            }
-        }
-        match (self.full_res_depth, self.full_res_channels) {
-            (1, _) => {}
-            (2, f) if f > 0 => {}
-            (2, _) => {
-                return Err(bad(
-                    "full_res_depth 2 needs a full-resolution branch (full_res_channels > 0)"
-                        .to_string(),
-                ));
-            }
-            (d, _) => {
-                return Err(bad(format!(
-                    "full_res_depth {d} must be 1 or 2 (3x3 convolutions in the full-resolution branch)"
+                    "{field} 2 needs a full-resolution branch (full_res_channels > 0)"
                 )));
             }
         }
