@@ -14,7 +14,10 @@ pub struct SegmentArgs {
     /// The photo (PNG or JPEG, any size), taken looking straight down.
     #[arg(long)]
     pub image: PathBuf,
-    /// Camera height above the ground (m); with `--hfov` it sets the ground scale.
+    /// Camera height above the ground (m); with `--hfov` it sets the ground
+    /// scale, and the photo is rescaled to the training scale. Leave it out for
+    /// photos like the drone's own (512 px, 90 deg, 5-40 m): the network was
+    /// trained on those as they come, and rescaling them costs accuracy.
     #[arg(long)]
     pub height: Option<f32>,
     /// Horizontal field of view of the photo (deg).
