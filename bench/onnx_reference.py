@@ -110,15 +110,14 @@ def build(weights, spec):
     d3 = conv_bn_relu(cat(up(b, H // 8, W // 8, 8 * c), s3), "dec3")
     d2 = conv_bn_relu(cat(up(d3, H // 4, W // 4, 4 * c), s2), "dec2")
     d1 = conv_bn_relu(cat(up(d2, H // 2, W // 2, 2 * c), s1), "dec1")
-    if full is not None:
-        top = cat(up(d1, H, W, c), full)
-        hid = name("relu")
-        nodes.append(helper.make_node("Relu", [conv1x1(top, "head_hidden")], [hid]))
-        logits = conv1x1(hid, "head_out")
-    else:
-        hid = name("relu")
-        nodes.append(helper.make_node("Relu", [conv1x1(d1, "head_hidden")], [hid]))
-        logits = up(conv1x1(hid, "head_out"), H, W, len(spec["classes"]))
+    top = cat(up(d1, H, W, c), full) if full is not None else d1
+    hid = name("relu")
+    nodes.append(helper.make_node("Relu", [conv1x1(top, "head_hidden")], [hid]))
+    if spec.get("head_depth", 1) == 2:
+        hid = conv_bn_relu(hid, "head_refine")
+    logits = conv1x1(hid, "head_out")
+    if full is None:
+        logits = up(logits, H, W, len(spec["classes"]))
     nodes.append(helper.make_node("ArgMax", [logits], ["labels"], axis=1, keepdims=0))
     graph = helper.make_graph(
         nodes, "doorstep_unet",

@@ -82,7 +82,7 @@ fn dataset_train_eval_segment_round_trip() {
     std::fs::write(
         &cfg,
         r#"{"steps": 40, "batch_size": 4, "crop_px": 48, "input_px": 64, "base_channels": 4,
-            "full_res_channels": 4, "full_res_scale": 2, "full_res_depth": 2, "learning_rate": 0.01,
+            "full_res_channels": 4, "full_res_scale": 2, "full_res_depth": 2, "head_depth": 2, "learning_rate": 0.01,
             "warmup_steps": 4, "val_every": 20, "log_every": 5}"#,
     )
     .unwrap();
@@ -108,11 +108,12 @@ fn dataset_train_eval_segment_round_trip() {
     let (first, last) = (losses[0], *losses.last().unwrap());
     assert!(last < 0.8 * first, "loss did not fall: {losses:?}");
     assert!(model.join("loss.png").exists() && model.join("iou.png").exists());
-    // The sidecar records the branch's second convolution.
+    // The sidecar records the branch's second convolution and the head's 3x3.
     let sidecar: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(model.join("segmenter.json")).unwrap())
             .unwrap();
     assert_eq!(sidecar["full_res_depth"], 2, "{sidecar}");
+    assert_eq!(sidecar["head_depth"], 2, "{sidecar}");
 
     let eval_out = root.join("eval");
     let json = doorstep(&[

@@ -75,6 +75,11 @@ pub struct TrainConfig {
     /// default here.
     #[serde(default = "one")]
     pub full_res_depth: usize,
+    /// Layers of the head before its output 1x1 (1 or 2; with 2 a 3x3
+    /// convolution over the fused features at the output's resolution,
+    /// [`crate::segment::unet`]). A config file without the field reads as 1.
+    #[serde(default = "one")]
+    pub head_depth: usize,
     /// Augment each crop from its own random stream (seeded in order from the
     /// run's stream), the crops of a batch in parallel on rayon; a run still
     /// does not depend on the thread count. Off, one stream serves the crops
@@ -136,6 +141,7 @@ impl Default for TrainConfig {
             full_res_channels: 16,
             full_res_scale: 2,
             full_res_depth: 1,
+            head_depth: 1,
             per_crop_streams: false,
             learning_rate: 3e-3,
             warmup_steps: 100,
@@ -212,6 +218,7 @@ impl TrainConfig {
         );
         spec.full_res_scale = self.full_res_scale;
         spec.full_res_depth = self.full_res_depth;
+        spec.head_depth = self.head_depth;
         spec
     }
 

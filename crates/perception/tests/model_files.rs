@@ -173,7 +173,20 @@ fn the_engine_computes_what_burn_computes() {
     assert_engine_matches_burn(&seg, 48, 32, "scale 2", 0.0);
     // A second convolution in that branch, at the output's resolution.
     spec.full_res_depth = 2;
-    assert_engine_matches_burn(&random_network(spec), 48, 32, "branch depth 2", 0.0);
+    assert_engine_matches_burn(&random_network(spec.clone()), 48, 32, "branch depth 2", 0.0);
+    // A 3x3 convolution in the head, with the branch and without it.
+    spec.full_res_depth = 1;
+    spec.head_depth = 2;
+    assert_engine_matches_burn(&random_network(spec), 48, 32, "head depth 2", 0.0);
+    let mut spec = ModelSpec::new(32, 32, 4, 0);
+    spec.head_depth = 2;
+    assert_engine_matches_burn(
+        &random_network(spec),
+        48,
+        32,
+        "head depth 2, no branch",
+        0.0,
+    );
     let labels = seg.segment_image(&RgbImage::from_pixel(100, 60, image::Rgb([90, 130, 60])));
     let labels = labels.unwrap();
     assert_eq!((labels.width(), labels.height()), (100, 60));

@@ -748,6 +748,8 @@ pub struct TrainNet {
     pub body: [ConvBnLayer; 11],
     /// 1x1 head: hidden (ReLU) and output (logits).
     pub head: [Dense1x1; 2],
+    /// The head's 3x3 convolution between the two (`head_depth` 2), if any.
+    pub head_refine: Option<ConvBnLayer>,
 }
 
 impl TrainNet {
@@ -870,32 +872,48 @@ impl TrainNet {
         );
         drop((s1, s2, s3, b, d2, d3));
         let [hidden, out] = &mut self.head;
-
-        let (stats, dd1, dfull) = match full {
-            Some((fy, t_full)) => {
-                let d1c = d1[0].channels;
-                let (hy, t_h) = hidden.forward(cat_all(up_all(&d1, h, w), &fy));
-                drop((d1, fy));
-                let (logits, t_o) = out.forward(hy);
-                let (stats, dlogits) = loss_and_grad(&logits, labels, loss);
-                drop(logits);
-                let dtop = hidden.backward(t_h, out.backward(t_o, dlogits));
+        let refine = self.head_refine.as_mut();
+        // The head, forward: hidden 1x1, the optional 3x3, the output 1x1.
+        let d1c = d1[0].channels;
+        let (hy, t_h) = match &full {
+            Some((fy, _)) => {
+                let top = cat_all(up_all(&d1, h, w), fy);
+                drop(d1);
+                hidden.forward(top)
+            }
+            None => hidden.forward(d1),
+        };
+        let (hy, t_r, refine) = match refine {
+            Some(r) => {
+                let (ry, tr) = r.forward(&hy);
+                (ry, Some(tr), Some(r))
+            }
+            None => (hy, None, None),
+        };
+        let (lo, t_o) = out.forward(hy);
+        let at_full = full.is_some();
+        let logits = if at_full { lo } else { up_all(&lo, h, w) };
+        let (stats, dlogits) = loss_and_grad(&logits, labels, loss);
+        let dlo = if at_full {
+            dlogits
+        } else {
+            up_back_all(&dlogits, d1d.0, d1d.1)
+        };
+        drop(logits);
+        // ... and backward.
+        let dhy = out.backward(t_o, dlo);
+        let dhy = match (refine, t_r) {
+            (Some(r), Some(tr)) => r.backward(tr, dhy, true),
+            _ => dhy,
+        };
+        let dtop = hidden.backward(t_h, dhy);
+        let (dd1, dfull) = match full {
+            Some((_, t_full)) => {
                 let (dup, dfull): (Vec<FeatureMap>, Vec<FeatureMap>) =
                     dtop.into_iter().map(|d| split_channels(d, d1c)).unzip();
-                (
-                    stats,
-                    up_back_all(&dup, d1d.0, d1d.1),
-                    Some((t_full, dfull)),
-                )
+                (up_back_all(&dup, d1d.0, d1d.1), Some((t_full, dfull)))
             }
-            None => {
-                let (hy, t_h) = hidden.forward(d1);
-                let (lo, t_o) = out.forward(hy);
-                let logits = up_all(&lo, h, w);
-                let (stats, dlogits) = loss_and_grad(&logits, labels, loss);
-                let dlo = up_back_all(&dlogits, lo[0].height, lo[0].width);
-                (stats, hidden.backward(t_h, out.backward(t_o, dlo)), None)
-            }
+            None => (dtop, None),
         };
         let split_all = |v: Vec<FeatureMap>, first: usize| -> (Vec<FeatureMap>, Vec<FeatureMap>) {
             v.into_iter().map(|d| split_channels(d, first)).unzip()
@@ -937,6 +955,9 @@ impl TrainNet {
         }
         for d in &mut self.head {
             out.extend([&mut d.weight, &mut d.bias]);
+        }
+        for l in self.head_refine.iter_mut() {
+            out.extend([&mut l.weight, &mut l.gamma, &mut l.beta]);
         }
         out
     }
@@ -1103,6 +1124,7 @@ mod tests {
         let mut net = TrainNet {
             full: None,
             full_refine: None,
+            head_refine: None,
             body: std::array::from_fn(|_| conv.clone()),
             head: [layer.clone(), layer],
         };
@@ -1143,6 +1165,7 @@ mod tests {
         let mut net = TrainNet {
             full: None,
             full_refine: None,
+            head_refine: None,
             body: std::array::from_fn(|_| conv.clone()),
             head: [dense.clone(), dense],
         };

@@ -325,6 +325,8 @@ pub struct EngineUnet {
     pub body: [FoldedConv; 11],
     /// 1x1 head: hidden (with ReLU) and output (logits, no ReLU).
     pub head: [FoldedConv; 2],
+    /// The head's 3x3 convolution between the two (`head_depth` 2), if any.
+    pub head_refine: Option<FoldedConv>,
 }
 
 impl EngineUnet {
@@ -387,15 +389,17 @@ impl EngineUnet {
         let d2 = dec2.forward(&up(&d3, &s2).cat(&s2), &mut cols);
         let d1 = dec1.forward(&up(&d2, &s1).cat(&s1), &mut cols);
         let [hidden, out] = &self.head;
+        let mut head = |x: &FeatureMap| {
+            let y = hidden.forward(x, &mut cols);
+            let y = match &self.head_refine {
+                Some(r) => r.forward(&y, &mut cols),
+                None => y,
+            };
+            out.forward(&y, &mut cols)
+        };
         match full {
-            Some(full) => {
-                let top = upsample_bilinear(&d1, h, w).cat(&full);
-                out.forward(&hidden.forward(&top, &mut cols), &mut cols)
-            }
-            None => {
-                let logits = out.forward(&hidden.forward(&d1, &mut cols), &mut cols);
-                upsample_bilinear(&logits, h, w)
-            }
+            Some(full) => head(&upsample_bilinear(&d1, h, w).cat(&full)),
+            None => upsample_bilinear(&head(&d1), h, w),
         }
     }
 }

@@ -68,6 +68,12 @@ pub struct ModelSpec {
     /// sidecars: 1.
     #[serde(default = "default_one", skip_serializing_if = "is_one")]
     pub full_res_depth: usize,
+    /// Layers of the head before its output 1x1: 1 (the hidden 1x1 that fuses
+    /// the trunk with the full-resolution branch) or 2 (then a 3x3
+    /// convolution, batch norm and ReLU over those fused features, at the
+    /// head's resolution; see [`super::unet`]). Absent in older sidecars: 1.
+    #[serde(default = "default_one", skip_serializing_if = "is_one")]
+    pub head_depth: usize,
     /// Ground sample distance the network was trained at (m per network pixel);
     /// [`super::UnetSegmenter::segment_image_at_gsd`] rescales photos to it.
     #[serde(default = "default_reference_gsd_m")]
@@ -103,6 +109,7 @@ impl ModelSpec {
             full_res_channels,
             full_res_scale: 1,
             full_res_depth: 1,
+            head_depth: 1,
             reference_gsd_m: DEFAULT_REFERENCE_GSD_M,
             provenance: String::new(),
             class_bias: Vec::new(),
@@ -117,6 +124,7 @@ impl ModelSpec {
             full_res_channels: self.full_res_channels,
             full_res_scale: self.full_res_scale,
             full_res_depth: self.full_res_depth,
+            head_depth: self.head_depth,
             classes: self.classes.len(),
         }
     }
@@ -177,6 +185,12 @@ impl ModelSpec {
                     "{field} 2 needs a full-resolution branch (full_res_channels > 0)"
                 )));
             }
+        }
+        if !(1..=2).contains(&self.head_depth) {
+            return Err(bad(format!(
+                "head_depth {} must be 1 or 2 (layers of the head before its output)",
+                self.head_depth
+            )));
         }
         if !self.class_bias.is_empty() && self.class_bias.len() != self.classes.len() {
             return Err(bad(format!(
@@ -296,6 +310,18 @@ mod tests {
                 .full_res_depth,
             1
         );
+
+        // The head's depth: 1 or 2, with or without the branch; older sidecars read as 1.
+        let mut spec = ModelSpec::new(256, 256, 16, 0);
+        assert!(!spec.to_json_pretty().contains("head_depth"));
+        spec.head_depth = 0;
+        let e = spec.validate("m.json").unwrap_err().to_string();
+        assert!(e.contains("head_depth 0 must be 1 or 2"), "{e}");
+        spec.head_depth = 2;
+        spec.validate("m.json").unwrap();
+        let json = spec.to_json_pretty();
+        assert!(json.contains("\"head_depth\": 2"), "{json}");
+        assert_eq!(ModelSpec::from_json_str(&json, "m.json").unwrap(), spec);
 
         let mut spec = ModelSpec::new(256, 256, 16, 8);
         spec.class_bias = vec![0.0; 3];

@@ -15,6 +15,7 @@
 //! dec2  : up, cat enc2, conv ->2c   @ H/4
 //! dec1  : up, cat stem, conv ->c    @ H/2
 //! head  : up, cat full, 1x1 ->c, 1x1 ->classes @ H
+//!         [conv c->c                @ H, before the last 1x1] (head_depth 2 only)
 //! ```
 //!
 //! Every 3x3 convolution is followed by batch norm and ReLU. Up-sampling is
@@ -30,6 +31,13 @@
 //! at `H x W`), so the features fused at the output's resolution see 7x7
 //! frame pixels rather than 3x3: a bush's whole outline rather than a corner
 //! of it, where the trunk's finest level (`H/2`) sees it 1-4 pixels across.
+//!
+//! With `head_depth` 2 the head has a 3x3 convolution (`c -> c`, batch norm,
+//! ReLU) between its two 1x1s. Without it every output pixel is decided from
+//! that pixel's fused features alone: the trunk's (bilinearly up-sampled from
+//! `H/2`) and the branch's. With it the decision looks at a 3x3 window of
+//! them at `H`, so the shape of a 3-8 pixel bush and what lies beside it (its
+//! shadow, the wall) enter the decision at the output's resolution.
 
 use super::backprop::{ConvBnLayer, Dense1x1, Param as TrainParam, TrainNet};
 use super::engine::{BatchNormParams, EngineUnet, FoldedConv};
@@ -61,6 +69,8 @@ pub struct UnetShape {
     pub full_res_scale: usize,
     /// 3x3 convolutions in the full-resolution branch, 1 or 2 (see the module docs).
     pub full_res_depth: usize,
+    /// Layers of the head before its output 1x1, 1 or 2 (see the module docs).
+    pub head_depth: usize,
     /// Output classes.
     pub classes: usize,
 }
@@ -206,6 +216,7 @@ pub struct Unet {
     dec2: ConvBnRelu,
     dec1: ConvBnRelu,
     head_hidden: Conv2d,
+    head_refine: Option<ConvBnRelu>,
     head_out: Conv2d,
     pool: MaxPool2d,
 }
@@ -259,6 +270,7 @@ impl Unet {
             dec2: ConvBnRelu::new(4 * c + 2 * c, 2 * c, 1, device),
             dec1: ConvBnRelu::new(2 * c + c, c, 1, device),
             head_hidden: conv1x1(c + f, c, device),
+            head_refine: (shape.head_depth > 1).then(|| ConvBnRelu::new(c, c, 1, device)),
             head_out: conv1x1(c, shape.classes, device),
             pool: MaxPool2dConfig::new([2, 2]).init(),
         }
@@ -291,6 +303,11 @@ impl Unet {
                 fold_1x1(&self.head_hidden, true)?,
                 fold_1x1(&self.head_out, false)?,
             ],
+            head_refine: self
+                .head_refine
+                .as_ref()
+                .map(ConvBnRelu::fold)
+                .transpose()?,
         })
     }
 
@@ -325,6 +342,11 @@ impl Unet {
                 dense_to_trainable(&self.head_hidden, true)?,
                 dense_to_trainable(&self.head_out, false)?,
             ],
+            head_refine: self
+                .head_refine
+                .as_ref()
+                .map(ConvBnRelu::to_trainable)
+                .transpose()?,
         })
     }
 
@@ -366,6 +388,10 @@ impl Unet {
             dec2: self.dec2.with_trained(dec2, device),
             dec1: self.dec1.with_trained(dec1, device),
             head_hidden: dense_with_trained(self.head_hidden, hidden, device),
+            head_refine: match (self.head_refine, &net.head_refine) {
+                (Some(r), Some(t)) => Some(r.with_trained(t, device)),
+                (r, _) => r,
+            },
             head_out: dense_with_trained(self.head_out, out, device),
             pool: self.pool,
         }
@@ -410,18 +436,19 @@ impl Unet {
         let d3 = self.dec3.forward(Tensor::cat(vec![up(b, &s3), s3], 1));
         let d2 = self.dec2.forward(Tensor::cat(vec![up(d3, &s2), s2], 1));
         let d1 = self.dec1.forward(Tensor::cat(vec![up(d2, &s1), s1], 1));
+        let head = |x: Tensor<4>| {
+            let hidden = relu(self.head_hidden.forward(x));
+            let hidden = match &self.head_refine {
+                Some(r) => r.forward(hidden),
+                None => hidden,
+            };
+            self.head_out.forward(hidden)
+        };
         match full {
             // Full-resolution skip: fuse at H, classify at H.
-            Some(full) => {
-                let top = Tensor::cat(vec![upsample_to(d1, h, w), full], 1);
-                self.head_out.forward(relu(self.head_hidden.forward(top)))
-            }
+            Some(full) => head(Tensor::cat(vec![upsample_to(d1, h, w), full], 1)),
             // No skip: classify at H/2 and up-sample the logits.
-            None => upsample_to(
-                self.head_out.forward(relu(self.head_hidden.forward(d1))),
-                h,
-                w,
-            ),
+            None => upsample_to(head(d1), h, w),
         }
     }
 }
@@ -470,6 +497,17 @@ mod tests {
             let b = c.bias.as_ref().and_then(|b| b.val().grad(grads));
             out.push(grad(b.and_then(|g| values(g).ok())));
         }
+        if let Some(l) = &model.head_refine {
+            out.push(grad(
+                l.conv.weight.val().grad(grads).and_then(|g| values(g).ok()),
+            ));
+            out.push(grad(
+                l.bn.gamma.val().grad(grads).and_then(|g| values(g).ok()),
+            ));
+            out.push(grad(
+                l.bn.beta.val().grad(grads).and_then(|g| values(g).ok()),
+            ));
+        }
         out
     }
 
@@ -511,15 +549,21 @@ mod tests {
 
     #[test]
     fn hand_gradients_equal_burns_autodiff() {
-        for (full_res_channels, full_res_scale, full_res_depth) in
-            [(3, 1, 1), (0, 1, 1), (3, 2, 1), (3, 2, 2)]
-        {
+        for (full_res_channels, full_res_scale, full_res_depth, head_depth) in [
+            (3, 1, 1, 1),
+            (0, 1, 1, 1),
+            (3, 2, 1, 1),
+            (3, 2, 2, 1),
+            (3, 2, 1, 2),
+            (0, 1, 1, 2),
+        ] {
             let shape = UnetShape {
                 in_channels: 3,
                 base_channels: 4,
                 full_res_channels,
                 full_res_scale,
                 full_res_depth,
+                head_depth,
                 classes: 8,
             };
             let device = cpu_device().autodiff();
@@ -588,7 +632,7 @@ mod tests {
                     .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
                 assert!(
                     worst <= 2e-3 * scale,
-                    "f={full_res_channels} depth {full_res_depth} parameter {i}: max difference {worst} against a scale of {scale}"
+                    "f={full_res_channels} depth {full_res_depth} head {head_depth} parameter {i}: max difference {worst} against a scale of {scale}"
                 );
             }
             // The training forward pass moved the running statistics as burn's did.
@@ -612,6 +656,7 @@ mod tests {
             full_res_channels: 2,
             full_res_scale: 1,
             full_res_depth: 2,
+            head_depth: 2,
             classes: 8,
         };
         let device = cpu_device();
