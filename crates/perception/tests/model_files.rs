@@ -197,3 +197,30 @@ fn the_engine_computes_what_burn_computes() {
         .to_string();
     assert!(e.contains("reads 96x64 frames"), "{e}");
 }
+
+#[test]
+fn every_experiment_kept_in_the_tree_still_loads_and_segments() {
+    // `models/experiments/*` are weights the docs compare against the shipped
+    // ones (and `--segmenter-model` flies); a format change that orphaned
+    // them would make those comparisons unrepeatable.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/experiments");
+    let mut dirs: Vec<_> = std::fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.join(SPEC_FILE).exists())
+        .collect();
+    dirs.sort();
+    assert!(!dirs.is_empty(), "no experiments under {}", root.display());
+    for dir in dirs {
+        let seg = UnetSegmenter::load(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+        let labels = seg
+            .segment_image(&RgbImage::from_pixel(96, 64, image::Rgb([90, 130, 60])))
+            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+        assert_eq!(
+            (labels.width(), labels.height()),
+            (96, 64),
+            "{}",
+            dir.display()
+        );
+    }
+}
