@@ -114,6 +114,37 @@ fn dataset_train_eval_segment_round_trip() {
             .unwrap();
     assert_eq!(sidecar["full_res_depth"], 2, "{sidecar}");
     assert_eq!(sidecar["head_depth"], 2, "{sidecar}");
+    // Refitting the offsets for two views a frame (the frame and its mirror
+    // image, averaged) records the views; the evaluation below runs with them.
+    let out = doorstep(&[
+        "train",
+        "calibrate",
+        "--data",
+        s(&data),
+        "--model",
+        s(&model),
+        "--heights",
+        "0",
+        "100",
+        "--test-time-views",
+        "2",
+    ]);
+    assert!(out.contains("class bias fitted"), "{out}");
+    let sidecar: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(model.join("segmenter.json")).unwrap())
+            .unwrap();
+    assert_eq!(sidecar["test_time_views"], 2, "{sidecar}");
+    let err = doorstep_fails(&[
+        "train",
+        "calibrate",
+        "--data",
+        s(&data),
+        "--model",
+        s(&model),
+        "--test-time-views",
+        "3",
+    ]);
+    assert!(err.contains("1, 2, 4 or 8"), "{err}");
 
     let eval_out = root.join("eval");
     let json = doorstep(&[

@@ -35,6 +35,21 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
 
+/// The network in model directory `dir`, to start training from; its shape
+/// must be the one `cfg` trains.
+fn initial_weights(dir: &Path, cfg: &TrainConfig) -> Result<Unet, PerceptionError> {
+    let seg = UnetSegmenter::load(dir)?;
+    let (have, want) = (seg.spec().shape(), cfg.spec().shape());
+    if have != want {
+        return Err(PerceptionError::BadConfig(format!(
+            "init_weights {}: that network is {have:?}, this config trains {want:?}; \
+             start from weights of the same shape or leave init_weights out",
+            dir.display()
+        )));
+    }
+    Ok(seg.model().clone())
+}
+
 /// Sub-directory of the output holding the most recent (not necessarily best) weights.
 pub const LAST_CHECKPOINT_DIR: &str = "checkpoint-last";
 /// Validation images segmented per forward pass.
@@ -122,6 +137,14 @@ pub struct TrainConfig {
     pub log_every: usize,
     /// Stop early (after a final validation) when this much time has passed (s).
     pub time_budget_s: Option<f64>,
+    /// Start from the weights in this model directory (its sidecar must
+    /// describe this config's network) instead of burn's random
+    /// initialisation: a second run on a trained network. The optimiser's
+    /// state starts afresh, with the warm-up and the cosine below; give the
+    /// run its own `seed` so its crops are not the first run's again.
+    /// `None` (the recipe): from scratch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init_weights: Option<std::path::PathBuf>,
     /// Base seed of every random stream.
     pub seed: u64,
     /// Augmentation.
@@ -157,6 +180,7 @@ impl Default for TrainConfig {
             val_height_range_m: [20.0, 30.0],
             log_every: 10,
             time_budget_s: None,
+            init_weights: None,
             seed: 2024,
             augment: AugmentConfig::default(),
         }
@@ -318,6 +342,13 @@ pub fn train_on_dataset(
         seeds.val.first,
         seeds.val.last
     );
+    let provenance = match &cfg.init_weights {
+        Some(dir) => format!(
+            "{provenance}; started from the weights in {}",
+            dir.display()
+        ),
+        None => provenance,
+    };
     train_on_samples(&train, &val, cfg, out_dir, &provenance, show_progress)
 }
 
@@ -426,7 +457,10 @@ pub fn train_on_samples(
     // `segment::backprop` trains it (see that module for why).
     let device = cpu_device();
     device.seed(derive_seed(cfg.seed, "segmenter-init"));
-    let template = Unet::new(cfg.spec().shape(), &device);
+    let template = match &cfg.init_weights {
+        None => Unet::new(cfg.spec().shape(), &device),
+        Some(dir) => initial_weights(dir, cfg)?,
+    };
     let mut net = template.to_trainable()?;
     let mut adam = Adam::default();
     let loss_cfg = LossConfig {

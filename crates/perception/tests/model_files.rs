@@ -224,3 +224,62 @@ fn every_experiment_kept_in_the_tree_still_loads_and_segments() {
         );
     }
 }
+
+#[test]
+fn averaged_views_make_the_logits_follow_the_frame_when_it_is_flipped_or_turned() {
+    use doorstep_perception::image_ops::{d4_unview, d4_view};
+    // A network that reads the frame at twice its output (as the shipped one
+    // does), on a non-square frame so a quarter turn swaps the sides.
+    let mut spec = ModelSpec::new(32, 32, 4, 4);
+    spec.full_res_scale = 2;
+    let mut seg = random_network(spec);
+    let (w, h) = (48, 32);
+    let x = textured_input(2 * w, 2 * h);
+    let classes = AerialClass::COUNT;
+    let single = seg
+        .predict_logits_sized(std::slice::from_ref(&x), w, h)
+        .unwrap();
+    // One view: a random network is not symmetric, so the mirror's logits
+    // are not the logits mirrored (else the checks below test nothing).
+    let (mx, _, _) = d4_view(&x, 3, 2 * h, 2 * w, 1);
+    let of_mirror = seg
+        .predict_logits_sized(std::slice::from_ref(&mx), w, h)
+        .unwrap();
+    let asym = d4_unview(&of_mirror, classes, h, w, 1)
+        .iter()
+        .zip(&single)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f32::max);
+    assert!(
+        asym > 1e-3,
+        "the random network is mirror-symmetric ({asym})"
+    );
+    let scale = single.iter().map(|v| v.abs()).fold(0.0, f32::max);
+    // With 2 views the logits follow a mirrored frame; with 8, any flip or turn.
+    for (views, view) in [(2usize, 1u8), (8, 1), (8, 6), (8, 7)] {
+        seg.set_test_time_views(views).unwrap();
+        let avg = seg
+            .predict_logits_sized(std::slice::from_ref(&x), w, h)
+            .unwrap();
+        let (vx, vh2, vw2) = d4_view(&x, 3, 2 * h, 2 * w, view);
+        let (vh, vw) = (vh2 / 2, vw2 / 2);
+        let of_view = seg.predict_logits_sized(&[vx], vw, vh).unwrap();
+        let back = d4_unview(&of_view, classes, vh, vw, view);
+        let diff = back
+            .iter()
+            .zip(&avg)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f32::max);
+        assert!(
+            diff <= 1e-4 * scale.max(1.0),
+            "{views} views, view {view}: off by {diff} (scale {scale})"
+        );
+    }
+    // Labels come back at the frame's size, and a bad count is refused.
+    let labels = seg
+        .segment_image(&RgbImage::from_pixel(100, 60, image::Rgb([90, 130, 60])))
+        .unwrap();
+    assert_eq!((labels.width(), labels.height()), (100, 60));
+    let e = seg.set_test_time_views(3).unwrap_err().to_string();
+    assert!(e.contains("test_time_views 3 must be 1, 2, 4 or 8"), "{e}");
+}

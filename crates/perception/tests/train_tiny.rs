@@ -88,7 +88,36 @@ fn a_tiny_unet_learns_synthetic_scenes() {
     assert_eq!(preds.len(), 3);
     assert!(rep.pixel_accuracy > 0.75, "accuracy {}", rep.pixel_accuracy);
     assert!(rep.shadowed_roof_as_roof.is_some());
+
+    // A second run from these weights (`init_weights`) starts where this one
+    // ended, not from scratch: its first logged loss is already low.
+    let again = TrainConfig {
+        steps: 10,
+        seed: 7,
+        init_weights: Some(out.clone()),
+        ..cfg.clone()
+    };
+    let out2 = temp_dir("train-tiny-again");
+    let r2 = train_on_samples(&train, &val, &again, &out2, "test", false).unwrap();
+    let start = r2.train.first().unwrap().loss;
+    assert!(
+        start < 0.6 * first,
+        "the second run started at loss {start}, the first at {first}"
+    );
+    // Weights of another shape are refused, naming the directory.
+    let wider = TrainConfig {
+        base_channels: 8,
+        ..again
+    };
+    let e = train_on_samples(&train, &val, &wider, &out2, "test", false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("init_weights") && e.contains("same shape"),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&out2);
 }
 
 #[test]

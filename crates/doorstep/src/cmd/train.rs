@@ -44,6 +44,11 @@ pub struct TrainCalibrateArgs {
     /// (0-1; candidates below it pay 10x the shortfall in mean IoU). 0: off.
     #[arg(long, default_value_t = 0.0)]
     pub min_shadowed_roof: f64,
+    /// Views of each frame averaged at inference (1, 2, 4 or 8 of its flips
+    /// and quarter turns; each costs a forward pass), written to the sidecar
+    /// and used for the fit. Default: keep the sidecar's.
+    #[arg(long)]
+    pub test_time_views: Option<usize>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -117,6 +122,10 @@ fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
     );
     let mut seg = UnetSegmenter::load(&a.model)
         .with_context(|| format!("loading the model in {}", a.model.display()))?;
+    if let Some(v) = a.test_time_views {
+        seg.set_test_time_views(v)
+            .context("--test-time-views: give 1, 2, 4 or 8")?;
+    }
     let dataset = Dataset::open(&a.data)
         .context("opening the data (make it with `doorstep dataset aerial`)")?
         .with_full_renders(seg.needs_full_renders());

@@ -23,7 +23,9 @@ pub mod unet;
 pub use spec::{MODEL_FORMAT, ModelSpec};
 pub use unet::{UNET_STRIDE, Unet, UnetShape};
 
-use crate::image_ops::{labels_from_argmax, resize_labels_nearest, resize_rgb, rgb_to_planar};
+use crate::image_ops::{
+    d4_unview, d4_view, labels_from_argmax, resize_labels_nearest, resize_rgb, rgb_to_planar,
+};
 use crate::{PerceptionError, Segmenter};
 use burn::prelude::*;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
@@ -337,7 +339,7 @@ impl UnetSegmenter {
         Ok(inputs
             .par_iter()
             .map(|x| {
-                let logits = self.engine.forward(x, h, w);
+                let logits = self.logits(x, h, w);
                 argmax_labels(&logits.data, logits.channels, w, h, bias)
             })
             .collect())
@@ -354,9 +356,43 @@ impl UnetSegmenter {
         self.check_inputs(inputs, w, h)?;
         let per_image: Vec<Vec<f32>> = inputs
             .par_iter()
-            .map(|x| self.engine.forward(x, h, w).data)
+            .map(|x| self.logits(x, h, w).data)
             .collect();
         Ok(per_image.concat())
+    }
+
+    /// The engine's logits of one checked input, averaged over the sidecar's
+    /// [`ModelSpec::test_time_views`]: each view of the frame (the first
+    /// `views` of [`d4_view`]'s eight) is run through the network and its
+    /// logits are turned back before they are summed.
+    fn logits(&self, x: &[f32], h: usize, w: usize) -> engine::FeatureMap {
+        let views = self.spec.test_time_views;
+        if views <= 1 {
+            return self.engine.forward(x, h, w);
+        }
+        let s = self.spec.full_res_scale;
+        let mut sum = vec![0.0f32; 0];
+        let mut channels = 0;
+        for view in 0..views as u8 {
+            let (vx, _, _) = d4_view(x, 3, s * h, s * w, view);
+            let (vh, vw) = if view & 4 != 0 { (w, h) } else { (h, w) };
+            let y = self.engine.forward(&vx, vh, vw);
+            let back = d4_unview(&y.data, y.channels, vh, vw, view);
+            if sum.is_empty() {
+                channels = y.channels;
+                sum = back;
+            } else {
+                sum.iter_mut().zip(&back).for_each(|(a, b)| *a += b);
+            }
+        }
+        let k = 1.0 / views as f32;
+        sum.iter_mut().for_each(|v| *v *= k);
+        engine::FeatureMap {
+            channels,
+            height: h,
+            width: w,
+            data: sum,
+        }
     }
 
     /// The raw logits computed by burn instead of the engine (slow; the
@@ -422,6 +458,18 @@ impl UnetSegmenter {
         let mut spec = self.spec.clone();
         spec.class_bias = bias;
         spec.validate("class bias")?;
+        self.spec = spec;
+        Ok(())
+    }
+
+    /// Sets how many views of each frame are averaged at inference
+    /// ([`ModelSpec::test_time_views`]: 1, 2, 4 or 8; validated like a loaded
+    /// sidecar). The class bias was fitted for some number of views; refit it
+    /// (`train calibrate`) after changing this.
+    pub fn set_test_time_views(&mut self, views: usize) -> Result<(), PerceptionError> {
+        let mut spec = self.spec.clone();
+        spec.test_time_views = views;
+        spec.validate("test-time views")?;
         self.spec = spec;
         Ok(())
     }

@@ -74,6 +74,14 @@ pub struct ModelSpec {
     /// head's resolution; see [`super::unet`]). Absent in older sidecars: 1.
     #[serde(default = "default_one", skip_serializing_if = "is_one")]
     pub head_depth: usize,
+    /// Views of each frame the network is run on at inference, their logits
+    /// mapped back and averaged (test-time augmentation): 1 (the frame as it
+    /// is), 2 (and its mirror image), 4 (and its vertical mirror and half
+    /// turn) or 8 (all eight flips and quarter turns, the training
+    /// augmentation's group). Each view costs one forward pass. Absent in
+    /// older sidecars: 1.
+    #[serde(default = "default_one", skip_serializing_if = "is_one")]
+    pub test_time_views: usize,
     /// Ground sample distance the network was trained at (m per network pixel);
     /// [`super::UnetSegmenter::segment_image_at_gsd`] rescales photos to it.
     #[serde(default = "default_reference_gsd_m")]
@@ -110,6 +118,7 @@ impl ModelSpec {
             full_res_scale: 1,
             full_res_depth: 1,
             head_depth: 1,
+            test_time_views: 1,
             reference_gsd_m: DEFAULT_REFERENCE_GSD_M,
             provenance: String::new(),
             class_bias: Vec::new(),
@@ -190,6 +199,12 @@ impl ModelSpec {
             return Err(bad(format!(
                 "head_depth {} must be 1 or 2 (layers of the head before its output)",
                 self.head_depth
+            )));
+        }
+        if ![1, 2, 4, 8].contains(&self.test_time_views) {
+            return Err(bad(format!(
+                "test_time_views {} must be 1, 2, 4 or 8 (views averaged at inference)",
+                self.test_time_views
             )));
         }
         if !self.class_bias.is_empty() && self.class_bias.len() != self.classes.len() {
