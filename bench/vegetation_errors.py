@@ -1,6 +1,9 @@
 #!/usr/bin/env python3
 """Where the segmenter's vegetation errors are: boundary or interior, spill
-beside a bush or a bush where there is none, by bush size.
+beside a bush or a bush where there is none, by bush size; and, for every
+class, the IoU of a prediction that is the truth made one pixel fatter or
+thinner (4-neighbour dilation or erosion): how much of a class's IoU one
+pixel of boundary costs at this label resolution.
 
     python3 -m venv venv && venv/bin/pip install numpy pillow scipy
     venv/bin/python bench/vegetation_errors.py target/release/doorstep data/aerial [MODEL_DIR]
@@ -41,6 +44,9 @@ def main():
     n = dict(interior=0, interior_hit=0, boundary=0, boundary_hit=0,
              fp_beside=0, fp_apart=0, blobs_apart=0)
     bushes = []  # (pixels, recall) per connected bush of the truth
+    # Per class: [intersection, union] of truth with truth one pixel fatter,
+    # and with truth one pixel thinner.
+    one_px = np.zeros((CLASSES, 2, 2), np.int64)
     with tempfile.TemporaryDirectory() as tmp:
         for i, s in enumerate(samples):
             out = os.path.join(tmp, str(i))
@@ -57,6 +63,12 @@ def main():
             pred = pred[::step, ::step]
             conf += np.bincount(truth.ravel().astype(np.int64) * CLASSES + pred.ravel(),
                                 minlength=CLASSES * CLASSES).reshape(CLASSES, CLASSES)
+            for c in range(CLASSES):
+                t = truth == c
+                for j, moved in enumerate((
+                        ndimage.binary_dilation(t, structure=FOUR),
+                        ndimage.binary_erosion(t, structure=FOUR, border_value=1))):
+                    one_px[c, j] += ((t & moved).sum(), (t | moved).sum())
             tv, pv = truth == VEG, pred == VEG
             interior = ndimage.binary_erosion(tv, structure=FOUR, border_value=1)
             boundary = tv & ~interior
@@ -78,6 +90,10 @@ def main():
     iou = inter / (conf.sum(0) + conf.sum(1) - inter)
     print(f"{len(samples)} test images from 20-30 m")
     print("IoU:", " ".join(f"{v:.3f}" for v in iou))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fat, thin = (one_px[:, j, 0] / one_px[:, j, 1] for j in (0, 1))
+    print("IoU of the truth one pixel fatter:", " ".join(f"{v:.3f}" for v in fat))
+    print("IoU of the truth one pixel thinner:", " ".join(f"{v:.3f}" for v in thin))
     print(f"vegetation recall: interior {n['interior_hit'] / n['interior']:.3f} "
           f"({n['interior']} px), boundary {n['boundary_hit'] / n['boundary']:.3f} ({n['boundary']} px)")
     fp = n["fp_beside"] + n["fp_apart"]
