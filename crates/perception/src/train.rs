@@ -10,9 +10,11 @@
 //! At the end the per-class logit offsets of the kept checkpoint are fitted on
 //! the validation split ([`crate::calibrate`]) and stored in its sidecar.
 //! The gradients are computed by [`crate::segment::backprop`] (burn initialises
-//! and stores the network). Everything random is seeded from `seed`, and every
-//! sum over the batch is taken in a fixed order, so a run is repeatable
-//! whatever the number of threads.
+//! and stores the network). Everything random is seeded from `seed` (the
+//! initial weights through [`Unet::seeded`], which guards burn's
+//! process-wide generator), and every sum over the batch is taken in a fixed
+//! order, so a run is repeatable whatever the number of threads and whatever
+//! else the process trains at the same time.
 
 use crate::PerceptionError;
 use crate::augment::{AugmentConfig, Example, augment_around};
@@ -456,9 +458,12 @@ pub fn train_on_samples(
     // burn initialises the network (and stores it); the hand-written pass in
     // `segment::backprop` trains it (see that module for why).
     let device = cpu_device();
-    device.seed(derive_seed(cfg.seed, "segmenter-init"));
     let template = match &cfg.init_weights {
-        None => Unet::new(cfg.spec().shape(), &device),
+        None => Unet::seeded(
+            cfg.spec().shape(),
+            &device,
+            derive_seed(cfg.seed, "segmenter-init"),
+        ),
         Some(dir) => initial_weights(dir, cfg)?,
     };
     let mut net = template.to_trainable()?;

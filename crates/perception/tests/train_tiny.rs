@@ -100,10 +100,12 @@ fn a_tiny_unet_learns_synthetic_scenes() {
     let out2 = temp_dir("train-tiny-again");
     let r2 = train_on_samples(&train, &val, &again, &out2, "test", false).unwrap();
     let start = r2.train.first().unwrap().loss;
-    // The same run from burn's random initialisation, for comparison. (Not
-    // against fixed numbers: the first run's losses differed between two
-    // runs of this binary when other training tests ran beside it, as if
-    // burn's initialisation drew from a seed shared by the whole process.)
+    // The same run from burn's random initialisation, for comparison. (It
+    // was once compared with the first run's figures, which moved when other
+    // training tests ran beside it: burn's generator is one per process and
+    // its parameters are drawn lazily. `Unet::seeded` now draws them under a
+    // lock; the comparison with the same run from scratch stays, as the
+    // fairer one.)
     let scratch = TrainConfig {
         init_weights: None,
         ..again.clone()

@@ -50,6 +50,14 @@ use burn::prelude::*;
 use burn::tensor::activation::relu;
 use burn::tensor::module::interpolate;
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
+use std::sync::Mutex;
+
+/// Held while the backend's random generator is seeded and a network drawn
+/// from it ([`Unet::seeded`]). burn's CPU backend keeps that generator in one
+/// static for the whole process, so two threads that each seed it and then
+/// initialise a network can draw from each other's stream: two trainings in
+/// one process (the tests) would not be functions of their own seeds.
+static INIT_LOCK: Mutex<()> = Mutex::new(());
 
 /// Total down-sampling factor: the input size must be a multiple of it.
 pub const UNET_STRIDE: usize = 16;
@@ -247,9 +255,51 @@ fn upsample_to(x: Tensor<4>, height: usize, width: usize) -> Tensor<4> {
 }
 
 impl Unet {
-    /// A freshly initialised network (weights from the device's RNG; seed it with
-    /// `device.seed(..)` first for reproducible training).
+    /// A freshly initialised network drawn from `seed` alone: the backend's
+    /// generator is seeded and the network drawn under one process-wide lock,
+    /// so a network initialised at the same time on another thread cannot
+    /// take numbers from this one's stream. Single-threaded it is exactly
+    /// `device.seed(seed)` followed by [`Unet::new`].
+    pub fn seeded(shape: UnetShape, device: &Device, seed: u64) -> Self {
+        // A poisoned lock only means another initialisation panicked; the
+        // generator is reseeded here anyway.
+        let _guard = INIT_LOCK.lock().unwrap_or_else(|p| p.into_inner());
+        device.seed(seed);
+        Self::draw(shape, device).drawn()
+    }
+
+    /// A freshly initialised network (weights from the device's RNG, which
+    /// the whole process shares: use [`Unet::seeded`] for reproducible
+    /// training). It draws under the same lock, so that a network drawn here
+    /// (as when weights are loaded into a fresh one) never takes numbers from
+    /// the middle of a seeded initialisation on another thread.
     pub fn new(shape: UnetShape, device: &Device) -> Self {
+        let _guard = INIT_LOCK.lock().unwrap_or_else(|p| p.into_inner());
+        Self::draw(shape, device).drawn()
+    }
+
+    /// burn initialises a parameter lazily, when it is first read, so the
+    /// random numbers are drawn then, not when the network is built. This
+    /// reads every parameter now (callers hold [`INIT_LOCK`]), first in
+    /// [`Unet::to_trainable`]'s order, the order in which training has
+    /// always first read them, so a seed still gives the weights it gave
+    /// before the lock (the shipped recipe reproduces), then any left.
+    fn drawn(self) -> Self {
+        struct ReadAll;
+        impl burn::module::ModuleVisitor for ReadAll {
+            fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+                let _ = param.val();
+            }
+        }
+        // An error here is the caller's to see when it converts the network
+        // itself; the reads have happened either way.
+        let _ = self.to_trainable();
+        self.visit(&mut ReadAll);
+        self
+    }
+
+    /// The initialisation itself; callers hold [`INIT_LOCK`].
+    fn draw(shape: UnetShape, device: &Device) -> Self {
         let c = shape.base_channels;
         let f = shape.full_res_channels;
         Self {
@@ -462,6 +512,73 @@ mod tests {
     use burn::tensor::Gradients;
     use burn::tensor::activation::{log_softmax, softmax};
 
+    /// Every trainable value of `model`, in [`TrainNet::params_mut`]'s order.
+    fn trainable_values(model: &Unet) -> Vec<f32> {
+        let mut net = match model.to_trainable() {
+            Ok(n) => n,
+            Err(e) => panic!("to_trainable: {e}"),
+        };
+        net.params_mut()
+            .into_iter()
+            .flat_map(|p| p.value.clone())
+            .collect()
+    }
+
+    #[test]
+    fn a_seeded_network_is_its_seeds_alone_while_other_threads_initialise_theirs() {
+        let shape = UnetShape {
+            in_channels: 3,
+            base_channels: 4,
+            full_res_channels: 2,
+            full_res_scale: 1,
+            full_res_depth: 1,
+            head_depth: 1,
+            classes: 8,
+        };
+        let device = cpu_device();
+        let seeds: Vec<u64> = (0..6).map(|k| 1000 + k).collect();
+        let alone: Vec<Vec<f32>> = seeds
+            .iter()
+            .map(|&s| trainable_values(&Unet::seeded(shape, &device, s)))
+            .collect();
+        // Different seeds give different networks, or the check below could
+        // not fail.
+        assert_ne!(alone[0], alone[1]);
+        // On one thread it is what training did before the lock (seed, build,
+        // convert), so a recipe's seed still gives the same weights.
+        device.seed(seeds[2]);
+        assert_eq!(trainable_values(&Unet::draw(shape, &device)), alone[2]);
+        assert_eq!(
+            trainable_values(&Unet::seeded(shape, &device, seeds[0])),
+            alone[0]
+        );
+        // Now six threads initialise their own seeds over and over, and two
+        // more draw unseeded networks (as loading weights does) in between.
+        std::thread::scope(|scope| {
+            for (k, &seed) in seeds.iter().enumerate() {
+                let want = &alone[k];
+                scope.spawn(move || {
+                    let device = cpu_device();
+                    for round in 0..12 {
+                        let got = trainable_values(&Unet::seeded(shape, &device, seed));
+                        assert!(
+                            &got == want,
+                            "seed {seed} drew other numbers in round {round}"
+                        );
+                    }
+                });
+            }
+            for _ in 0..2 {
+                scope.spawn(move || {
+                    let device = cpu_device();
+                    for _ in 0..12 {
+                        let _ = Unet::new(shape, &device);
+                    }
+                });
+            }
+        });
+    }
+
     /// Burn's gradient of every parameter, in [`TrainNet::params_mut`]'s order.
     fn burn_grads(model: &Unet, grads: &Gradients) -> Vec<Vec<f32>> {
         let mut out = Vec::new();
@@ -567,8 +684,7 @@ mod tests {
                 classes: 8,
             };
             let device = cpu_device().autodiff();
-            device.seed(7);
-            let model = Unet::new(shape, &device);
+            let model = Unet::seeded(shape, &device, 7);
             let mut net = match model.to_trainable() {
                 Ok(n) => n,
                 Err(e) => panic!("to_trainable: {e}"),
@@ -660,8 +776,7 @@ mod tests {
             classes: 8,
         };
         let device = cpu_device();
-        device.seed(3);
-        let model = Unet::new(shape, &device);
+        let model = Unet::seeded(shape, &device, 3);
         let mut net = match model.to_trainable() {
             Ok(n) => n,
             Err(e) => panic!("to_trainable: {e}"),
