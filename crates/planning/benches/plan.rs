@@ -1,12 +1,16 @@
 //! The whole descent estimator on a 512x512 street scene.
 //!
-//! `cargo bench -p doorstep-planning --bench plan`.
+//! `cargo bench -p doorstep-planning --bench plan`. Also the obstacle mask
+//! with obstacles standing up from the ground against the flat one, the
+//! part of the clearance map the heights add.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use doorstep_core::{
     AerialClass, DeliveryTarget, Intrinsics, LabelMap, Pose, T_BODY_DOWNCAM, Vec2, Vec3,
 };
-use doorstep_planning::descent::{AerialView, DescentPlanner, RoofTracker};
+use doorstep_planning::descent::{
+    AerialView, DescentPlanner, ObstacleHeights, PixelMask, RoofTracker, elevated_obstacle_mask,
+};
 use std::hint::black_box;
 
 const SIZE: u32 = 512;
@@ -59,6 +63,21 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    let nadir = Vec2::new(k.cx, k.cy);
+    g.bench_function("obstacle_mask_flat", |b| {
+        b.iter(|| PixelMask::obstacles(black_box(&labels)).count())
+    });
+    g.bench_function("obstacle_mask_elevated", |b| {
+        b.iter(|| {
+            elevated_obstacle_mask(
+                black_box(&labels),
+                nadir,
+                HEIGHT_M,
+                &ObstacleHeights::default(),
+            )
+            .count()
+        })
+    });
     g.finish();
 }
 

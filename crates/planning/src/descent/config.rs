@@ -2,11 +2,100 @@
 
 use super::components::Connectivity;
 use super::error::DescentError;
+use doorstep_core::AerialClass;
 use serde::{Deserialize, Serialize};
 
 /// The paper's clearance from the house's footprint and every obstacle (Sec.
 /// IV-A: drift of up to 2 m while descending, so at least 2.5 m).
 pub const PAPER_CLEARANCE_M: f32 = 2.5;
+
+/// How high above the ground the outline of each obstacle class stands, as
+/// seen from above (m): the top a downward camera sees, which it draws where
+/// the ray through that top would meet the ground, farther from the point
+/// under the camera than the obstacle really is (see
+/// [`super::safe_spot::elevated_obstacle_mask`]). These are priors, the same
+/// for every house; the autonomy never reads a scene's geometry.
+///
+/// The defaults are typical sizes, each the height of the part whose edge
+/// is the outline from above, not of the top:
+/// * roof 3.0 m: the eave of a single-storey house (2.4-3 m walls plus the
+///   roof's overhang at that height). A two-storey eave stands near 5.5-6 m,
+///   so for those houses this under-corrects; the range finder's reading
+///   over the roof would measure it, which is not done yet.
+/// * tree 5.0 m: a crown is widest about halfway up it, and street and yard
+///   trees of 6-13 m with crowns from 2-3.5 m have that waist at 4-8 m.
+/// * vegetation 1.0 m (bushes 0.6-1.5 m, bed plants lower), car 1.5 m
+///   (a sedan's roof at 1.4-1.5 m), fence 1.5 m (garden fences 1.2-1.8 m).
+/// * other 1.0 m: walls seen at an angle, whose base is drawn where it is,
+///   and small things.
+///
+/// All zero ([`ObstacleHeights::GROUND`]) is the paper's flat-ground
+/// back-projection.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObstacleHeights {
+    /// Roof outline (the eave), m.
+    pub roof_m: f32,
+    /// Bushes and flower beds, m.
+    pub vegetation_m: f32,
+    /// A tree crown at its widest, m.
+    pub tree_m: f32,
+    /// A car's roof, m.
+    pub car_m: f32,
+    /// A fence's top, m.
+    pub fence_m: f32,
+    /// Anything else that is not open ground, m.
+    pub other_m: f32,
+}
+
+impl ObstacleHeights {
+    /// Everything on the ground: the paper's Eq. 7 for every pixel.
+    pub const GROUND: Self = Self {
+        roof_m: 0.0,
+        vegetation_m: 0.0,
+        tree_m: 0.0,
+        car_m: 0.0,
+        fence_m: 0.0,
+        other_m: 0.0,
+    };
+
+    /// The outline height of `class` (m); 0 for open ground (paved, grass).
+    pub fn of(&self, class: AerialClass) -> f32 {
+        match class {
+            AerialClass::Roof => self.roof_m,
+            AerialClass::Vegetation => self.vegetation_m,
+            AerialClass::Tree => self.tree_m,
+            AerialClass::Car => self.car_m,
+            AerialClass::Fence => self.fence_m,
+            AerialClass::Other => self.other_m,
+            AerialClass::Paved | AerialClass::Grass => 0.0,
+        }
+    }
+
+    fn fields(&self) -> [(&'static str, f32); 6] {
+        [
+            ("obstacle_heights.roof_m", self.roof_m),
+            ("obstacle_heights.vegetation_m", self.vegetation_m),
+            ("obstacle_heights.tree_m", self.tree_m),
+            ("obstacle_heights.car_m", self.car_m),
+            ("obstacle_heights.fence_m", self.fence_m),
+            ("obstacle_heights.other_m", self.other_m),
+        ]
+    }
+}
+
+impl Default for ObstacleHeights {
+    fn default() -> Self {
+        Self {
+            roof_m: 3.0,
+            vegetation_m: 1.0,
+            tree_m: 5.0,
+            car_m: 1.5,
+            fence_m: 1.5,
+            other_m: 1.0,
+        }
+    }
+}
 
 /// Parameters of [`super::DescentPlanner`]. `Default` gives the paper's values
 /// where the paper states one, and documented choices elsewhere. Loadable with
@@ -16,6 +105,11 @@ pub const PAPER_CLEARANCE_M: f32 = 2.5;
 pub struct DescentConfig {
     /// Minimum distance from the descent spot to any roof or obstacle (m). Paper: 2.5.
     pub clearance_m: f32,
+    /// How high each obstacle class's outline stands, for the clearance map:
+    /// seen from straight above a spot, an eave 3 m up and 2.1 m away is
+    /// drawn 2.5 m away from 20 m (see [`ObstacleHeights`]).
+    /// [`ObstacleHeights::GROUND`] gives the paper's flat back-projection.
+    pub obstacle_heights: ObstacleHeights,
     /// Extra clearance preferred on top of `clearance_m` when the region offers it
     /// (m): the spot is chosen among pixels with `clearance_m + wind_margin_m` if
     /// any, else among those with `clearance_m`. 0 turns the preference off.
@@ -143,6 +237,7 @@ impl Default for DescentConfig {
     fn default() -> Self {
         Self {
             clearance_m: PAPER_CLEARANCE_M,
+            obstacle_heights: ObstacleHeights::default(),
             wind_margin_m: 0.5,
             min_segment_area_m2: 0.5,
             connectivity: Connectivity::Four,
@@ -223,7 +318,10 @@ impl DescentConfig {
             ("road_fit_radius_m", self.road_fit_radius_m),
             ("axis_snap_max_deg", self.axis_snap_max_deg),
         ];
-        for (field, x) in non_negative {
+        for (field, x) in non_negative
+            .into_iter()
+            .chain(self.obstacle_heights.fields())
+        {
             if !(x.is_finite() && x >= 0.0) {
                 return Err(DescentError::InvalidConfig {
                     field,

@@ -52,7 +52,7 @@ pub mod yards;
 pub use components::{
     Components, Connectivity, PixelBox, Segment, class_segments, connected_components,
 };
-pub use config::{DescentConfig, PAPER_CLEARANCE_M};
+pub use config::{DescentConfig, ObstacleHeights, PAPER_CLEARANCE_M};
 pub use edt::{DistanceField, PixelSpacing};
 pub use error::{DescentError, NoSafeSpot};
 pub use mask::{Pixel, PixelMask};
@@ -61,7 +61,7 @@ pub use orientation::{FrontEstimate, FrontMethod};
 pub use planner::{AerialView, DescentPlan, DescentPlanner, DescentSummary};
 pub use region::{DescentRegion, RegionKind};
 pub use roof::{CameraGround, RoofChoice, RoofTracker};
-pub use safe_spot::{HouseAxis, SafeSpot};
+pub use safe_spot::{HouseAxis, SafeSpot, elevated_clearance_map, elevated_obstacle_mask};
 pub use yards::YardSplit;
 
 /// A roof segment, under the name the team's API contract uses.

@@ -11,7 +11,9 @@ use super::region::{
     DescentRegion, HouseContext, RegionKind, descent_region, descent_region_widened,
 };
 use super::roof::{CameraGround, RoofChoice, RoofTracker, roof_by_centroid_eq1};
-use super::safe_spot::{HouseAxis, SafeSpot, clearance_map, find_safe_spot, ground_spacing};
+use super::safe_spot::{
+    HouseAxis, SafeSpot, elevated_clearance_map, find_safe_spot, ground_spacing,
+};
 use super::yards::{YardSplit, split_grass};
 use doorstep_core::{AerialClass, DeliveryTarget, Intrinsics, LabelMap, Transform};
 use glam::{Vec2, Vec3};
@@ -299,7 +301,8 @@ impl DescentPlanner {
             m_per_px: m_per_px_mean,
             min_area_px,
         };
-        let clearance = clearance_map(labels, &intrinsics, view.height_m);
+        let clearance =
+            elevated_clearance_map(labels, &intrinsics, view.height_m, &cfg.obstacle_heights);
         let mut kinds = vec![RegionKind::for_target(target)];
         if target == DeliveryTarget::FrontDoor && cfg.front_door_yard_fallback {
             kinds.push(RegionKind::FrontYard);

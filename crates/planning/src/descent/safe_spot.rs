@@ -14,6 +14,21 @@
 //!   are between pixel centres, as the paper measures them in the image (the
 //!   true edge of an obstacle may be up to half a pixel nearer, a few
 //!   centimetres, well inside the 2.5 m that covers the 2 m drift).
+//! * **Obstacles stand up from the ground** ([`elevated_obstacle_mask`]). The
+//!   paper back-projects every pixel onto the ground, but what a downward
+//!   camera sees of an eave, a crown or a car is its top, `z` above the
+//!   ground, and the ray through that top meets the ground farther from the
+//!   point under the camera than the obstacle stands: a top `d` from the
+//!   nadir is drawn at `d h / (h - z)`. From 20 m, straight above a spot, an
+//!   eave 3 m up and 2.1 m away is drawn 2.5 m away, just clear; and a spot
+//!   is always confirmed from straight above it, so this error is there at
+//!   every release (house 103 of the development suite). The planner's map
+//!   therefore marks, for each obstacle pixel, the ray's ground track from
+//!   where it meets the ground up to where it passes the class's outline
+//!   height ([`super::config::ObstacleHeights`]): the obstacle is somewhere
+//!   on that ray, at most that high, so the track covers its footprint
+//!   whatever its height below the prior, and the ground behind it, which the
+//!   camera cannot see.
 //! * the **spot** is the region pixel nearest the recipient's roof footprint among
 //!   those whose clearance is at least `clearance_m + wind_margin_m` (a little
 //!   extra against drift when the region offers it), else at least
@@ -30,7 +45,7 @@
 //!   the house is where a yard meets the neighbor's, and where a few degrees
 //!   of error in the front vector turn the front yard into a side yard.
 
-use super::config::DescentConfig;
+use super::config::{DescentConfig, ObstacleHeights};
 use super::edt::{DistanceField, PixelSpacing, distance_transform, distance_transform_with_border};
 use super::error::{DescentError, NoSafeSpot};
 use super::mask::{Pixel, PixelMask};
@@ -55,6 +70,65 @@ pub fn ground_spacing(intrinsics: &Intrinsics, height_m: f32) -> PixelSpacing {
 pub fn clearance_map(labels: &LabelMap, intrinsics: &Intrinsics, height_m: f32) -> DistanceField {
     let spacing = ground_spacing(intrinsics, height_m);
     distance_transform_with_border(&PixelMask::obstacles(labels), spacing)
+}
+
+/// The obstacle mask with every obstacle standing up from the ground (see
+/// the module docs): an obstacle pixel of class `c` marks the segment from
+/// its own centre `p` toward the nadir `nadir_px` (the principal point of a
+/// level camera) to `p + (nadir - p) z_c / h`, where its ray passes the
+/// class's outline height `z_c` (`heights`). An outline at or above the
+/// camera (`z_c >= h`) marks the whole way to the nadir. With
+/// [`ObstacleHeights::GROUND`] this is [`PixelMask::obstacles`].
+pub fn elevated_obstacle_mask(
+    labels: &LabelMap,
+    nadir_px: Vec2,
+    height_m: f32,
+    heights: &ObstacleHeights,
+) -> PixelMask {
+    let (w, h) = (labels.width(), labels.height());
+    let mut mask = PixelMask::obstacles(labels);
+    if !(height_m.is_finite() && height_m > 0.0 && nadir_px.is_finite()) {
+        return mask;
+    }
+    for v in 0..h {
+        for u in 0..w {
+            let Some(class) = labels.get(u, v) else {
+                continue;
+            };
+            let z = heights.of(class);
+            if !(class.is_obstacle() && z > 0.0) {
+                continue;
+            }
+            let p = Pixel::new(u as u32, v as u32).center();
+            let toward = (nadir_px - p) * (z / height_m).min(1.0);
+            // Steps of at most half a pixel, so the track has no gaps.
+            let steps = (toward.length() * 2.0).ceil() as usize;
+            for k in 1..=steps {
+                let q = p + toward * (k as f32 / steps as f32);
+                if let Some(px) = super::mask::pixel_containing(q, w, h) {
+                    mask.set(px.u as usize, px.v as usize, true);
+                }
+            }
+        }
+    }
+    mask
+}
+
+/// The clearance map with obstacles standing up from the ground
+/// ([`elevated_obstacle_mask`], the nadir at the principal point): what the
+/// planner uses. With [`ObstacleHeights::GROUND`] it is [`clearance_map`].
+pub fn elevated_clearance_map(
+    labels: &LabelMap,
+    intrinsics: &Intrinsics,
+    height_m: f32,
+    heights: &ObstacleHeights,
+) -> DistanceField {
+    let spacing = ground_spacing(intrinsics, height_m);
+    let nadir = Vec2::new(intrinsics.cx, intrinsics.cy);
+    distance_transform_with_border(
+        &elevated_obstacle_mask(labels, nadir, height_m, heights),
+        spacing,
+    )
 }
 
 /// A safe place to descend.
@@ -247,6 +321,114 @@ mod tests {
         assert_eq!(c.get(50, 50), Some(0.0));
         // Near the border the border is the nearest "obstacle".
         assert!((c.get(3, 20).unwrap() - 0.4).abs() < 1e-5);
+    }
+
+    #[test]
+    fn with_everything_on_the_ground_the_elevated_map_is_the_papers() {
+        let m = LabelMap::from_fn(80, 60, |u, v| match (u, v) {
+            (10..30, 5..25) => AerialClass::Roof,
+            (50..53, 40..43) => AerialClass::Tree,
+            (60, _) => AerialClass::Fence,
+            _ => AerialClass::Grass,
+        });
+        let cam = camera(80, 60, 60.0, 20.0);
+        let flat = clearance_map(&m, &cam.intrinsics, 20.0);
+        let same = elevated_clearance_map(&m, &cam.intrinsics, 20.0, &ObstacleHeights::GROUND);
+        assert_eq!(flat.as_slice(), same.as_slice());
+    }
+
+    /// A scene seen by a pinhole camera `h` above the ground: an eave at
+    /// height `z_roof` along the line `x = x_eave` (roof for `x >= x_eave`)
+    /// and a tree crown, a disc of radius `r` at height `z_tree` around
+    /// `tree`. A pixel shows what its ray meets first, coming down.
+    fn seen_from_above(
+        cam: &CameraGround,
+        (x_eave, z_roof): (f32, f32),
+        (tree, r, z_tree): (Vec2, f32, f32),
+    ) -> LabelMap {
+        let (w, hgt) = (
+            cam.intrinsics.width as usize,
+            cam.intrinsics.height as usize,
+        );
+        LabelMap::from_fn(w, hgt, |u, v| {
+            let g = cam
+                .intrinsics
+                .back_project(u as f32 + 0.5, v as f32 + 0.5, cam.height_m);
+            // Where the ray is at height z: its ground point scaled toward the nadir.
+            let at = |z: f32| Vec2::new(g.x, g.y) * (1.0 - z / cam.height_m);
+            if at(z_tree).distance(tree) <= r {
+                AerialClass::Tree
+            } else if at(z_roof).x >= x_eave {
+                AerialClass::Roof
+            } else {
+                AerialClass::Grass
+            }
+        })
+    }
+
+    #[test]
+    fn an_eave_and_a_crown_are_drawn_too_far_out_and_the_elevated_map_puts_them_back() {
+        // 20 m up, 0.05 m a pixel. The eave 2.1 m from the nadir at 3 m,
+        // a crown's edge 3.0 m from it (radius 2 m at 5 m, centre 5 m away).
+        let (h, fx) = (20.0, 400.0);
+        let cam = camera(320, 320, fx, h);
+        let heights = ObstacleHeights::default();
+        let labels = seen_from_above(
+            &cam,
+            (2.1, heights.roof_m),
+            (Vec2::new(0.0, -5.0), 2.0, heights.tree_m),
+        );
+        let nadir = (160, 160);
+        let px = h / fx;
+        let flat = clearance_map(&labels, &cam.intrinsics, h);
+        let elevated = elevated_clearance_map(&labels, &cam.intrinsics, h, &heights);
+        let flat_nadir = flat.get(nadir.0, nadir.1).unwrap();
+        let true_nadir = 2.1; // the eave; the crown's edge is 3.0 m away
+        // Flat: the eave appears at 2.1 * 20 / 17 = 2.47 m, the room overstated.
+        assert!(
+            (flat_nadir - 2.1 * h / (h - 3.0)).abs() < 1.5 * px,
+            "{flat_nadir}"
+        );
+        let got = elevated.get(nadir.0, nadir.1).unwrap();
+        assert!(
+            (got - true_nadir).abs() < 1.5 * px,
+            "elevated {got} vs {true_nadir}"
+        );
+        // 1 m from the nadir toward the crown: 2.0 m from the crown's edge in
+        // truth (2.1 m from the eave). Flat, the crown's edge is drawn
+        // 3 * 20 / 15 = 4 m from the nadir, so the eave (2.47 m) looks nearest.
+        let (u, v) = (nadir.0, nadir.1 - (1.0 / px) as usize);
+        let truth = 2.0;
+        let got = elevated.get(u, v).unwrap();
+        assert!((got - truth).abs() < 2.0 * px, "elevated {got} vs {truth}");
+        let flat_there = flat.get(u, v).unwrap();
+        assert!(
+            flat_there > truth + 0.4,
+            "flat {flat_there} should overstate {truth}"
+        );
+        // Elevated obstacles only ever add occupied pixels.
+        let fm = PixelMask::obstacles(&labels);
+        let em = elevated_obstacle_mask(
+            &labels,
+            Vec2::new(cam.intrinsics.cx, cam.intrinsics.cy),
+            h,
+            &heights,
+        );
+        assert!(fm.pixels().all(|p| em.contains(p)));
+        assert!(em.count() > fm.count());
+    }
+
+    #[test]
+    fn an_outline_above_the_camera_closes_the_way_to_the_nadir() {
+        let mut m = LabelMap::filled(41, 41, AerialClass::Grass);
+        m.set(40, 20, AerialClass::Tree);
+        let heights = ObstacleHeights {
+            tree_m: 30.0,
+            ..ObstacleHeights::GROUND
+        };
+        let mask = elevated_obstacle_mask(&m, Vec2::new(20.5, 20.5), 10.0, &heights);
+        assert!((20..=40).all(|u| mask.get(u, 20)));
+        assert!(!mask.get(19, 20) && !mask.get(30, 10));
     }
 
     #[test]
