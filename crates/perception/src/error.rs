@@ -7,12 +7,15 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum PerceptionError {
     /// A file could not be read or written.
-    #[error("cannot access {path}: {source}")]
+    // The OS's reason is in the message and deliberately not a `source`:
+    // anyhow's `{:#}` prints the message and then every source, so a source
+    // field said "No such file or directory (os error 2)" twice.
+    #[error("cannot access {path}: {error}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// An image could not be decoded or encoded.
     #[error("image {path}: {message}")]
@@ -94,10 +97,10 @@ pub enum PerceptionError {
 
 impl PerceptionError {
     /// An [`PerceptionError::Io`] for `path`.
-    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    pub fn io(path: impl Into<PathBuf>, error: std::io::Error) -> Self {
         Self::Io {
             path: path.into(),
-            source,
+            error,
         }
     }
 }

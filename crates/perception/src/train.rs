@@ -99,10 +99,11 @@ pub struct TrainConfig {
     pub head_depth: usize,
     /// Augment each crop from its own random stream (seeded in order from the
     /// run's stream), the crops of a batch in parallel on rayon; a run still
-    /// does not depend on the thread count. Off, one stream serves the crops
-    /// in turn on one thread: the shipped weights' recipe, kept so that it
-    /// makes them exactly. At `full_res_scale` 2 serial augmentation is about
-    /// a fifth of a step on this 2-core machine.
+    /// does not depend on the thread count. On in the shipped weights'
+    /// recipe (since 2026-12-17: serial augmentation was about a fifth of a
+    /// step at `full_res_scale` 2 on this 2-core machine). Off, one stream
+    /// serves the crops in turn on one thread: the recipe of the weights
+    /// before, kept so that it still makes them exactly.
     #[serde(default)]
     pub per_crop_streams: bool,
     /// Peak Adam learning rate.
@@ -156,7 +157,10 @@ pub struct TrainConfig {
 impl Default for TrainConfig {
     fn default() -> Self {
         Self {
-            steps: 2400,
+            // The shipped weights' recipe (2026-12-17): 12000 steps, which
+            // fit the 56 min budget on this 2-core machine when it is
+            // otherwise idle (54.6 min).
+            steps: 12000,
             batch_size: 8,
             crop_px: 128,
             input_px: 256,
@@ -167,7 +171,7 @@ impl Default for TrainConfig {
             full_res_scale: 2,
             full_res_depth: 1,
             head_depth: 1,
-            per_crop_streams: false,
+            per_crop_streams: true,
             learning_rate: 3e-3,
             warmup_steps: 100,
             final_lr_fraction: 0.03,
