@@ -390,3 +390,53 @@ fn a_front_door_delivery_falls_back_to_the_front_yard_when_the_paths_are_lined()
         .unwrap();
     assert!(strict.safe_spot().is_err());
 }
+
+#[test]
+fn a_back_yard_ends_at_its_fence() {
+    // No room inside the back fence; open lawn beyond it, within the 25 m
+    // the yards are searched. The lawn beyond is another lot.
+    let s = Scene::new(SceneSpec {
+        packed_back_yard: true,
+        ..Default::default()
+    });
+    let view = AerialView {
+        labels: &s.labels,
+        intrinsics: s.intrinsics,
+        height_m: s.spec.height_m,
+        t_world_cam: s.t_world_cam,
+    };
+    let with = |fences_bound_yards: bool| {
+        let planner = DescentPlanner::new(DescentConfig {
+            fences_bound_yards,
+            ..Default::default()
+        })
+        .unwrap();
+        planner
+            .plan(&view, DeliveryTarget::BackYard, &mut RoofTracker::new())
+            .unwrap()
+    };
+    let bounded = with(true);
+    let region_beyond = bounded
+        .region
+        .mask
+        .pixels()
+        .filter(|p| s.to_house(p.center()).y < BACK_FENCE_Y)
+        .count();
+    assert_eq!(region_beyond, 0, "the region reaches past the back fence");
+    assert!(
+        bounded.region.area_px > 0,
+        "the yard inside the fence was lost"
+    );
+    match bounded.safe_spot() {
+        Err(DescentError::NoSafeSpot(_)) => {}
+        Ok(spot) => panic!(
+            "a spot at {:?} in a yard with no room",
+            s.to_house(spot.center_px)
+        ),
+        Err(e) => panic!("{e}"),
+    }
+    // Without the rule the same yard sends the drone over the fence.
+    let unbounded = with(false);
+    let spot = unbounded.safe_spot().unwrap();
+    assert!(s.to_house(spot.center_px).y < BACK_FENCE_Y);
+}

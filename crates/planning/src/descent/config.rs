@@ -215,6 +215,13 @@ pub struct DescentConfig {
     /// wings are wider than this, so a single house is not cut; see
     /// [`super::components::split_at_necks`].
     pub roof_min_neck_m: f32,
+    /// A yard ends at a fence: of the yard's side of the house (obstacles
+    /// included, so a tree does not cut it), only the parts that reach the
+    /// recipient's roof without crossing a fence or another roof are its
+    /// yard. A fence runs along a lot line; without this a fenced back yard
+    /// with no room (trees) sent the drone over its back fence to the lawn
+    /// beyond, off the lot (development house 115).
+    pub fences_bound_yards: bool,
     /// For a front-door delivery, descend in the front yard when the front
     /// paved area has no safe spot (both lead to the front door).
     pub front_door_yard_fallback: bool,
@@ -258,6 +265,7 @@ impl Default for DescentConfig {
             region_margin_m: 1.0,
             paved_min_width_m: 1.0,
             roof_min_neck_m: 2.0,
+            fences_bound_yards: true,
             front_door_yard_fallback: true,
             max_yard_distance_m: 25.0,
             max_front_paved_distance_m: 15.0,

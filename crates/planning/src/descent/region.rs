@@ -40,7 +40,7 @@
 //!
 //! Segments of the region smaller than the noise threshold are dropped.
 
-use super::components::{Components, Segment, connected_components};
+use super::components::{Components, Connectivity, Segment, connected_components};
 use super::config::DescentConfig;
 use super::edt::{DistanceField, PixelSpacing, distance_transform};
 use super::mask::PixelMask;
@@ -253,6 +253,29 @@ pub fn descent_region_widened(
             );
             open_mask(&mask, 0.5 * config.paved_min_width_m / m_per_px)
         }
+        RegionKind::FrontYard | RegionKind::BackYard if config.fences_bound_yards => {
+            // The yard's side of the house, obstacles included (a tree does
+            // not cut a yard in two), fences and roofs excluded; only its
+            // parts that reach the recipient's roof are its yard.
+            let side_of_house = |u: usize, v: usize| {
+                let s = s_of(u, v);
+                match kind {
+                    RegionKind::FrontYard => s > roof_front_s && s < street_limit_s,
+                    _ => s < roof_back_s,
+                }
+            };
+            let open = PixelMask::from_fn(w, h, |u, v| {
+                within_width(u, v)
+                    && side_of_house(u, v)
+                    && ours(u, v, config.max_yard_distance_m)
+                    && !matches!(
+                        labels.get(u, v),
+                        Some(AerialClass::Fence | AerialClass::Roof)
+                    )
+            });
+            let inside = parts_reaching_the_roof(&open, house.roof_distance_m, config);
+            mask.and(&inside)
+        }
         RegionKind::FrontYard | RegionKind::BackYard => mask,
     };
     let parts = connected_components(&mask, config.connectivity, house.min_area_px);
@@ -268,6 +291,33 @@ pub fn descent_region_widened(
         area_px: clean.count(),
         mask: clean,
     }
+}
+
+/// The connected parts of `open` (4-connected, so a fence drawn one pixel
+/// thin on a diagonal still separates) with a pixel within
+/// [`DescentConfig::touch_gap_m`] of the recipient's roof. A fence runs along
+/// a lot line, so the lawn beyond it is not the recipient's, however near
+/// their roof it looks; see [`DescentConfig::fences_bound_yards`].
+fn parts_reaching_the_roof(
+    open: &PixelMask,
+    roof_distance_m: &DistanceField,
+    config: &DescentConfig,
+) -> PixelMask {
+    let parts = connected_components(open, Connectivity::Four, 1);
+    let mut inside = PixelMask::new(open.width(), open.height());
+    for seg in &parts.segments {
+        let reaches = seg.pixels.iter().any(|p| {
+            roof_distance_m
+                .get(p.u as usize, p.v as usize)
+                .is_some_and(|d| d <= config.touch_gap_m)
+        });
+        if reaches {
+            for p in &seg.pixels {
+                inside.set(p.u as usize, p.v as usize, true);
+            }
+        }
+    }
+    inside
 }
 
 /// The front paved candidates (cut at the street) that are the recipient's: a

@@ -41,6 +41,9 @@ pub struct SceneSpec {
     pub planted_front: bool,
     /// Leave the neighbours' houses out (their lots stay lawn).
     pub no_neighbours: bool,
+    /// Bushes every 2 m inside the back fence only: no room in the back
+    /// yard, open lawn beyond its fence.
+    pub packed_back_yard: bool,
 }
 
 impl Default for SceneSpec {
@@ -55,6 +58,7 @@ impl Default for SceneSpec {
             lined_paths: false,
             planted_front: false,
             no_neighbours: false,
+            packed_back_yard: false,
         }
     }
 }
@@ -102,6 +106,13 @@ pub fn class_at(spec: &SceneSpec, p: Vec2) -> AerialClass {
         && (HOUSE_HALF.y + 0.5..SIDEWALK.0).contains(&p.y)
         && p.x.rem_euclid(2.0) < 0.4
         && p.y.rem_euclid(2.0) < 0.4
+    {
+        return Vegetation;
+    }
+    if spec.packed_back_yard
+        && (BACK_FENCE_Y + 0.5..-HOUSE_HALF.y - 0.5).contains(&p.y)
+        && p.x.rem_euclid(2.0) < 0.5
+        && p.y.rem_euclid(2.0) < 0.5
     {
         return Vegetation;
     }
