@@ -46,6 +46,16 @@ fn the_bench_summary_accounts_for_every_episode() {
         n("episodes"),
         "{t}"
     );
+    // Every release is measured against the mission's 2.5 m by ground truth.
+    assert_eq!(n("releases"), n("episodes") - n("holds"), "{t}");
+    let under = n("releases_under_mission_clearance");
+    assert!(under <= n("releases"), "{t}");
+    if n("releases") > 0 {
+        let closest = t["closest_release_m"].as_f64().unwrap();
+        assert_eq!(under == 0, closest >= 2.5, "{t}");
+    } else {
+        assert!(t["closest_release_m"].is_null(), "{t}");
+    }
     let failed_houses = t["houses_with_a_failure"].as_array().unwrap();
     assert_eq!(failed_houses.is_empty(), n("successes") == 1, "{t}");
     let _ = std::fs::remove_dir_all(&out_dir);

@@ -275,6 +275,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let needed_room_m = mission.descent.clearance_m;
     let mut no_room_lines = Vec::new();
     let mut failure_lines = Vec::new();
+    let mut close_lines = Vec::new();
     for t in &targets {
         let rs: Vec<&EpisodeResult> = results.iter().filter(|r| r.target == *t).collect();
         let n = rs.len();
@@ -321,6 +322,19 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             rs.iter().map(|r| r.scene.as_str()).collect();
         let failed_houses: std::collections::BTreeSet<&str> =
             failed.iter().map(|r| r.scene.as_str()).collect();
+        // The scoring accepts a release 1.0 m from an obstacle; the mission
+        // asks for `clearance_m` (2.5 m). Count the releases that broke the
+        // mission's own rule by ground truth, scored successes included.
+        let clearances: Vec<f32> = rs.iter().filter_map(|r| r.release_clearance_m).collect();
+        let too_close = clearances.iter().filter(|&&c| c < needed_room_m).count();
+        let closest = clearances.iter().copied().reduce(f32::min);
+        if let Some(closest) = closest {
+            close_lines.push(format!(
+                "{:<12} releases under the mission's {needed_room_m} m from an obstacle (ground truth): {too_close} of {}, the closest {closest:.2} m",
+                t.name(),
+                clearances.len(),
+            ));
+        }
         if !failed.is_empty() {
             failure_lines.push(format!(
                 "{:<12} failures: {wrong_releases} released in the wrong place, {holds} held or aborted; from {} of {} houses ({})",
@@ -337,7 +351,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 "no_room": no_room.len(), "no_room_held": held,
                 "successes_where_room": ok_with_room,
                 "wrong_releases": wrong_releases, "holds": holds,
-                "houses": houses.len(), "houses_with_a_failure": failed_houses}),
+                "houses": houses.len(), "houses_with_a_failure": failed_houses,
+                "releases": clearances.len(), "releases_under_mission_clearance": too_close,
+                "closest_release_m": closest}),
         );
         if !no_room.is_empty() {
             no_room_lines.push(format!(
@@ -349,7 +365,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             ));
         }
     }
-    for line in failure_lines.iter().chain(&no_room_lines) {
+    for line in failure_lines
+        .iter()
+        .chain(&close_lines)
+        .chain(&no_room_lines)
+    {
         println!("{line}");
     }
     for (r, repro) in results.iter().zip(&repros).filter(|(r, _)| !r.success) {
