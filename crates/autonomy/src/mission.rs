@@ -16,7 +16,9 @@ use crate::trace::{MissionTrace, Snapshot, TraceEvent};
 use doorstep_core::{Command, DeliveryTarget, Sensors, Transform, Vec3};
 use doorstep_perception::Segmenter;
 use doorstep_planning::descent::{
-    AerialView, DescentConfig, DescentError, DescentPlan, DescentPlanner, RoofTracker,
+    AerialView, DescentConfig, DescentError, DescentPlan, DescentPlanner, GroundView, LookConfig,
+    RegionKind, RegisterConfig, RoofTracker, elevated_clearance_map, look_in_map,
+    region_ground_class, register_ground,
 };
 use serde::{Deserialize, Serialize};
 
@@ -74,6 +76,35 @@ pub struct MissionConfig {
     pub near_miss_clearance_m: f32,
     /// How many such second looks one mission may take (0: never).
     pub near_miss_looks: u32,
+    /// Heights above the ground (m) at which the descent looks down again to
+    /// undo the wind's push (`doorstep_planning::descent::look`): at each,
+    /// the spot is moved to more room when the image shows it short of the
+    /// required clearance. Empty: descend blind, as the paper does. Looks are
+    /// only taken from at least [`Self::descent_look_min_height_m`].
+    pub descent_look_heights_m: Vec<f32>,
+    /// Lowest height a look is taken from (m): below it a tree's crown or a
+    /// two-storey eave is above the camera, and the standing-obstacle
+    /// geometry of the clearance map no longer holds.
+    pub descent_look_min_height_m: f32,
+    /// How far a look may move the spot by its clearance alone (m): a wind
+    /// push, not a new plan.
+    pub descent_look_radius_m: f32,
+    /// On the front paved area, looks are only taken from at least this
+    /// height (m). The paved area is a strip 3-5 m wide whose edge is never
+    /// far, and from lower down the standing-obstacle priors misjudge a
+    /// crown (the error grows as `d dz / h`): measured on the development
+    /// houses, a look at 8 m slid 3 of 53 noiseless front-paved deliveries
+    /// onto the lawn, away from crowns that were 3 m off. A yard is wide, and
+    /// there the 8 m look only helped.
+    pub paved_look_min_height_m: f32,
+    /// Register each look's flat ground (paved area and lawn) against the
+    /// image the spot was confirmed in, and put the spot back by the shift
+    /// found (`doorstep_planning::descent::register_ground`), before
+    /// measuring the room. Off: with the learned segmenter's labels the
+    /// match was wrong often enough to do harm (on the development houses
+    /// with sensor noise, 161/180 against 164/180 without it, and a yard
+    /// spot moved 2.2 m toward a tree).
+    pub descent_look_register: bool,
 }
 
 impl Default for MissionConfig {
@@ -95,6 +126,16 @@ impl Default for MissionConfig {
             landed_range_m: 0.2,
             near_miss_clearance_m: 2.0,
             near_miss_looks: 1,
+            // Wind pushes in proportion to the height descended, so the last
+            // look leaves the push of its own 8 m (0.3 m of a 1 m push over
+            // 20 m); two looks, not one, because the first may see no edge
+            // to register on and fall back to the clearance, which is only
+            // trusted from 12 m up.
+            descent_look_heights_m: vec![15.0, 8.0],
+            descent_look_min_height_m: 6.0,
+            descent_look_radius_m: 1.5,
+            paved_look_min_height_m: 12.0,
+            descent_look_register: false,
         }
     }
 }
@@ -123,6 +164,9 @@ impl MissionConfig {
             ("range_agreement_m", self.range_agreement_m),
             ("landed_range_m", self.landed_range_m),
             ("near_miss_clearance_m", self.near_miss_clearance_m),
+            ("descent_look_min_height_m", self.descent_look_min_height_m),
+            ("descent_look_radius_m", self.descent_look_radius_m),
+            ("paved_look_min_height_m", self.paved_look_min_height_m),
         ];
         for (name, v) in pos {
             if !(v.is_finite() && v > 0.0) {
@@ -130,6 +174,15 @@ impl MissionConfig {
                     "mission.{name} = {v}: must be a positive number"
                 )));
             }
+        }
+        if let Some(h) = self
+            .descent_look_heights_m
+            .iter()
+            .find(|h| !(h.is_finite() && **h > 0.0))
+        {
+            return Err(MissionError::InvalidConfig(format!(
+                "mission.descent_look_heights_m contains {h}: every height must be a positive number of metres"
+            )));
         }
         for (name, v) in [
             ("resegment_period_s", self.resegment_period_s),
@@ -219,6 +272,12 @@ pub struct Mission {
     near_miss_looks: u32,
     /// Whether a re-check from above the spot found it clear.
     spot_verified: bool,
+    /// Looks still to take on the way down: heights above the ground (m),
+    /// highest first.
+    descent_looks: Vec<f32>,
+    /// The spot as confirmed before the descent, in the estimate of the
+    /// image it was confirmed in (`last`), which looks register against.
+    descent_ref_spot: Option<Vec3>,
     outcome: Option<MissionOutcome>,
     trace: MissionTrace,
     /// World direction of travel from the latest plan (Eq. 6).
@@ -235,6 +294,13 @@ impl Mission {
         segmenter: Box<dyn Segmenter + Send>,
     ) -> Result<Self, MissionError> {
         config.validate()?;
+        let mut descent_looks: Vec<f32> = config
+            .descent_look_heights_m
+            .iter()
+            .copied()
+            .filter(|h| *h >= config.descent_look_min_height_m)
+            .collect();
+        descent_looks.sort_by(|a, b| b.total_cmp(a));
         let planner = DescentPlanner::new(DescentConfig {
             keep_clearance_map: false,
             ..config.descent.clone()
@@ -262,6 +328,8 @@ impl Mission {
             look_from: None,
             near_miss_looks: 0,
             spot_verified: false,
+            descent_looks,
+            descent_ref_spot: None,
             outcome: None,
             trace: MissionTrace::default(),
             pending_direction: Vec3::ZERO,
@@ -452,6 +520,22 @@ impl Mission {
                     }
                 };
                 let ground_z = p.z - range;
+                // Looks due at this height; one taken above it is skipped
+                // (a descent that began below it has nothing to undo).
+                let mut spot = spot;
+                if self.descent_looks.first().is_some_and(|&h| range <= h) {
+                    self.descent_looks.remove(0);
+                    let lowest = if RegionKind::for_target(self.target) == RegionKind::FrontPaved {
+                        self.config
+                            .descent_look_min_height_m
+                            .max(self.config.paved_look_min_height_m)
+                    } else {
+                        self.config.descent_look_min_height_m
+                    };
+                    if range >= lowest {
+                        spot = self.look_on_the_way_down(sensors, spot);
+                    }
+                }
                 let goal = Vec3::new(spot.x, spot.y, ground_z + self.config.hover_height_m);
                 let at_height = (range - self.config.hover_height_m).abs() < 0.1
                     && odo.velocity.length() < self.config.settle_speed_mps;
@@ -658,6 +742,122 @@ impl Mission {
                 Command::Hover
             }
         }
+    }
+
+    /// A look down on the way down (see [`MissionConfig::descent_look_heights_m`]
+    /// and `doorstep_planning::descent::look`): the spot, corrected for the
+    /// push since the spot was confirmed. With
+    /// [`MissionConfig::descent_look_register`], first by registering the flat
+    /// ground of this image against the confirming image's (the push is then
+    /// the shift, and the spot goes back to where it was chosen); otherwise,
+    /// or with no edge to register on, by the room in this image alone. A
+    /// look that fails (a sensor, the segmenter) leaves the spot as it was:
+    /// the descent goes on, as the paper's does.
+    fn look_on_the_way_down(&mut self, sensors: &mut dyn Sensors, spot: Vec3) -> Vec3 {
+        let ref_spot = *self.descent_ref_spot.get_or_insert(spot);
+        let Ok(frame) = sensors.capture_down() else {
+            return spot;
+        };
+        let altitude = frame.pose_est.position.z - spot.z;
+        let height_m = match sensors.range_down() {
+            Ok(r) if (r.distance_m - altitude).abs() <= self.config.range_agreement_m => {
+                r.distance_m
+            }
+            _ => altitude,
+        };
+        let Ok(labels) = self.segmenter.segment_at_height(&frame, height_m) else {
+            return spot;
+        };
+        let k = frame
+            .intrinsics
+            .scaled_to(labels.width() as u32, labels.height() as u32);
+        let t_world_cam = frame.t_world_cam_est();
+        let newer = GroundView {
+            labels: &labels,
+            intrinsics: k,
+            t_world_cam,
+            height_m,
+        };
+        let last = self
+            .last
+            .as_ref()
+            .filter(|_| self.config.descent_look_register);
+        let registered = last.and_then(|s| {
+            let older = GroundView {
+                labels: &s.labels,
+                intrinsics: s
+                    .frame
+                    .intrinsics
+                    .scaled_to(s.labels.width() as u32, s.labels.height() as u32),
+                t_world_cam: s.frame.t_world_cam_est(),
+                height_m: s.frame.pose_est.position.z - ref_spot.z,
+            };
+            register_ground(&older, &newer, &RegisterConfig::default())
+        });
+        let heights = &self.config.descent.obstacle_heights;
+        let clearance = elevated_clearance_map(&labels, &k, height_m, heights);
+        let clearance_at = |p: Vec3| -> Option<f32> {
+            let (u, v) = k.project(t_world_cam.inverse().transform_point(p))?;
+            if !(u >= 0.0 && v >= 0.0) {
+                return None;
+            }
+            clearance.get(u as usize, v as usize)
+        };
+        let here = clearance_at(spot).unwrap_or(f32::NAN);
+        // A registration that would put the spot against an obstacle that
+        // this image shows plainly (under the 1 m every delivery needs), where
+        // the spot as it is has more room, is a wrong match: not used.
+        let registered = registered.and_then(|r| {
+            let p = Vec3::new(ref_spot.x - r.shift_m.x, ref_spot.y - r.shift_m.y, spot.z);
+            let after = clearance_at(p).unwrap_or(f32::NAN);
+            // NaN (the spot out of view) counts against the match.
+            let plainly_blocked = after.is_nan() || after < 1.0;
+            let here_had_more = here.is_nan() || after.is_nan() || here > after;
+            let implausible = plainly_blocked && here_had_more;
+            (!implausible).then_some((p, after))
+        });
+        let (method, new_spot, after) = if let Some((p, after)) = registered {
+            ("registered", p, after)
+        } else {
+            let region = RegionKind::for_target(self.target);
+            let look = LookConfig {
+                wanted_clearance_m: self.config.descent.clearance_m,
+                region_margin_m: self.config.descent.region_margin_m,
+                inside_first: region == RegionKind::FrontPaved,
+                search_radius_m: self.config.descent_look_radius_m,
+                min_gain_m: 0.1,
+            };
+            let from = k.project(t_world_cam.inverse().transform_point(spot));
+            let r = from.and_then(|(u, v)| {
+                look_in_map(
+                    &labels,
+                    &clearance,
+                    &k,
+                    height_m,
+                    glam::Vec2::new(u, v),
+                    region_ground_class(region),
+                    &look,
+                )
+            });
+            match r.and_then(|r| r.move_to_px.map(|px| (px, r.clearance_after_m))) {
+                Some((px, c)) => {
+                    let g = t_world_cam.transform_point(k.back_project(px.x, px.y, height_m));
+                    ("clearance", Vec3::new(g.x, g.y, spot.z), c)
+                }
+                None => ("clearance", spot, here),
+            }
+        };
+        let flat = |a: Vec3| glam::Vec2::new(a.x, a.y);
+        self.trace.events.push(TraceEvent::DescentLook {
+            time_s: frame.stamp_s,
+            height_m,
+            method: method.to_string(),
+            clearance_here_m: here,
+            moved_m: (flat(new_spot) - flat(spot)).length(),
+            clearance_after_m: after,
+        });
+        self.spot = Some(new_spot);
+        new_spot
     }
 
     /// Where to search again from after a search found no spot (see

@@ -45,6 +45,23 @@ pub enum TraceEvent {
         /// Its clearance (m).
         clearance_m: f32,
     },
+    /// A look down on the way down (see `MissionConfig::descent_look_heights_m`).
+    DescentLook {
+        /// Time of the image (s).
+        time_s: f64,
+        /// Height above the ground it was taken from (m).
+        height_m: f32,
+        /// How it placed the spot: `registered` (the flat ground matched
+        /// against the image the spot was confirmed in), `clearance` (room
+        /// measured in this image alone) or `none`.
+        method: String,
+        /// Clearance under the spot in it (m).
+        clearance_here_m: f32,
+        /// How far it moved the spot (m; 0 when it stayed).
+        moved_m: f32,
+        /// Clearance where the spot is now (m).
+        clearance_after_m: f32,
+    },
     /// The package was released.
     Released {
         /// Time (s).

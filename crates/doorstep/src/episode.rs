@@ -14,7 +14,7 @@ use doorstep_sim::scoring::{
     EPISODE_CAP_S, EpisodeRecord, EpisodeScore, LotRelation, best_room_in_region, required_region,
     score,
 };
-use doorstep_sim::world::{Region, Scene};
+use doorstep_sim::world::{ObstacleKind, Region, Scene};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -177,6 +177,10 @@ pub struct EpisodeResult {
     pub min_clearance_m: f32,
     /// Horizontal clearance of the release point from obstacles and the house (m).
     pub release_clearance_m: Option<f32>,
+    /// What that clearance was measured to: `roof`, `porch`, `tree`, `bush`,
+    /// `car` or `fence` (ground truth).
+    #[serde(default)]
+    pub release_nearest: Option<ObstacleKind>,
     /// Distance to the true front-door drop point (front-door target only, m).
     pub drop_error_m: Option<f32>,
     /// Whether the drone touched anything.
@@ -317,6 +321,7 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         region: s.region,
         min_clearance_m: drone.min_clearance_m(),
         release_clearance_m: s.release_clearance_m,
+        release_nearest: s.release_nearest,
         drop_error_m: s.drop_error_m,
         collision: s.collision,
         failure: s.failure.clone(),

@@ -334,3 +334,87 @@ fn past_wrong_releases_now_land_in_the_right_place() {
         );
     }
 }
+
+/// The paper's worst wind (2 m of push over a 20 m descent), nothing else
+/// noisy: the looks on the way down see the push and slide back to room.
+#[test]
+fn looks_on_the_way_down_undo_the_winds_push() {
+    let scene = generate(DEFAULT_SEED, &GeneratorParams::default());
+    let windy = FlightConfig {
+        wind_drift_m: 2.0,
+        ..FlightConfig::noiseless()
+    };
+    let blind = MissionConfig {
+        descent_look_heights_m: Vec::new(),
+        ..MissionConfig::default()
+    };
+    let mut worst_blind = f32::INFINITY;
+    let mut worst_looking = f32::INFINITY;
+    for seed in 1..=4u64 {
+        let mut s = spec(
+            scene.clone(),
+            seed,
+            DeliveryTarget::BackYard,
+            Vec2::ZERO,
+            25.0,
+        );
+        s.flight = windy;
+        let looking = run_episode(&s).unwrap();
+        s.mission = blind.clone();
+        let without = run_episode(&s).unwrap();
+        let c_look = looking.result.release_clearance_m.unwrap();
+        let c_blind = without.result.release_clearance_m.unwrap();
+        assert!(looking.result.success, "{:#?}", looking.result);
+        eprintln!(
+            "wind seed {seed}: release {c_blind:.2} m from everything blind, {c_look:.2} m looking"
+        );
+        let looks = looking
+            .trace
+            .events
+            .iter()
+            .filter(|e| matches!(e, doorstep_autonomy::TraceEvent::DescentLook { .. }))
+            .count();
+        assert_eq!(looks, 2, "two looks by default, at 15 m and 8 m");
+        worst_blind = worst_blind.min(c_blind);
+        worst_looking = worst_looking.min(c_look);
+    }
+    // Blind, some wind direction pushes the drone well inside the 2.5 m;
+    // looking, no release is under 2.0 m, and the worst is better.
+    assert!(
+        worst_blind < 2.0,
+        "the test needs a harmful wind: {worst_blind}"
+    );
+    assert!(worst_looking >= 2.0, "looking: {worst_looking} m");
+    assert!(worst_looking > worst_blind + 0.4);
+}
+
+/// On the paved area only the look from 15 m is taken (`paved_look_min_height_m`):
+/// from 8 m the room beside a crown is misjudged, and the strip is narrow.
+#[test]
+fn the_paved_area_is_looked_at_from_15_m_only() {
+    let scene = generate(DEFAULT_SEED, &GeneratorParams::default());
+    let mut s = spec(
+        scene,
+        DEFAULT_SEED,
+        DeliveryTarget::FrontPaved,
+        Vec2::ZERO,
+        25.0,
+    );
+    s.flight = FlightConfig {
+        wind_drift_m: 1.0,
+        ..FlightConfig::noiseless()
+    };
+    let ep = run_episode(&s).unwrap();
+    assert!(ep.result.success, "{:#?}", ep.result);
+    let heights: Vec<f32> = ep
+        .trace
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            doorstep_autonomy::TraceEvent::DescentLook { height_m, .. } => Some(*height_m),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(heights.len(), 1, "{heights:?}");
+    assert!((heights[0] - 15.0).abs() < 0.3, "{heights:?}");
+}

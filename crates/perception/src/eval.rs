@@ -225,6 +225,18 @@ pub fn evaluate(
     segmenter: &UnetSegmenter,
     samples: &[Sample],
 ) -> Result<(EvalReport, Vec<doorstep_core::LabelMap>), PerceptionError> {
+    evaluate_with(segmenter, samples, false)
+}
+
+/// [`evaluate`], with `at_training_scale` segmenting each frame rescaled to
+/// the network's training scale from its height and field of view
+/// ([`UnetSegmenter::segment_image_at_gsd`], what a look on the way down
+/// does) instead of at the network's fixed input size.
+pub fn evaluate_with(
+    segmenter: &UnetSegmenter,
+    samples: &[Sample],
+    at_training_scale: bool,
+) -> Result<(EvalReport, Vec<doorstep_core::LabelMap>), PerceptionError> {
     if samples.is_empty() {
         return Err(PerceptionError::BadConfig(
             "no samples to evaluate; check the split and the height filter".to_string(),
@@ -238,7 +250,18 @@ pub fn evaluate(
     let cpu0 = process_cpu_s();
     for s in samples {
         let t0 = Instant::now();
-        let pred = segmenter.segment_sample(s)?;
+        let pred = if at_training_scale {
+            let frame = s.camera_frame();
+            let half = (0.5 * s.info.hfov_deg).to_radians().tan();
+            let gsd = 2.0 * s.info.height_m * half / frame.width().max(1) as f32;
+            crate::image_ops::resize_labels_nearest(
+                &segmenter.segment_image_at_gsd(frame, gsd)?,
+                s.labels.width(),
+                s.labels.height(),
+            )
+        } else {
+            segmenter.segment_sample(s)?
+        };
         elapsed_s += t0.elapsed().as_secs_f64();
         confusion.add_all(s.labels.as_slice(), pred.as_slice());
         if let Some(mask) = &s.shadow {

@@ -29,6 +29,21 @@ pub trait Segmenter {
     /// Segments one frame; the label map has the frame's width and height.
     fn segment(&mut self, frame: &CameraFrame) -> Result<LabelMap, PerceptionError>;
 
+    /// Segments a frame taken `height_m` above the ground, far from the
+    /// survey heights (a look on the way down, from 8-15 m). The default is
+    /// [`Self::segment`]; a network trained at one ground scale rescales the
+    /// frame to it first ([`UnetSegmenter::segment_image_at_gsd`]): from 8 m a
+    /// lawn's blades and a driveway's grain are three times the size it has
+    /// learned, and read as something else.
+    fn segment_at_height(
+        &mut self,
+        frame: &CameraFrame,
+        height_m: f32,
+    ) -> Result<LabelMap, PerceptionError> {
+        let _ = height_m;
+        self.segment(frame)
+    }
+
     /// A short name for reports (`unet`, `oracle`, ...).
     fn name(&self) -> &str;
 }

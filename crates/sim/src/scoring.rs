@@ -11,7 +11,7 @@
 
 use crate::flight::Collision;
 use crate::geometry::LotId;
-use crate::world::{Region, Scene};
+use crate::world::{ObstacleKind, Region, Scene};
 use doorstep_core::{DeliveryTarget, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -66,6 +66,8 @@ pub struct EpisodeScore {
     pub region: Option<Region>,
     /// Horizontal distance of the release point to the nearest obstacle or house (m).
     pub release_clearance_m: Option<f32>,
+    /// What that nearest obstacle is (a roof, a tree, ...).
+    pub release_nearest: Option<ObstacleKind>,
     /// Distance from the true front-door drop point (m), front-door target only.
     pub drop_error_m: Option<f32>,
     /// Whether the drone touched anything.
@@ -136,6 +138,7 @@ pub fn score(scene: &Scene, record: &EpisodeRecord) -> EpisodeScore {
         lot_id: None,
         region: None,
         release_clearance_m: None,
+        release_nearest: None,
         drop_error_m: None,
         collision: record.collision.is_some(),
         failure: None,
@@ -152,7 +155,12 @@ pub fn score(scene: &Scene, record: &EpisodeRecord) -> EpisodeScore {
             None => LotRelation::Public,
         });
         s.region = Some(hit.region);
-        s.release_clearance_m = Some(scene.obstacle_clearance_2d(xy));
+        if let Some((kind, d)) = scene.nearest_obstacle(xy) {
+            s.release_clearance_m = Some(d);
+            s.release_nearest = Some(kind);
+        } else {
+            s.release_clearance_m = Some(f32::INFINITY);
+        }
         if record.target == DeliveryTarget::FrontDoor {
             s.drop_error_m = scene
                 .drop_point(recipient)

@@ -328,9 +328,26 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let clearances: Vec<f32> = rs.iter().filter_map(|r| r.release_clearance_m).collect();
         let too_close = clearances.iter().filter(|&&c| c < needed_room_m).count();
         let closest = clearances.iter().copied().reduce(f32::min);
+        // What those releases came closest to, most frequent first.
+        let mut by_kind: std::collections::BTreeMap<&str, usize> = Default::default();
+        for r in &rs {
+            if let (Some(c), Some(k)) = (r.release_clearance_m, r.release_nearest)
+                && c < needed_room_m
+            {
+                *by_kind.entry(k.name()).or_default() += 1;
+            }
+        }
+        let mut kinds: Vec<(&str, usize)> = by_kind.into_iter().collect();
+        kinds.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
         if let Some(closest) = closest {
+            let what = if kinds.is_empty() {
+                String::new()
+            } else {
+                let list: Vec<String> = kinds.iter().map(|(k, n)| format!("{k} {n}")).collect();
+                format!(" (nearest: {})", list.join(", "))
+            };
             close_lines.push(format!(
-                "{:<12} releases under the mission's {needed_room_m} m from an obstacle (ground truth): {too_close} of {}, the closest {closest:.2} m",
+                "{:<12} releases under the mission's {needed_room_m} m from an obstacle (ground truth): {too_close} of {}{what}, the closest {closest:.2} m",
                 t.name(),
                 clearances.len(),
             ));
@@ -353,7 +370,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 "wrong_releases": wrong_releases, "holds": holds,
                 "houses": houses.len(), "houses_with_a_failure": failed_houses,
                 "releases": clearances.len(), "releases_under_mission_clearance": too_close,
-                "closest_release_m": closest}),
+                "closest_release_m": closest,
+                "under_mission_clearance_nearest": kinds.iter().map(|(k, n)| (k.to_string(), serde_json::json!(n))).collect::<serde_json::Map<String, serde_json::Value>>()}),
         );
         if !no_room.is_empty() {
             no_room_lines.push(format!(

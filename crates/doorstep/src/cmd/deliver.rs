@@ -192,13 +192,34 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
         println!("  lot / region  {l:?} / {g:?}");
     }
     if let Some(c) = r.release_clearance_m {
+        let what = r
+            .release_nearest
+            .map(|k| format!(" (nearest: {})", k.name()))
+            .unwrap_or_default();
         println!(
-            "  clearance     {c:.2} m at release, {:.2} m minimum on the way",
+            "  clearance     {c:.2} m at release{what}, {:.2} m minimum on the way",
             r.min_clearance_m
         );
     }
     if let Some(d) = r.drop_error_m {
         println!("  drop error    {d:.2} m from the front-door drop point");
+    }
+    let looks: Vec<String> = episode
+        .trace
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            doorstep_autonomy::TraceEvent::DescentLook {
+                height_m,
+                method,
+                moved_m,
+                ..
+            } => Some(format!("{height_m:.0} m {method}, moved {moved_m:.2} m")),
+            _ => None,
+        })
+        .collect();
+    if !looks.is_empty() {
+        println!("  looks down    {}", looks.join("; "));
     }
     println!("  path          {:.1} m", r.path_length_m);
     let phases: Vec<String> = r

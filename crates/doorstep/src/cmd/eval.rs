@@ -5,7 +5,7 @@ use clap::{Args, Subcommand};
 use doorstep_core::dataset::Split;
 use doorstep_perception::UnetSegmenter;
 use doorstep_perception::data::Dataset;
-use doorstep_perception::eval::evaluate;
+use doorstep_perception::eval::evaluate_with;
 use doorstep_perception::plots::{plot_confusion, save_png, triptych};
 use std::path::PathBuf;
 
@@ -54,6 +54,11 @@ pub struct EvalSegmenterArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Rescale each frame to the network's training scale from its height
+    /// before segmenting (what the descent's looks from 8-15 m do) instead of
+    /// resizing it to the network's input size.
+    #[arg(long)]
+    pub at_training_scale: bool,
 }
 
 /// Runs `doorstep eval`.
@@ -89,7 +94,7 @@ fn run_segmenter(a: &EvalSegmenterArgs) -> anyhow::Result<()> {
     let samples = dataset.load_split(split, |s| {
         s.height_m >= a.min_height && s.height_m <= a.max_height
     })?;
-    let (report, preds) = evaluate(&seg, &samples)?;
+    let (report, preds) = evaluate_with(&seg, &samples, a.at_training_scale)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     plot_confusion(&a.out.join("confusion.png"), &report.confusion)?;
     let step = (samples.len() / a.triptychs.max(1)).max(1);

@@ -508,6 +508,20 @@ impl Segmenter for UnetSegmenter {
         self.segment_image(&frame.image)
     }
 
+    /// The frame rescaled to the training scale: its ground sample distance
+    /// is `height_m / f_x` (Eq. 7, in the frame's own pixels).
+    fn segment_at_height(
+        &mut self,
+        frame: &CameraFrame,
+        height_m: f32,
+    ) -> Result<LabelMap, PerceptionError> {
+        let fx = frame
+            .intrinsics
+            .scaled_to(frame.image.width(), frame.image.height())
+            .fx;
+        self.segment_image_at_gsd(&frame.image, height_m / fx)
+    }
+
     fn name(&self) -> &str {
         &self.name
     }

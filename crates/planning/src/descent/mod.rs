@@ -40,6 +40,7 @@ pub mod components;
 pub mod config;
 pub mod edt;
 pub mod error;
+pub mod look;
 pub mod mask;
 pub mod motion;
 pub mod orientation;
@@ -55,6 +56,10 @@ pub use components::{
 pub use config::{DescentConfig, ObstacleHeights, PAPER_CLEARANCE_M};
 pub use edt::{DistanceField, PixelSpacing};
 pub use error::{DescentError, NoSafeSpot};
+pub use look::{
+    GroundView, LookConfig, LookResult, RegisterConfig, Registration, look_down, look_in_map,
+    region_ground_class, register_ground,
+};
 pub use mask::{Pixel, PixelMask};
 pub use motion::{Motion, MotionGoal};
 pub use orientation::{FrontEstimate, FrontMethod};

@@ -66,8 +66,8 @@ pub use model::{
     RoofMaterial, Scene, Street, Tree, WallMaterial, Window, Wing,
 };
 pub use query::{
-    DROP_POINT_OFFSET_M, DoorInfo, ON_WALL_TOLERANCE_M, ObstacleFootprint, Region, RegionHit,
-    WallHit, wall_at,
+    DROP_POINT_OFFSET_M, DoorInfo, ON_WALL_TOLERANCE_M, ObstacleFootprint, ObstacleKind, Region,
+    RegionHit, WallHit, wall_at,
 };
 pub use validate::IN_MEMORY;
 

@@ -122,6 +122,39 @@ pub fn wall_at(house: &House, p: Vec2) -> Option<WallHit> {
     best.map(|(_, w)| w)
 }
 
+/// What an obstacle footprint belongs to (for reports: which kind of thing a
+/// release came closest to).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ObstacleKind {
+    /// A house body or garage, its walls grown by the roof's overhang.
+    Roof,
+    /// A porch roof.
+    Porch,
+    /// A tree (canopy or trunk, whichever is wider).
+    Tree,
+    /// A bush or flower-bed plant.
+    Bush,
+    /// A car, on a lot or the street.
+    Car,
+    /// A fence.
+    Fence,
+}
+
+impl ObstacleKind {
+    /// Lower-case name, as serialized.
+    pub fn name(self) -> &'static str {
+        match self {
+            ObstacleKind::Roof => "roof",
+            ObstacleKind::Porch => "porch",
+            ObstacleKind::Tree => "tree",
+            ObstacleKind::Bush => "bush",
+            ObstacleKind::Car => "car",
+            ObstacleKind::Fence => "fence",
+        }
+    }
+}
+
 /// A 2D obstacle footprint (what [`Scene::obstacle_clearance_2d`] measures to).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum ObstacleFootprint {
@@ -322,51 +355,80 @@ impl Scene {
     /// roof outline (walls grown by the roof overhang) and garage, porch
     /// roofs, tree canopies, bushes, cars and fences, on lots and the street.
     pub fn obstacle_footprints(&self) -> Vec<ObstacleFootprint> {
+        self.labelled_obstacle_footprints()
+            .into_iter()
+            .map(|(_, f)| f)
+            .collect()
+    }
+
+    /// [`Scene::obstacle_footprints`], each with what it belongs to.
+    pub fn labelled_obstacle_footprints(&self) -> Vec<(ObstacleKind, ObstacleFootprint)> {
         let mut out = Vec::new();
         let trees = self
             .street_trees
             .iter()
             .chain(self.lots.iter().flat_map(|l| l.trees.iter()));
         for t in trees {
-            out.push(ObstacleFootprint::Disc {
-                center: t.position,
-                radius_m: t.canopy_radius_m.max(t.trunk_radius_m),
-            });
+            out.push((
+                ObstacleKind::Tree,
+                ObstacleFootprint::Disc {
+                    center: t.position,
+                    radius_m: t.canopy_radius_m.max(t.trunk_radius_m),
+                },
+            ));
         }
         let cars = self
             .street_cars
             .iter()
             .chain(self.lots.iter().flat_map(|l| l.cars.iter()));
         for c in cars {
-            out.push(ObstacleFootprint::Polygon(c.polygon()));
+            out.push((ObstacleKind::Car, ObstacleFootprint::Polygon(c.polygon())));
         }
         for lot in &self.lots {
             for part in lot.house.body_parts() {
-                out.push(ObstacleFootprint::Polygon(offset_polygon(
-                    &part.polygon,
-                    part.roof.overhang_m,
-                )));
+                out.push((
+                    ObstacleKind::Roof,
+                    ObstacleFootprint::Polygon(offset_polygon(&part.polygon, part.roof.overhang_m)),
+                ));
             }
             if let Some(p) = lot.house.porch_polygon() {
-                out.push(ObstacleFootprint::Polygon(offset_polygon(
-                    &p,
-                    super::build::PORCH_ROOF_OVERHANG_M,
-                )));
+                out.push((
+                    ObstacleKind::Porch,
+                    ObstacleFootprint::Polygon(offset_polygon(
+                        &p,
+                        super::build::PORCH_ROOF_OVERHANG_M,
+                    )),
+                ));
             }
             for b in &lot.bushes {
-                out.push(ObstacleFootprint::Disc {
-                    center: b.position,
-                    radius_m: b.radius_m,
-                });
+                out.push((
+                    ObstacleKind::Bush,
+                    ObstacleFootprint::Disc {
+                        center: b.position,
+                        radius_m: b.radius_m,
+                    },
+                ));
             }
             for f in &lot.fences {
-                out.push(ObstacleFootprint::Polyline {
-                    points: f.points.clone(),
-                    half_thickness_m: 0.5 * FENCE_THICKNESS_M,
-                });
+                out.push((
+                    ObstacleKind::Fence,
+                    ObstacleFootprint::Polyline {
+                        points: f.points.clone(),
+                        half_thickness_m: 0.5 * FENCE_THICKNESS_M,
+                    },
+                ));
             }
         }
         out
+    }
+
+    /// The obstacle footprint nearest `p` horizontally: what it belongs to
+    /// and how far (m, 0 inside). `None` in an empty scene.
+    pub fn nearest_obstacle(&self, p: Vec2) -> Option<(ObstacleKind, f32)> {
+        self.labelled_obstacle_footprints()
+            .iter()
+            .map(|(k, o)| (*k, o.distance(p)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
     }
 
     /// Horizontal distance from `p` to the nearest obstacle footprint (0

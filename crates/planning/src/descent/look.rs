@@ -1,0 +1,681 @@
+//! Looks down on the way down: correcting the wind's push during the descent.
+//!
+//! The spot is chosen and confirmed from cruise height, and then the drone
+//! descends 20-30 m holding its *estimated* position. Wind pushes it on the way
+//! (the paper allows up to 2 m; the simulator's default is 1 m over a 20 m
+//! descent) and the estimate does not see the push, so the package lands where
+//! the drone truly is, up to a metre or two off the spot: that is what the
+//! paper's 2.5 m of clearance is for, and it uses most of it.
+//!
+//! A look partway down sees the push. The camera is truly above where the
+//! drone is, so the pixel under the drone (the nadir) is the ground the drone
+//! would land on now, whatever the estimate says. [`look_down`] measures the
+//! clearance there in the new image, with obstacles standing up from the ground
+//! ([`super::elevated_clearance_map`]; the parallax is larger from lower down,
+//! and the tracks account for it), and when it is short of what is wanted,
+//! finds the nearest ground of the region's class within a small radius that
+//! has more. The mission then slides over it and carries on down. The look
+//! never aborts a descent: the spot was confirmed clear from above, and a look
+//! only ever moves toward more room, by little (a wind push, not a new plan).
+//!
+//! What a look cannot do: tell the front yard from the back yard (the roof is
+//! mostly out of view), so it only moves within [`LookConfig::search_radius_m`]
+//! and only onto the region's own class (paved for the paved area, grass for a
+//! yard).
+
+use super::config::ObstacleHeights;
+use super::edt::{DistanceField, PixelSpacing, distance_transform};
+use super::mask::PixelMask;
+use super::region::RegionKind;
+use super::safe_spot::elevated_clearance_map;
+use doorstep_core::{AerialClass, Intrinsics, LabelMap, Transform};
+use glam::{Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// What a look on the way down searches for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LookConfig {
+    /// Clearance (m) from obstacles at which a spot is clear.
+    pub wanted_clearance_m: f32,
+    /// How far (m) inside its ground class (the paved area's edge with the
+    /// lawn, the lawn's with a flower bed) a spot should be, so that the rest
+    /// of the descent's push does not carry it across ([`super::DescentConfig::region_margin_m`]).
+    pub region_margin_m: f32,
+    /// Rank "inside" above "clear" (the paved area, a narrow strip whose
+    /// likely miss is the lawn beside it, as in the safe-spot search), or
+    /// below it (a yard).
+    pub inside_first: bool,
+    /// How far (m, on the ground) from the nadir a look may move the spot.
+    pub search_radius_m: f32,
+    /// A move within the same tier must gain at least this much clearance
+    /// (m), so that a look does not chase the segmentation's pixel noise.
+    pub min_gain_m: f32,
+}
+
+/// What a look on the way down found.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LookResult {
+    /// Clearance (m) at the nadir, the ground the drone would land on now.
+    pub clearance_here_m: f32,
+    /// Where to slide to, when a pixel of the region's class within the
+    /// radius is better than the nadir: its centre (image coordinates).
+    pub move_to_px: Option<Vec2>,
+    /// The clearance (m) at `move_to_px` (`clearance_here_m` when staying).
+    pub clearance_after_m: f32,
+}
+
+/// The class of ground a region is made of.
+pub fn region_ground_class(kind: RegionKind) -> AerialClass {
+    match kind {
+        RegionKind::FrontPaved => AerialClass::Paved,
+        RegionKind::FrontYard | RegionKind::BackYard => AerialClass::Grass,
+    }
+}
+
+/// Looks at `labels`, seen from `height_m` above the ground by a level camera
+/// with `intrinsics` (already scaled to the label map), for the spot under the
+/// drone (see the module docs). `None` when the nadir is outside the image or
+/// the height is unusable.
+pub fn look_down(
+    labels: &LabelMap,
+    intrinsics: &Intrinsics,
+    height_m: f32,
+    heights: &ObstacleHeights,
+    ground: AerialClass,
+    config: &LookConfig,
+) -> Option<LookResult> {
+    if !(height_m.is_finite() && height_m > 0.0) {
+        return None;
+    }
+    let clearance = elevated_clearance_map(labels, intrinsics, height_m, heights);
+    let nadir = Vec2::new(intrinsics.cx, intrinsics.cy);
+    look_in_map(
+        labels, &clearance, intrinsics, height_m, nadir, ground, config,
+    )
+}
+
+/// [`look_down`] on a clearance map already computed, from pixel `from_px`.
+///
+/// Every pixel of the `ground` class within the radius is ranked as the
+/// safe-spot search ranks the region's: by tier (clear: at least
+/// `wanted_clearance_m` from obstacles; inside: at least `region_margin_m`
+/// inside its class, the order set by `inside_first`), then by clearance up to
+/// the wanted one, then by nearness. The spot moves to the best when that is
+/// a better tier than the spot's own, or the same tier with `min_gain_m`
+/// more clearance; a spot that is clear and inside stays.
+pub fn look_in_map(
+    labels: &LabelMap,
+    clearance: &DistanceField,
+    intrinsics: &Intrinsics,
+    height_m: f32,
+    from_px: Vec2,
+    ground: AerialClass,
+    config: &LookConfig,
+) -> Option<LookResult> {
+    let (w, h) = (labels.width(), labels.height());
+    if !(from_px.x >= 0.0 && from_px.y >= 0.0) {
+        return None;
+    }
+    let (u0, v0) = (from_px.x as usize, from_px.y as usize);
+    let here = clearance.get(u0, v0)?;
+    let stay = LookResult {
+        clearance_here_m: here,
+        move_to_px: None,
+        clearance_after_m: here,
+    };
+    // Ground metres per pixel (Eq. 7) along each image axis.
+    let (mx, my) = (height_m / intrinsics.fx, height_m / intrinsics.fy);
+    if !(mx > 0.0 && my > 0.0 && mx.is_finite() && my.is_finite()) {
+        return Some(stay);
+    }
+    let spacing = PixelSpacing {
+        along_u: mx as f64,
+        along_v: my as f64,
+    };
+    let other = PixelMask::from_fn(w, h, |u, v| labels.get(u, v) != Some(ground));
+    let inside_m = distance_transform(&other, spacing);
+    let tier = |u: usize, v: usize, c: f32| -> u8 {
+        let clear = c >= config.wanted_clearance_m;
+        let inside = inside_m
+            .get(u, v)
+            .is_some_and(|d| d >= config.region_margin_m);
+        if config.inside_first {
+            2 * u8::from(inside) + u8::from(clear)
+        } else {
+            2 * u8::from(clear) + u8::from(inside)
+        }
+    };
+    let on_ground = labels.get(u0, v0) == Some(ground);
+    let here_tier = if on_ground { tier(u0, v0, here) } else { 0 };
+    if here_tier == 3 {
+        return Some(stay);
+    }
+    let ru = (config.search_radius_m / mx).ceil() as i64;
+    let rv = (config.search_radius_m / my).ceil() as i64;
+    let r2 = config.search_radius_m * config.search_radius_m;
+    // (tier, clearance capped at the wanted one, distance^2, pixel).
+    let mut best: Option<(u8, f32, f32, Vec2)> = None;
+    for dv in -rv..=rv {
+        for du in -ru..=ru {
+            let (u, v) = (u0 as i64 + du, v0 as i64 + dv);
+            if u < 0 || v < 0 || u >= w as i64 || v >= h as i64 {
+                continue;
+            }
+            let (u, v) = (u as usize, v as usize);
+            let d2 = (du as f32 * mx).powi(2) + (dv as f32 * my).powi(2);
+            if d2 > r2 || labels.get(u, v) != Some(ground) {
+                continue;
+            }
+            let Some(c) = clearance.get(u, v) else {
+                continue;
+            };
+            let t = tier(u, v, c);
+            let key = c.min(config.wanted_clearance_m);
+            let better = match best {
+                None => true,
+                Some((bt, bk, bd2, _)) => {
+                    t > bt || (t == bt && (key > bk || (key == bk && d2 < bd2)))
+                }
+            };
+            if better {
+                best = Some((t, key, d2, Vec2::new(u as f32 + 0.5, v as f32 + 0.5)));
+            }
+        }
+    }
+    let here_key = here.min(config.wanted_clearance_m);
+    match best {
+        Some((t, key, _, px))
+            if t > here_tier || (t == here_tier && key >= here_key + config.min_gain_m) =>
+        {
+            let c = clearance.get(px.x as usize, px.y as usize).unwrap_or(key);
+            Some(LookResult {
+                clearance_here_m: here,
+                move_to_px: Some(px),
+                clearance_after_m: c,
+            })
+        }
+        _ => Some(stay),
+    }
+}
+
+/// One down image as the ground it shows: labels, the camera (intrinsics
+/// scaled to the labels), its estimated pose, and its height (m).
+#[derive(Debug, Clone, Copy)]
+pub struct GroundView<'a> {
+    /// The segmentation.
+    pub labels: &'a LabelMap,
+    /// Intrinsics at the label map's size.
+    pub intrinsics: Intrinsics,
+    /// Estimated camera pose, world from camera.
+    pub t_world_cam: Transform,
+    /// Height of the camera above the ground (m).
+    pub height_m: f32,
+}
+
+/// How [`register_ground`] searches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RegisterConfig {
+    /// Largest shift looked for (m).
+    pub search_m: f32,
+    /// Pixels of the newer image compared, every `stride`-th in each axis.
+    pub stride: usize,
+    /// The best shift must agree on this much larger a share of the compared
+    /// pixels than shifts a metre or more away from it do on average, or the
+    /// images say nothing about a shift (a lawn with no edge in view).
+    pub min_gain: f32,
+    /// At least this many pixels must be compared.
+    pub min_compared: usize,
+}
+
+impl Default for RegisterConfig {
+    fn default() -> Self {
+        Self {
+            search_m: 2.0,
+            stride: 2,
+            min_gain: 0.005,
+            min_compared: 400,
+        }
+    }
+}
+
+/// What [`register_ground`] found.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Registration {
+    /// The shift (m, world frame, horizontal): the ground the newer image
+    /// shows at estimated point `g` is the ground the older one showed at
+    /// `g + shift`. It is how far the estimate's error moved between the two
+    /// images, so a point chosen at `p` in the older image is at
+    /// `p - shift` in the estimate of the newer one.
+    pub shift_m: Vec2,
+    /// Share of compared pixels whose classes agree at that shift.
+    pub agreement: f32,
+    /// The same with no shift.
+    pub agreement_unshifted: f32,
+    /// Pixels compared at that shift.
+    pub compared: usize,
+}
+
+/// Finds how far the ground moved between two down images by matching the
+/// flat ground in them: where the newer image shows paved area or lawn, the
+/// older one should show the same class at the same ground point. Only those
+/// two classes are compared, because they lie on the ground: a roof, a crown
+/// or a car stands up, and seen from 25 m and from 8 m it is drawn in
+/// different places (parallax); the edges of the driveway, the walkway and
+/// the lawn are not. Coarse to fine: every 0.25 m within
+/// [`RegisterConfig::search_m`], then every 0.05 m around the best. `None`
+/// when too few pixels can be compared or the images do not pin the shift
+/// down (the best is not clearly better than shifts a metre away); a shift
+/// of zero is an answer (nothing moved), not a failure.
+pub fn register_ground(
+    older: &GroundView<'_>,
+    newer: &GroundView<'_>,
+    config: &RegisterConfig,
+) -> Option<Registration> {
+    let flat = |c: Option<AerialClass>| matches!(c, Some(AerialClass::Paved | AerialClass::Grass));
+    if !(older.height_m > 0.0 && newer.height_m > 0.0) {
+        return None;
+    }
+    let stride = config.stride.max(1);
+    // The newer image's flat pixels as ground points (estimated world frame).
+    let mut samples: Vec<(Vec3, AerialClass)> = Vec::new();
+    for v in (0..newer.labels.height()).step_by(stride) {
+        for u in (0..newer.labels.width()).step_by(stride) {
+            let c = newer.labels.get(u, v);
+            if let (true, Some(c)) = (flat(c), c) {
+                let p_cam =
+                    newer
+                        .intrinsics
+                        .back_project(u as f32 + 0.5, v as f32 + 0.5, newer.height_m);
+                samples.push((newer.t_world_cam.transform_point(p_cam), c));
+            }
+        }
+    }
+    // Both classes must be in view: a lawn and a paved area meet in the
+    // edges that pin a shift down. A lawn alone (a back yard seen among
+    // roofs and crowns) says nothing, and a shift that merely moves the
+    // few paved pixels out of the comparison would look like a match.
+    let per_class_min = config.min_compared / 4;
+    let paved_n = samples
+        .iter()
+        .filter(|(_, c)| *c == AerialClass::Paved)
+        .count();
+    if paved_n < per_class_min || samples.len() - paved_n < per_class_min {
+        return None;
+    }
+    let t_cam_world = older.t_world_cam.inverse();
+    // Balanced agreement: the mean over the two classes of the share of the
+    // newer image's pixels of that class that the older image shows as the
+    // same class at the shifted point (pixels landing outside the older
+    // image or on a standing class count as not agreeing, so a shift cannot
+    // gain by moving pixels out of the comparison). The rarer class (the
+    // paved area in a yard's view) weighs as much as the lawn around it.
+    let score = |shift: Vec2| -> (f32, usize) {
+        let (mut hit, mut n) = ([0usize; 2], [0usize; 2]);
+        let mut compared = 0usize;
+        for (g, c) in &samples {
+            let k = usize::from(*c == AerialClass::Paved);
+            n[k] += 1;
+            let q = t_cam_world.transform_point(*g + Vec3::new(shift.x, shift.y, 0.0));
+            let Some((u, v)) = older.intrinsics.project(q) else {
+                continue;
+            };
+            if !(u >= 0.0 && v >= 0.0) {
+                continue;
+            }
+            let other = older.labels.get(u as usize, v as usize);
+            if flat(other) {
+                compared += 1;
+            }
+            hit[k] += usize::from(other == Some(*c));
+        }
+        let share = |k: usize| hit[k] as f32 / n[k].max(1) as f32;
+        (0.5 * (share(0) + share(1)), compared)
+    };
+    let (unshifted, n0) = score(Vec2::ZERO);
+    if n0 < config.min_compared {
+        return None;
+    }
+    let mut best = (unshifted, n0, Vec2::ZERO);
+    // Shares of the coarse shifts at least 1 m from the best: how well the
+    // images agree when they are plainly misaligned.
+    let mut coarse_scores: Vec<(Vec2, f32)> = Vec::new();
+    let search = |center: Vec2,
+                  step: f32,
+                  reach: f32,
+                  best: &mut (f32, usize, Vec2),
+                  seen: &mut Vec<(Vec2, f32)>| {
+        let n = (reach / step).round() as i32;
+        for j in -n..=n {
+            for i in -n..=n {
+                let t = center + Vec2::new(i as f32, j as f32) * step;
+                if t.length() > config.search_m {
+                    continue;
+                }
+                let (share, compared) = score(t);
+                if compared < config.min_compared {
+                    continue;
+                }
+                seen.push((t, share));
+                let closer = t.length() < best.2.length();
+                if share > best.0 || (share == best.0 && closer) {
+                    *best = (share, compared, t);
+                }
+            }
+        }
+    };
+    search(
+        Vec2::ZERO,
+        0.25,
+        config.search_m,
+        &mut best,
+        &mut coarse_scores,
+    );
+    let coarse = best.2;
+    let far: Vec<f32> = coarse_scores
+        .iter()
+        .filter(|(t, _)| t.distance(coarse) >= 1.0)
+        .map(|(_, s)| *s)
+        .collect();
+    search(coarse, 0.05, 0.25, &mut best, &mut Vec::new());
+    // Informative only if misaligning the images clearly costs agreement:
+    // on a lawn with no edge in view every shift agrees as well as any.
+    let misaligned = if far.is_empty() {
+        best.0
+    } else {
+        far.iter().sum::<f32>() / far.len() as f32
+    };
+    if best.0 < misaligned + config.min_gain {
+        return None;
+    }
+    Some(Registration {
+        shift_m: best.2,
+        agreement: best.0,
+        agreement_unshifted: unshifted,
+        compared: best.1,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 200x200 px camera, 90 deg field of view: 0.1 m a pixel from 10 m.
+    fn camera() -> Intrinsics {
+        Intrinsics::from_hfov(200, 200, 90f32.to_radians())
+    }
+
+    fn lawn_with_bush(bush_center: (usize, usize), radius_px: f32) -> LabelMap {
+        LabelMap::from_fn(200, 200, |u, v| {
+            let d = ((u as f32 + 0.5 - bush_center.0 as f32).powi(2)
+                + (v as f32 + 0.5 - bush_center.1 as f32).powi(2))
+            .sqrt();
+            if d <= radius_px {
+                AerialClass::Vegetation
+            } else {
+                AerialClass::Grass
+            }
+        })
+    }
+
+    fn config() -> LookConfig {
+        LookConfig {
+            wanted_clearance_m: 2.5,
+            region_margin_m: 0.0,
+            inside_first: false,
+            search_radius_m: 1.5,
+            min_gain_m: 0.1,
+        }
+    }
+
+    /// A look from 10 m straight down, obstacles flat on the ground.
+    fn from_10_m(labels: &LabelMap, ground: AerialClass) -> LookResult {
+        look_down(
+            labels,
+            &camera(),
+            10.0,
+            &ObstacleHeights::GROUND,
+            ground,
+            &config(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_clear_nadir_stays_put() {
+        // The bush 4 m to the side of the nadir: 3.5 m of room.
+        let labels = lawn_with_bush((140, 100), 5.0);
+        let r = from_10_m(&labels, AerialClass::Grass);
+        assert!(r.move_to_px.is_none(), "{r:?}");
+        assert!((r.clearance_here_m - 3.5).abs() < 0.15, "{r:?}");
+    }
+
+    #[test]
+    fn a_push_toward_a_bush_is_undone_by_sliding_away_from_it() {
+        // Pushed to 1.5 m from a bush (radius 0.5 m) 2 m to the right.
+        let labels = lawn_with_bush((120, 100), 5.0);
+        let r = from_10_m(&labels, AerialClass::Grass);
+        assert!((r.clearance_here_m - 1.5).abs() < 0.15, "{r:?}");
+        let to = r.move_to_px.expect("should slide away from the bush");
+        // Straight away from the bush, by just what is needed (1 m = 10 px).
+        assert!(to.x < 100.0 - 8.0 && to.x > 100.0 - 12.0, "{to:?}");
+        assert!((to.y - 100.5).abs() <= 1.0, "{to:?}");
+        assert!(r.clearance_after_m >= 2.45, "{r:?}");
+    }
+
+    #[test]
+    fn a_look_stays_on_its_regions_ground() {
+        // A bush 1.2 m to the right; everything left of the nadir is paved:
+        // a yard's look may not slide onto the driveway.
+        let mut labels = lawn_with_bush((115, 100), 0.0);
+        for v in 0..200 {
+            for u in 0..100 {
+                labels.set(u, v, AerialClass::Paved);
+            }
+        }
+        for v in 95..106 {
+            for u in 112..118 {
+                labels.set(u, v, AerialClass::Vegetation);
+            }
+        }
+        let r = from_10_m(&labels, AerialClass::Grass);
+        // It slides along the lawn's edge, past the short bush, not onto
+        // the pavement.
+        let to = r.move_to_px.expect("the lawn has more room along its edge");
+        assert_eq!(
+            labels.get(to.x as usize, to.y as usize),
+            Some(AerialClass::Grass)
+        );
+        assert!(to.x >= 100.0, "{to:?}");
+        // The same look for the paved area slides onto the pavement.
+        let paved = from_10_m(&labels, AerialClass::Paved);
+        let to = paved.move_to_px.expect("should slide onto the pavement");
+        assert!(to.x < 100.0, "{to:?}");
+        assert!(paved.clearance_after_m > r.clearance_after_m);
+    }
+
+    #[test]
+    fn on_a_driveway_a_look_keeps_inside_the_pavement_first() {
+        let k = camera();
+        // A driveway 3 m wide (u 85..115 at 0.1 m a pixel), lawn both sides,
+        // a car parked up it (v 60..80). Pushed to 0.25 m from the lawn and
+        // 2 m from the car.
+        let labels = LabelMap::from_fn(200, 200, |u, v| {
+            if (88..112).contains(&u) && (60..80).contains(&v) {
+                AerialClass::Car
+            } else if (85..115).contains(&u) {
+                AerialClass::Paved
+            } else {
+                AerialClass::Grass
+            }
+        });
+        let field = elevated_clearance_map(&labels, &k, 10.0, &ObstacleHeights::GROUND);
+        let from = Vec2::new(87.5, 100.5);
+        let paved = LookConfig {
+            region_margin_m: 1.0,
+            inside_first: true,
+            ..config()
+        };
+        let r = look_in_map(&labels, &field, &k, 10.0, from, AerialClass::Paved, &paved).unwrap();
+        let to = r
+            .move_to_px
+            .expect("pushed to the lawn's edge: move back in");
+        assert!(
+            to.x >= 94.0 && to.x <= 106.0,
+            "1 m inside the pavement: {to:?}"
+        );
+        assert!(to.y >= 104.0, "and 2.5 m from the car: {to:?}");
+        assert!(r.clearance_after_m >= 2.5, "{r:?}");
+        // The pavement's middle, clear of the car: stays.
+        let middle = Vec2::new(100.5, 110.5);
+        let r = look_in_map(
+            &labels,
+            &field,
+            &k,
+            10.0,
+            middle,
+            AerialClass::Paved,
+            &paved,
+        )
+        .unwrap();
+        assert!(r.move_to_px.is_none(), "{r:?}");
+        // Clear of the car but 0.25 m from the lawn: the clearance alone
+        // would stay; the margin moves it in.
+        let edge = Vec2::new(87.5, 110.5);
+        let blind = look_in_map(
+            &labels,
+            &field,
+            &k,
+            10.0,
+            edge,
+            AerialClass::Paved,
+            &config(),
+        )
+        .unwrap();
+        assert!(blind.move_to_px.is_none(), "{blind:?}");
+        let r = look_in_map(&labels, &field, &k, 10.0, edge, AerialClass::Paved, &paved).unwrap();
+        let to = r.move_to_px.expect("move off the edge");
+        assert!(to.x >= 94.0, "{to:?}");
+    }
+
+    /// A flat world: a driveway running north (x in 2..5.5 m), a walkway
+    /// east from it (y in 6..7.5 m), lawn elsewhere.
+    fn ground_class(x: f32, y: f32) -> AerialClass {
+        if (2.0..5.5).contains(&x) || ((6.0..7.5).contains(&y) && x > 2.0) {
+            AerialClass::Paved
+        } else {
+            AerialClass::Grass
+        }
+    }
+
+    /// What a level camera at true `(x, y)`, `height` up, labels (from the
+    /// world above), with its pose estimated `error` off the truth.
+    fn view_labels(
+        k: &Intrinsics,
+        true_xy: Vec2,
+        height: f32,
+        error: Vec2,
+    ) -> (LabelMap, Transform) {
+        let down = doorstep_core::Pose::new(true_xy.extend(height), 0.0);
+        let t_true = down.to_transform().compose(&doorstep_core::T_BODY_DOWNCAM);
+        let est = doorstep_core::Pose::new((true_xy + error).extend(height), 0.0);
+        let t_est = est.to_transform().compose(&doorstep_core::T_BODY_DOWNCAM);
+        let labels = LabelMap::from_fn(k.width as usize, k.height as usize, |u, v| {
+            let g = t_true.transform_point(k.back_project(u as f32 + 0.5, v as f32 + 0.5, height));
+            ground_class(g.x, g.y)
+        });
+        (labels, t_est)
+    }
+
+    #[test]
+    fn registration_finds_the_push_between_two_heights() {
+        let k = Intrinsics::from_hfov(256, 256, 90f32.to_radians());
+        // From 25 m above (3, 4), estimate exact; from 8 m, pushed so the
+        // estimate is 0.8 m east and 0.5 m south of the truth.
+        let (l_old, t_old) = view_labels(&k, Vec2::new(3.0, 4.0), 25.0, Vec2::ZERO);
+        let err = Vec2::new(0.8, -0.5);
+        let (l_new, t_new) = view_labels(&k, Vec2::new(3.5, 5.0), 8.0, err);
+        let older = GroundView {
+            labels: &l_old,
+            intrinsics: k,
+            t_world_cam: t_old,
+            height_m: 25.0,
+        };
+        let newer = GroundView {
+            labels: &l_new,
+            intrinsics: k,
+            t_world_cam: t_new,
+            height_m: 8.0,
+        };
+        let r = register_ground(&older, &newer, &RegisterConfig::default()).expect("edges in view");
+        // shift = error then - error now.
+        assert!((r.shift_m - (-err)).length() < 0.12, "{r:?}");
+        assert!(
+            r.agreement > 0.99 && r.agreement > r.agreement_unshifted,
+            "{r:?}"
+        );
+        // No push: nothing to correct.
+        let (l_same, t_same) = view_labels(&k, Vec2::new(3.5, 5.0), 8.0, Vec2::ZERO);
+        let same = GroundView {
+            labels: &l_same,
+            t_world_cam: t_same,
+            ..newer
+        };
+        let r = register_ground(&older, &same, &RegisterConfig::default())
+            .expect("the same edges: a confident zero");
+        assert!(r.shift_m.length() < 0.12, "{r:?}");
+    }
+
+    #[test]
+    fn a_lawn_with_no_edge_registers_nothing() {
+        let k = Intrinsics::from_hfov(128, 128, 90f32.to_radians());
+        let lawn = LabelMap::filled(128, 128, AerialClass::Grass);
+        let (_, t) = view_labels(&k, Vec2::ZERO, 20.0, Vec2::ZERO);
+        let v = GroundView {
+            labels: &lawn,
+            intrinsics: k,
+            t_world_cam: t,
+            height_m: 20.0,
+        };
+        let low = GroundView { height_m: 8.0, ..v };
+        assert!(register_ground(&v, &low, &RegisterConfig::default()).is_none());
+    }
+
+    #[test]
+    fn a_look_moves_no_further_than_its_radius() {
+        // A bush right under the drone, 3 m across: no pixel within 1.5 m
+        // has 2.5 m; the look moves to the best it can find, within 1.5 m.
+        let labels = lawn_with_bush((100, 100), 15.0);
+        let r = from_10_m(&labels, AerialClass::Grass);
+        assert_eq!(r.clearance_here_m, 0.0);
+        let to = r.move_to_px.expect("anything beats standing on the bush");
+        let d = ((to.x - 100.0).powi(2) + (to.y - 100.0).powi(2)).sqrt() * 0.1;
+        assert!(d <= 1.5 + 0.1, "moved {d} m");
+        assert!(r.clearance_after_m > 0.0);
+    }
+
+    #[test]
+    fn a_nadir_outside_the_image_or_a_bad_height_gives_nothing() {
+        let k = camera();
+        let labels = lawn_with_bush((100, 100), 3.0);
+        let c = look_down(
+            &labels,
+            &k,
+            f32::NAN,
+            &ObstacleHeights::GROUND,
+            AerialClass::Grass,
+            &config(),
+        );
+        assert!(c.is_none());
+        let field = elevated_clearance_map(&labels, &k, 10.0, &ObstacleHeights::GROUND);
+        let r = look_in_map(
+            &labels,
+            &field,
+            &k,
+            10.0,
+            Vec2::new(-5.0, 10.0),
+            AerialClass::Grass,
+            &config(),
+        );
+        assert!(r.is_none());
+    }
+}
