@@ -17,7 +17,7 @@ use doorstep_core::{Command, DeliveryTarget, Sensors, Transform, Vec3};
 use doorstep_perception::Segmenter;
 use doorstep_planning::descent::{
     AerialView, DescentConfig, DescentError, DescentPlan, DescentPlanner, GroundView, LookConfig,
-    RegionKind, RegisterConfig, RoofTracker, elevated_clearance_map, look_in_map,
+    RegionKind, RegisterConfig, RoofTracker, elevated_clearance_map, look_in_region,
     region_ground_class, register_ground,
 };
 use serde::{Deserialize, Serialize};
@@ -828,8 +828,32 @@ impl Mission {
                 min_gain_m: 0.1,
             };
             let from = k.project(t_world_cam.inverse().transform_point(spot));
+            // The region as planned in the image the spot was confirmed in:
+            // a look may not slide onto the sidewalk past the driveway's cut,
+            // or onto a lawn that belongs to another region.
+            let planned = self.last.as_ref().map(|s| {
+                let ks = s
+                    .frame
+                    .intrinsics
+                    .scaled_to(s.labels.width() as u32, s.labels.height() as u32);
+                (ks, s.frame.t_world_cam_est().inverse(), &s.plan.region.mask)
+            });
+            let in_region = |u: usize, v: usize| -> bool {
+                let Some((ks, t_cam_world, mask)) = &planned else {
+                    return true;
+                };
+                let g = t_world_cam.transform_point(k.back_project(
+                    u as f32 + 0.5,
+                    v as f32 + 0.5,
+                    height_m,
+                ));
+                match ks.project(t_cam_world.transform_point(g)) {
+                    Some((x, y)) if x >= 0.0 && y >= 0.0 => mask.get(x as usize, y as usize),
+                    _ => false,
+                }
+            };
             let r = from.and_then(|(u, v)| {
-                look_in_map(
+                look_in_region(
                     &labels,
                     &clearance,
                     &k,
@@ -837,6 +861,7 @@ impl Mission {
                     glam::Vec2::new(u, v),
                     region_ground_class(region),
                     &look,
+                    &in_region,
                 )
             });
             match r.and_then(|r| r.move_to_px.map(|px| (px, r.clearance_after_m))) {

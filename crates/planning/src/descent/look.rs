@@ -112,6 +112,33 @@ pub fn look_in_map(
     ground: AerialClass,
     config: &LookConfig,
 ) -> Option<LookResult> {
+    look_in_region(
+        labels,
+        clearance,
+        intrinsics,
+        height_m,
+        from_px,
+        ground,
+        config,
+        &|_, _| true,
+    )
+}
+
+/// [`look_in_map`], moving only onto pixels for which `in_region(u, v)`
+/// holds: the region as planned from above (the driveway cut at the street,
+/// the yard within its fence), which a look low down cannot tell from the
+/// sidewalk or the next lawn.
+#[allow(clippy::too_many_arguments)]
+pub fn look_in_region(
+    labels: &LabelMap,
+    clearance: &DistanceField,
+    intrinsics: &Intrinsics,
+    height_m: f32,
+    from_px: Vec2,
+    ground: AerialClass,
+    config: &LookConfig,
+    in_region: &dyn Fn(usize, usize) -> bool,
+) -> Option<LookResult> {
     let (w, h) = (labels.width(), labels.height());
     if !(from_px.x >= 0.0 && from_px.y >= 0.0) {
         return None;
@@ -145,7 +172,7 @@ pub fn look_in_map(
             2 * u8::from(clear) + u8::from(inside)
         }
     };
-    let on_ground = labels.get(u0, v0) == Some(ground);
+    let on_ground = labels.get(u0, v0) == Some(ground) && in_region(u0, v0);
     let here_tier = if on_ground { tier(u0, v0, here) } else { 0 };
     if here_tier == 3 {
         return Some(stay);
@@ -163,7 +190,7 @@ pub fn look_in_map(
             }
             let (u, v) = (u as usize, v as usize);
             let d2 = (du as f32 * mx).powi(2) + (dv as f32 * my).powi(2);
-            if d2 > r2 || labels.get(u, v) != Some(ground) {
+            if d2 > r2 || labels.get(u, v) != Some(ground) || !in_region(u, v) {
                 continue;
             }
             let Some(c) = clearance.get(u, v) else {
@@ -555,6 +582,25 @@ mod tests {
         let r = look_in_map(&labels, &field, &k, 10.0, edge, AerialClass::Paved, &paved).unwrap();
         let to = r.move_to_px.expect("move off the edge");
         assert!(to.x >= 94.0, "{to:?}");
+        // Past the driveway's cut at v = 108 (the sidewalk beyond, as the
+        // plan from above had it) the look may not go, though it is paved.
+        let cut = |_: usize, v: usize| v < 108;
+        let from = Vec2::new(87.5, 100.5);
+        let r = look_in_region(
+            &labels,
+            &field,
+            &k,
+            10.0,
+            from,
+            AerialClass::Paved,
+            &paved,
+            &cut,
+        )
+        .unwrap();
+        let to = r
+            .move_to_px
+            .expect("back inside the pavement, short of the cut");
+        assert!(to.y < 108.0 && to.x >= 94.0, "{to:?}");
     }
 
     /// A flat world: a driveway running north (x in 2..5.5 m), a walkway

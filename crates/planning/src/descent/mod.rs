@@ -58,7 +58,7 @@ pub use edt::{DistanceField, PixelSpacing};
 pub use error::{DescentError, NoSafeSpot};
 pub use look::{
     GroundView, LookConfig, LookResult, RegisterConfig, Registration, look_down, look_in_map,
-    region_ground_class, register_ground,
+    look_in_region, region_ground_class, register_ground,
 };
 pub use mask::{Pixel, PixelMask};
 pub use motion::{Motion, MotionGoal};
