@@ -118,6 +118,11 @@ pub struct SampleInfo {
     /// directory: the camera's own frame, for networks that read it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub image_full: Option<String>,
+    /// Optional label-index image at the full-resolution render's size (the
+    /// camera frame's own labels, before the majority shrink to `label`),
+    /// relative to the dataset directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label_full: Option<String>,
     /// The split it belongs to.
     pub split: Split,
     /// Scene seed it was rendered from.

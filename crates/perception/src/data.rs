@@ -26,6 +26,10 @@ pub struct Sample {
     /// frame), when the dataset has it and it was asked for
     /// ([`Dataset::with_full_renders`]).
     pub image_full: Option<RgbImage>,
+    /// The labels of the full-resolution render (the camera frame's own,
+    /// before the majority shrink), loaded with [`Self::image_full`] when the
+    /// dataset has them (`*_full_label.png`, written since 2026-12-17 night).
+    pub labels_full: Option<LabelMap>,
     /// How it was taken.
     pub info: SampleInfo,
 }
@@ -168,11 +172,36 @@ impl Dataset {
         } else {
             None
         };
+        let labels_full = match (&image_full, &info.label_full) {
+            (Some(full), Some(rel)) => {
+                let p = self.dir.join(rel);
+                let grey = read_grey(&p)?;
+                let l =
+                    LabelMap::from_index_image(&grey).map_err(|e| PerceptionError::Dataset {
+                        path: p.clone(),
+                        message: e.to_string(),
+                    })?;
+                if grey.dimensions() != full.dimensions() {
+                    return Err(PerceptionError::Dataset {
+                        path: p,
+                        message: format!(
+                            "full-resolution labels are {}x{}, the full render {:?}",
+                            l.width(),
+                            l.height(),
+                            full.dimensions()
+                        ),
+                    });
+                }
+                Some(l)
+            }
+            _ => None,
+        };
         Ok(Sample {
             image,
             labels,
             shadow,
             image_full,
+            labels_full,
             info: info.clone(),
         })
     }

@@ -219,23 +219,39 @@ impl EvalReport {
     }
 }
 
+/// How [`evaluate_with`] segments each sample and what it scores against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EvalMode {
+    /// The frame resized to the network's input; scored against the stored
+    /// labels (the majority of each block of the camera frame's labels).
+    #[default]
+    NetworkInput,
+    /// The frame rescaled to the network's training scale from its height
+    /// ([`UnetSegmenter::segment_image_at_gsd`], what a look on the way down
+    /// does); scored against the stored labels.
+    TrainingScale,
+    /// The network's logits up-sampled to the camera frame
+    /// ([`UnetSegmenter::segment_sample_at_frame`]) and scored against the
+    /// frame's own labels (`label_full` in the manifest), with the shadow
+    /// mask repeated over each block: what the planner's label map is
+    /// worth at the resolution it uses it.
+    CameraResolution,
+}
+
 /// Segments every sample (at its own size, resize included) and scores it.
 /// Returns the report and the predictions in sample order.
 pub fn evaluate(
     segmenter: &UnetSegmenter,
     samples: &[Sample],
 ) -> Result<(EvalReport, Vec<doorstep_core::LabelMap>), PerceptionError> {
-    evaluate_with(segmenter, samples, false)
+    evaluate_with(segmenter, samples, EvalMode::NetworkInput)
 }
 
-/// [`evaluate`], with `at_training_scale` segmenting each frame rescaled to
-/// the network's training scale from its height and field of view
-/// ([`UnetSegmenter::segment_image_at_gsd`], what a look on the way down
-/// does) instead of at the network's fixed input size.
+/// [`evaluate`] in any [`EvalMode`].
 pub fn evaluate_with(
     segmenter: &UnetSegmenter,
     samples: &[Sample],
-    at_training_scale: bool,
+    mode: EvalMode,
 ) -> Result<(EvalReport, Vec<doorstep_core::LabelMap>), PerceptionError> {
     if samples.is_empty() {
         return Err(PerceptionError::BadConfig(
@@ -250,23 +266,54 @@ pub fn evaluate_with(
     let cpu0 = process_cpu_s();
     for s in samples {
         let t0 = Instant::now();
-        let pred = if at_training_scale {
-            let frame = s.camera_frame();
-            let half = (0.5 * s.info.hfov_deg).to_radians().tan();
-            let gsd = 2.0 * s.info.height_m * half / frame.width().max(1) as f32;
-            crate::image_ops::resize_labels_nearest(
-                &segmenter.segment_image_at_gsd(frame, gsd)?,
-                s.labels.width(),
-                s.labels.height(),
-            )
-        } else {
-            segmenter.segment_sample(s)?
+        let pred = match mode {
+            EvalMode::TrainingScale => {
+                let frame = s.camera_frame();
+                let half = (0.5 * s.info.hfov_deg).to_radians().tan();
+                let gsd = 2.0 * s.info.height_m * half / frame.width().max(1) as f32;
+                crate::image_ops::resize_labels_nearest(
+                    &segmenter.segment_image_at_gsd(frame, gsd)?,
+                    s.labels.width(),
+                    s.labels.height(),
+                )
+            }
+            EvalMode::NetworkInput => segmenter.segment_sample(s)?,
+            EvalMode::CameraResolution => segmenter.segment_sample_at_frame(s)?,
         };
         elapsed_s += t0.elapsed().as_secs_f64();
-        confusion.add_all(s.labels.as_slice(), pred.as_slice());
+        let truth = match mode {
+            EvalMode::CameraResolution => s.labels_full.as_ref().ok_or_else(|| {
+                PerceptionError::BadConfig(format!(
+                    "sample {} has no camera-resolution labels (`label_full`); \
+                     regenerate the dataset with `doorstep dataset aerial`",
+                    s.info.image
+                ))
+            })?,
+            _ => &s.labels,
+        };
+        if (truth.width(), truth.height()) != (pred.width(), pred.height()) {
+            return Err(PerceptionError::BadConfig(format!(
+                "sample {}: labels are {}x{} and the prediction {}x{}",
+                s.info.image,
+                truth.width(),
+                truth.height(),
+                pred.width(),
+                pred.height()
+            )));
+        }
+        confusion.add_all(truth.as_slice(), pred.as_slice());
         if let Some(mask) = &s.shadow {
             any_shadow = true;
-            for ((&t, &p), &m) in s.labels.as_slice().iter().zip(pred.as_slice()).zip(mask) {
+            // The mask has the stored labels' size; a camera-resolution
+            // pixel takes the flag of the block it lies in.
+            let (mw, mh) = (s.labels.width(), s.labels.height());
+            let (tw, th) = (truth.width(), truth.height());
+            for (i, (&t, &p)) in truth.as_slice().iter().zip(pred.as_slice()).enumerate() {
+                let (x, y) = (i % tw, i / tw);
+                let m = mask
+                    .get((y * mh / th) * mw + x * mw / tw)
+                    .copied()
+                    .unwrap_or(false);
                 if m && t == AerialClass::Roof {
                     shadow_roof += 1;
                     shadow_roof_ok += u64::from(p == AerialClass::Roof);

@@ -283,3 +283,45 @@ fn averaged_views_make_the_logits_follow_the_frame_when_it_is_flipped_or_turned(
     let e = seg.set_test_time_views(3).unwrap_err().to_string();
     assert!(e.contains("test_time_views 3 must be 1, 2, 4 or 8"), "{e}");
 }
+
+#[test]
+fn scoring_at_the_camera_resolution_reads_the_frames_own_labels() {
+    use doorstep_core::dataset::Split;
+    use doorstep_perception::eval::{EvalMode, evaluate_with};
+    let (dir, seg) = saved_model("camera-resolution");
+    // A 32 px sample (the network's size) with a 64 px frame and its labels.
+    let mut s = common::synthetic_sample(5, 32, Split::Test);
+    let (n, m) = (32usize, 64usize);
+    s.image_full = Some(image::imageops::resize(
+        &s.image,
+        m as u32,
+        m as u32,
+        image::imageops::FilterType::Nearest,
+    ));
+    let full = doorstep_core::LabelMap::from_fn(m, m, |u, v| {
+        s.labels.get(u / 2, v / 2).unwrap_or(AerialClass::Grass)
+    });
+    // Without the frame's labels the mode is a clear error, not a silent
+    // fall-back to the stored ones.
+    let err = evaluate_with(&seg, std::slice::from_ref(&s), EvalMode::CameraResolution)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("label_full"), "{err}");
+    s.labels_full = Some(full);
+    let (at_frame, preds) =
+        evaluate_with(&seg, std::slice::from_ref(&s), EvalMode::CameraResolution).unwrap();
+    let (stored, _) =
+        evaluate_with(&seg, std::slice::from_ref(&s), EvalMode::NetworkInput).unwrap();
+    assert_eq!(at_frame.confusion.total(), (m * m) as u64);
+    assert_eq!(stored.confusion.total(), (n * n) as u64);
+    assert_eq!((preds[0].width(), preds[0].height()), (m, m));
+    // A frame of the network's own size is labelled exactly as `segment_sample`
+    // labels it: the up-sampling is then the identity.
+    let mut same = s.clone();
+    same.image_full = Some(s.image.clone());
+    assert_eq!(
+        seg.segment_sample_at_frame(&same).unwrap(),
+        seg.segment_sample(&same).unwrap()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -368,13 +368,19 @@ pub fn write_aerial_dataset(
                     );
                     let labels = downsample_labels(&out.labels, scale);
                     let shadow = roof_shadow_mask(&renderer, view, out, &labels, scale, to_sun);
-                    let full = if params.keep_full_render && scale > 1 {
+                    let (full, label_full) = if params.keep_full_render && scale > 1 {
                         let rel = format!("{stem}_full.png");
                         let path = out_dir.join(&rel);
                         out.rgb.save(&path).map_err(|e| write_err(&path, e))?;
-                        Some(rel)
+                        let rel_label = format!("{stem}_full_label.png");
+                        let path = out_dir.join(&rel_label);
+                        out.labels
+                            .to_index_image()
+                            .save(&path)
+                            .map_err(|e| write_err(&path, e))?;
+                        (Some(rel), Some(rel_label))
                     } else {
-                        None
+                        (None, None)
                     };
                     let files = [
                         (format!("{stem}.png"), image::DynamicImage::ImageRgb8(rgb)),
@@ -396,6 +402,7 @@ pub fn write_aerial_dataset(
                         label: files[1].0.clone(),
                         shadow: Some(files[2].0.clone()),
                         image_full: full,
+                        label_full,
                         split,
                         seed,
                         height_m: pose.position.z,
@@ -483,6 +490,16 @@ mod tests {
             assert_eq!((full.width(), full.height()), (64, 64));
             let lab = image::open(dir.join(&s.label)).unwrap().to_luma8();
             assert!(LabelMap::from_index_image(&lab).is_ok());
+            // The camera frame's own labels, whose majority shrink is the label file.
+            let lab_full = image::open(dir.join(s.label_full.as_ref().unwrap()))
+                .unwrap()
+                .to_luma8();
+            assert_eq!(lab_full.dimensions(), (64, 64));
+            let full = LabelMap::from_index_image(&lab_full).unwrap();
+            assert_eq!(
+                downsample_labels(&full, 2).to_index_image().as_raw(),
+                lab.as_raw()
+            );
             assert!((20.0..=40.0).contains(&s.height_m) || (5.0..=40.0).contains(&s.height_m));
         }
         assert!(dir.join(MANIFEST_FILE).exists());

@@ -5,7 +5,7 @@ use clap::{Args, Subcommand};
 use doorstep_core::dataset::Split;
 use doorstep_perception::UnetSegmenter;
 use doorstep_perception::data::Dataset;
-use doorstep_perception::eval::evaluate_with;
+use doorstep_perception::eval::{EvalMode, evaluate_with};
 use doorstep_perception::plots::{plot_confusion, save_png, triptych};
 use std::path::PathBuf;
 
@@ -57,8 +57,14 @@ pub struct EvalSegmenterArgs {
     /// Rescale each frame to the network's training scale from its height
     /// before segmenting (what the descent's looks from 8-15 m do) instead of
     /// resizing it to the network's input size.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "at_camera_resolution")]
     pub at_training_scale: bool,
+    /// Score at the camera frame's resolution: the logits up-sampled to the
+    /// frame, against the frame's own labels (`*_full_label.png`, in
+    /// datasets written since 2026-12-17 night) instead of the stored
+    /// labels, the majority of each 2x2 block.
+    #[arg(long)]
+    pub at_camera_resolution: bool,
 }
 
 /// Runs `doorstep eval`.
@@ -94,7 +100,14 @@ fn run_segmenter(a: &EvalSegmenterArgs) -> anyhow::Result<()> {
     let samples = dataset.load_split(split, |s| {
         s.height_m >= a.min_height && s.height_m <= a.max_height
     })?;
-    let (report, preds) = evaluate_with(&seg, &samples, a.at_training_scale)?;
+    let mode = if a.at_training_scale {
+        EvalMode::TrainingScale
+    } else if a.at_camera_resolution {
+        EvalMode::CameraResolution
+    } else {
+        EvalMode::NetworkInput
+    };
+    let (report, preds) = evaluate_with(&seg, &samples, mode)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     plot_confusion(&a.out.join("confusion.png"), &report.confusion)?;
     let step = (samples.len() / a.triptychs.max(1)).max(1);
@@ -103,7 +116,11 @@ fn run_segmenter(a: &EvalSegmenterArgs) -> anyhow::Result<()> {
         .take(a.triptychs)
         .enumerate()
     {
-        let t = triptych(&samples[i].image, &samples[i].labels, &preds[i]);
+        let s = &samples[i];
+        let t = match (&s.labels_full, mode) {
+            (Some(full), EvalMode::CameraResolution) => triptych(s.camera_frame(), full, &preds[i]),
+            _ => triptych(&s.image, &s.labels, &preds[i]),
+        };
         save_png(&t, &a.out.join(format!("triptych_{k}.png")))?;
     }
     let json = serde_json::to_string_pretty(&report)?;

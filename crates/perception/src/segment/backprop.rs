@@ -19,6 +19,7 @@
 //!
 //! Layout: one [`FeatureMap`] per crop, planar `f32`.
 
+use super::direct::{self, Padded};
 use super::engine::{FeatureMap, bilinear_taps, im2col3x3, upsample_bilinear};
 use ndarray::linalg::general_mat_mul;
 use ndarray::{ArrayView2, ArrayViewMut2};
@@ -154,15 +155,30 @@ pub struct ConvBnLayer {
 struct ConvBnTape {
     in_shape: (usize, usize),
     out_shape: (usize, usize),
-    /// Per crop: the im2col matrix `[c_in * 9, ho * wo]`.
-    cols: Vec<Vec<f32>>,
+    /// Per crop, what the weight gradient reads the input from.
+    inputs: Vec<Gathered>,
     /// Per crop: the normalised pre-activation `[c_out, ho * wo]`.
     xhat: Vec<Vec<f32>>,
     /// `1 / sqrt(var + eps)` per channel.
     inv_std: Vec<f32>,
 }
 
+/// A crop's input as a convolution's backward pass reads it.
+enum Gathered {
+    /// The im2col matrix `[c_in * 9, ho * wo]` (strided layers and shapes
+    /// the direct kernels do not take).
+    Cols(Vec<f32>),
+    /// The input padded by one pixel ([`direct`]'s layers).
+    Padded(Padded),
+}
+
 impl ConvBnLayer {
+    /// Whether this layer runs on the direct kernels ([`direct`]) for an
+    /// input `w` pixels wide.
+    fn direct(&self, w: usize) -> bool {
+        self.stride == 1 && direct::handles(self.c_out, w)
+    }
+
     fn out_side(&self, n: usize) -> usize {
         (n + 2 - 3) / self.stride + 1
     }
@@ -174,14 +190,20 @@ impl ConvBnLayer {
         let (n, k, c_out) = (ho * wo, self.c_in * 9, self.c_out);
         let weight = &self.weight.value;
         let stride = self.stride;
-        let (cols, z): (Vec<Vec<f32>>, Vec<Vec<f32>>) = xs
+        let use_direct = self.direct(w);
+        let (inputs, z): (Vec<Gathered>, Vec<Vec<f32>>) = xs
             .par_iter()
             .map(|x| {
+                if use_direct {
+                    let xp = Padded::new(&x.data, x.channels, h, w);
+                    let z = direct::conv3x3(&xp, weight, c_out);
+                    return (Gathered::Padded(xp), z);
+                }
                 let mut cols = Vec::new();
                 im2col3x3(x, stride, 0..ho, wo, &mut cols);
                 let mut z = vec![0.0f32; c_out * n];
                 matmul(weight, false, &cols, false, &mut z, c_out, k, n, 0.0);
-                (cols, z)
+                (Gathered::Cols(cols), z)
             })
             .unzip();
         // Batch statistics per channel, over crops and pixels (two passes, in f64).
@@ -247,7 +269,7 @@ impl ConvBnLayer {
         let tape = ConvBnTape {
             in_shape: (h, w),
             out_shape: (ho, wo),
-            cols,
+            inputs,
             xhat,
             inv_std,
         };
@@ -308,8 +330,8 @@ impl ConvBnLayer {
         let (dws, dxs): (Vec<Vec<f32>>, Vec<Option<FeatureMap>>) = dpre
             .into_par_iter()
             .zip(tape.xhat.into_par_iter())
-            .zip(tape.cols.into_par_iter())
-            .map(|((mut d, xh), cols)| {
+            .zip(tape.inputs.into_par_iter())
+            .map(|((mut d, xh), input)| {
                 for c in 0..c_out {
                     let s = gamma[c] * inv_std[c];
                     let (mb, mg) = (db[c] / count, dg[c] / count);
@@ -320,14 +342,37 @@ impl ConvBnLayer {
                         *dv = s * (*dv - mb - x * mg);
                     }
                 }
-                let mut dw = vec![0.0f32; c_out * k];
-                matmul(&d, false, &cols, true, &mut dw, c_out, n, k, 0.0);
-                let dx = need_input.then(|| {
-                    let mut dcols = cols; // reuse the buffer
-                    matmul(weight, true, &d, false, &mut dcols, k, c_out, n, 0.0);
-                    col2im3x3(&dcols, c_in, h, w, self.stride, ho, wo)
-                });
-                (dw, dx)
+                match input {
+                    Gathered::Padded(xp) => {
+                        let dw = direct::conv3x3_weight_grad(&xp, &d, c_out);
+                        let dx = need_input.then(|| {
+                            if direct::handles(c_in, w) {
+                                let dp = Padded::new(&d, c_out, ho, wo);
+                                FeatureMap {
+                                    channels: c_in,
+                                    height: h,
+                                    width: w,
+                                    data: direct::conv3x3_input_grad(&dp, weight, c_in),
+                                }
+                            } else {
+                                let mut dcols = vec![0.0f32; k * n];
+                                matmul(weight, true, &d, false, &mut dcols, k, c_out, n, 0.0);
+                                col2im3x3(&dcols, c_in, h, w, self.stride, ho, wo)
+                            }
+                        });
+                        (dw, dx)
+                    }
+                    Gathered::Cols(cols) => {
+                        let mut dw = vec![0.0f32; c_out * k];
+                        matmul(&d, false, &cols, true, &mut dw, c_out, n, k, 0.0);
+                        let dx = need_input.then(|| {
+                            let mut dcols = cols; // reuse the buffer
+                            matmul(weight, true, &d, false, &mut dcols, k, c_out, n, 0.0);
+                            col2im3x3(&dcols, c_in, h, w, self.stride, ho, wo)
+                        });
+                        (dw, dx)
+                    }
+                }
             })
             .unzip();
         sum_into(&mut self.weight.grad, &dws);

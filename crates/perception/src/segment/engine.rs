@@ -112,6 +112,25 @@ impl FoldedConv {
     fn forward_blocked(&self, x: &FeatureMap, cols: &mut Vec<f32>, max_cols: usize) -> FeatureMap {
         let (ho, wo) = (self.out_side(x.height), self.out_side(x.width));
         let n = ho * wo;
+        if self.kernel == 3 && self.stride == 1 && super::direct::handles(self.c_out, x.width) {
+            // The direct kernels (`super::direct`): no im2col matrix.
+            let xp = super::direct::Padded::new(&x.data, x.channels, x.height, x.width);
+            let mut out = super::direct::conv3x3(&xp, &self.weight, self.c_out);
+            for (plane, &b) in out.chunks_exact_mut(n).zip(&self.bias) {
+                for v in plane {
+                    *v += b;
+                    if self.relu {
+                        *v = v.max(0.0);
+                    }
+                }
+            }
+            return FeatureMap {
+                channels: self.c_out,
+                height: ho,
+                width: wo,
+                data: out,
+            };
+        }
         let k = self.c_in * self.kernel * self.kernel;
         // Each plane starts at its bias (the product below adds to it).
         let mut out: Vec<f32> = Vec::with_capacity(self.c_out * n);

@@ -16,6 +16,7 @@
 //! ```
 
 pub mod backprop;
+mod direct;
 pub mod engine;
 pub mod spec;
 pub mod unet;
@@ -265,6 +266,35 @@ impl UnetSegmenter {
             &labels,
             sample.labels.width(),
             sample.labels.height(),
+        ))
+    }
+
+    /// Segments a dataset sample at its camera frame's size: the logits are
+    /// up-sampled bilinearly (half-pixel centres) to the frame before the
+    /// class offsets and the arg-max, instead of the labels being repeated,
+    /// so an outline falls between the network's pixels where its logits
+    /// cross. What `eval segmenter --at-camera-resolution` scores against the
+    /// frame's own labels.
+    pub fn segment_sample_at_frame(
+        &self,
+        sample: &crate::data::Sample,
+    ) -> Result<LabelMap, PerceptionError> {
+        let x = self.sample_input(sample)?;
+        let (w, h) = (
+            self.spec.input_width as usize,
+            self.spec.input_height as usize,
+        );
+        self.check_inputs(std::slice::from_ref(&x), w, h)?;
+        let logits = self.logits(&x, h, w);
+        let frame = sample.camera_frame();
+        let (fw, fh) = (frame.width() as usize, frame.height() as usize);
+        let up = engine::upsample_bilinear(&logits, fh, fw);
+        Ok(argmax_labels(
+            &up.data,
+            up.channels,
+            fw,
+            fh,
+            &self.spec.class_bias,
         ))
     }
 

@@ -666,13 +666,17 @@ mod tests {
 
     #[test]
     fn hand_gradients_equal_burns_autodiff() {
-        for (full_res_channels, full_res_scale, full_res_depth, head_depth) in [
-            (3, 1, 1, 1),
-            (0, 1, 1, 1),
-            (3, 2, 1, 1),
-            (3, 2, 2, 1),
-            (3, 2, 1, 2),
-            (0, 1, 1, 2),
+        // The last case is large enough (the trunk's first level 48 pixels
+        // wide, channels in fours) for the direct convolution kernels
+        // (`segment::direct`) to run its stride-1 layers.
+        for (full_res_channels, full_res_scale, full_res_depth, head_depth, (h, w)) in [
+            (3, 1, 1, 1, (32, 48)),
+            (0, 1, 1, 1, (32, 48)),
+            (3, 2, 1, 1, (32, 48)),
+            (3, 2, 2, 1, (32, 48)),
+            (3, 2, 1, 2, (32, 48)),
+            (0, 1, 1, 2, (32, 48)),
+            (4, 2, 2, 2, (64, 96)),
         ] {
             let shape = UnetShape {
                 in_channels: 3,
@@ -689,7 +693,7 @@ mod tests {
                 Ok(n) => n,
                 Err(e) => panic!("to_trainable: {e}"),
             };
-            let (n, h, w) = (2, 32, 48);
+            let n = 2;
             // The network reads frames `full_res_scale` times the labels' size.
             let (hs, ws) = (full_res_scale * h, full_res_scale * w);
             let input: Vec<f32> = (0..n * 3 * hs * ws)

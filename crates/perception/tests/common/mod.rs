@@ -58,11 +58,13 @@ pub fn synthetic_sample(seed: u64, n: usize, split: Split) -> Sample {
         labels,
         shadow: Some(shadow),
         image_full: None,
+        labels_full: None,
         info: SampleInfo {
             image: String::new(),
             label: String::new(),
             shadow: None,
             image_full: None,
+            label_full: None,
             split,
             seed,
             height_m: 25.0,
