@@ -206,33 +206,35 @@ impl ConvBnLayer {
                 (Gathered::Cols(cols), z)
             })
             .unzip();
-        // Batch statistics per channel, over crops and pixels (two passes, in f64).
+        // Batch statistics per channel, over crops and pixels (two passes, in
+        // f64), the channels in parallel: each channel's sums keep their
+        // order, so the result does not depend on the thread count.
         let count = (xs.len() * n) as f64;
-        let mut mean = vec![0.0f32; c_out];
-        let mut var = vec![0.0f32; c_out];
-        for c in 0..c_out {
-            let s: f64 = z
-                .iter()
-                .map(|zb| {
-                    zb[c * n..(c + 1) * n]
-                        .iter()
-                        .map(|&v| v as f64)
-                        .sum::<f64>()
-                })
-                .sum();
-            let mu = s / count;
-            let ss: f64 = z
-                .iter()
-                .map(|zb| {
-                    zb[c * n..(c + 1) * n]
-                        .iter()
-                        .map(|&v| (v as f64 - mu).powi(2))
-                        .sum::<f64>()
-                })
-                .sum();
-            mean[c] = mu as f32;
-            var[c] = (ss / count) as f32;
-        }
+        let (mean, var): (Vec<f32>, Vec<f32>) = (0..c_out)
+            .into_par_iter()
+            .map(|c| {
+                let s: f64 = z
+                    .iter()
+                    .map(|zb| {
+                        zb[c * n..(c + 1) * n]
+                            .iter()
+                            .map(|&v| v as f64)
+                            .sum::<f64>()
+                    })
+                    .sum();
+                let mu = s / count;
+                let ss: f64 = z
+                    .iter()
+                    .map(|zb| {
+                        zb[c * n..(c + 1) * n]
+                            .iter()
+                            .map(|&v| (v as f64 - mu).powi(2))
+                            .sum::<f64>()
+                    })
+                    .sum();
+                (mu as f32, (ss / count) as f32)
+            })
+            .unzip();
         let inv_std: Vec<f32> = var
             .iter()
             .map(|&v| 1.0 / (v + self.epsilon).sqrt())
@@ -308,16 +310,21 @@ impl ConvBnLayer {
                 d
             })
             .collect();
-        let mut dbeta = vec![0.0f64; c_out];
-        let mut dgamma = vec![0.0f64; c_out];
-        for (d, xh) in dpre.iter().zip(&tape.xhat) {
-            for c in 0..c_out {
-                for (&dv, &x) in d[c * n..(c + 1) * n].iter().zip(&xh[c * n..(c + 1) * n]) {
-                    dbeta[c] += dv as f64;
-                    dgamma[c] += (dv * x) as f64;
+        // Per channel over crops then pixels, the channels in parallel (the
+        // order of each channel's sum is the serial loop's).
+        let (dbeta, dgamma): (Vec<f64>, Vec<f64>) = (0..c_out)
+            .into_par_iter()
+            .map(|c| {
+                let (mut b, mut g) = (0.0f64, 0.0f64);
+                for (d, xh) in dpre.iter().zip(&tape.xhat) {
+                    for (&dv, &x) in d[c * n..(c + 1) * n].iter().zip(&xh[c * n..(c + 1) * n]) {
+                        b += dv as f64;
+                        g += (dv * x) as f64;
+                    }
                 }
-            }
-        }
+                (b, g)
+            })
+            .unzip();
         let count = (dpre.len() * n) as f32;
         let weight = &self.weight.value;
         let inv_std = &tape.inv_std;
