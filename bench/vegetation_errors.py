@@ -42,7 +42,7 @@ def main():
         sys.exit("no test samples from 20-30 m with full renders: run `doorstep dataset aerial` again")
     conf = np.zeros((CLASSES, CLASSES), np.int64)
     n = dict(interior=0, interior_hit=0, boundary=0, boundary_hit=0,
-             fp_beside=0, fp_apart=0, blobs_apart=0)
+             fp_beside=0, fp_apart=0, blobs_apart=0, missed_whole=0, fn_outline=0)
     bushes = []  # (pixels, recall) per connected bush of the truth
     # Per class: [intersection, union] of truth with truth one pixel fatter,
     # and with truth one pixel thinner.
@@ -85,7 +85,12 @@ def main():
             parts, count = ndimage.label(tv)
             for k in range(1, count + 1):
                 part = parts == k
-                bushes.append((part.sum(), (part & pv).sum() / part.sum()))
+                hit = (part & pv).sum()
+                bushes.append((part.sum(), hit / part.sum()))
+                if hit == 0:
+                    n["missed_whole"] += part.sum()
+                else:
+                    n["fn_outline"] += (part & boundary & ~pv).sum()
     inter = np.diag(conf)
     iou = inter / (conf.sum(0) + conf.sum(1) - inter)
     print(f"{len(samples)} test images from 20-30 m")
@@ -101,6 +106,24 @@ def main():
           f"({n['blobs_apart']} predicted blobs touching no bush)")
     print("truth vegetation read as:", conf[VEG].tolist())
     print("predicted vegetation was:", conf[:, VEG].tolist())
+    # The errors split in two: recognition (bushes missed whole, bushes drawn
+    # where there is none: false pixels not touching a bush) and outline (a
+    # found bush's boundary pixels missed, false pixels beside a bush); the
+    # rest are interior pixels of found bushes. The IoU if either kind were
+    # all put right and the other kept says which one the bar waits on.
+    tp = conf[VEG, VEG]
+    fn = conf[VEG].sum() - tp
+    fp = conf[:, VEG].sum() - tp
+    def veg_iou(tp, fp, fn):
+        return tp / (tp + fp + fn)
+    outline_fixed = veg_iou(tp + n["fn_outline"], fp - n["fp_beside"], fn - n["fn_outline"])
+    recognition_fixed = veg_iou(tp + n["missed_whole"], fp - n["fp_apart"], fn - n["missed_whole"])
+    print(f"vegetation errors: recognition {n['missed_whole']} px of bushes missed whole + "
+          f"{n['fp_apart']} px drawn apart; outline {n['fn_outline']} px of found bushes' "
+          f"boundaries missed + {n['fp_beside']} px beside; {fn - n['missed_whole'] - n['fn_outline']} "
+          f"interior px of found bushes missed")
+    print(f"vegetation IoU {veg_iou(tp, fp, fn):.3f}; with every outline error put right "
+          f"{outline_fixed:.3f}; with every recognition error put right {recognition_fixed:.3f}")
     bushes = np.array(bushes)
     for lo, hi in [(1, 10), (10, 30), (30, 100), (100, 10**6)]:
         sel = (bushes[:, 0] >= lo) & (bushes[:, 0] < hi)

@@ -60,6 +60,24 @@ pub struct MissionConfig {
     /// neighbor's lawn that now looks nearer); the spot chosen is clear, so it
     /// is kept. Only a look that finds the spot *not* clear re-targets.
     pub spot_refinement_max_m: f32,
+    /// A look from straight above the spot that finds it *not* clear
+    /// re-targets to that image's safe spot only when that spot lies in the
+    /// region as planned in the image the spot was chosen in (within
+    /// [`MissionConfig::retarget_region_tolerance_m`]); another one is not
+    /// flown to, and the mission holds. Why: over the spot the house may be
+    /// at the image's edge or out of it, where the front estimate and the
+    /// regions are at their least reliable, and the planner's best spot there
+    /// can be another part of the street altogether (development house 115,
+    /// front paved area: the driveway spot rejected from above it, and a
+    /// re-target 19.5 m away onto the sidewalk, planned with the roof at the
+    /// image's edge). The region planned with the house in view already says
+    /// where the recipient's driveway or yard is; the look from above is for
+    /// the room, not for re-deciding that. `false` re-targets anywhere (the
+    /// behaviour before 2026-12-18).
+    pub retarget_within_region: bool,
+    /// How far outside the planned region a re-target may still be (m): the
+    /// two images disagree by their parallax and the segmenter's outlines.
+    pub retarget_region_tolerance_m: f32,
     /// Range and odometry altitude agree within this (m); see the module docs.
     pub range_agreement_m: f32,
     /// Range below which the vehicle counts as landed (m).
@@ -122,6 +140,8 @@ impl Default for MissionConfig {
             max_spot_refinements: 3,
             spot_refinement_m: 0.4,
             spot_refinement_max_m: 2.0,
+            retarget_within_region: true,
+            retarget_region_tolerance_m: 1.0,
             range_agreement_m: 1.5,
             landed_range_m: 0.2,
             near_miss_clearance_m: 2.0,
@@ -161,6 +181,10 @@ impl MissionConfig {
             ("settle_speed_mps", self.settle_speed_mps),
             ("spot_refinement_m", self.spot_refinement_m),
             ("spot_refinement_max_m", self.spot_refinement_max_m),
+            (
+                "retarget_region_tolerance_m",
+                self.retarget_region_tolerance_m,
+            ),
             ("range_agreement_m", self.range_agreement_m),
             ("landed_range_m", self.landed_range_m),
             ("near_miss_clearance_m", self.near_miss_clearance_m),
@@ -284,6 +308,9 @@ pub struct Mission {
     pending_direction: Vec3,
     /// The latest perception, for snapshots.
     last: Option<Snapshot>,
+    /// The perception the spot was chosen in (the safe-spot search), whose
+    /// region bounds a re-target ([`MissionConfig::retarget_within_region`]).
+    spot_view: Option<Snapshot>,
 }
 
 impl Mission {
@@ -334,6 +361,7 @@ impl Mission {
             trace: MissionTrace::default(),
             pending_direction: Vec3::ZERO,
             last: None,
+            spot_view: None,
         })
     }
 
@@ -460,6 +488,7 @@ impl Mission {
                         Ok(spot) => {
                             let g = spot.ground_world_est;
                             self.trace.snapshots.extend(self.last_snapshot("safe-spot"));
+                            self.spot_view = self.last.clone();
                             self.choose_spot(now, g, spot.clearance_m);
                             self.enter(now, Phase::MoveToSpot);
                         }
@@ -666,7 +695,9 @@ impl Mission {
     /// clear may still nudge the spot by [`MissionConfig::spot_refinement_m`]
     /// to [`MissionConfig::spot_refinement_max_m`] toward a better one; one
     /// that finds it unsafe re-targets to the new image's safe spot (verified
-    /// in turn on arrival). Without a confirmation within
+    /// in turn on arrival) when that spot lies in the region as planned where
+    /// the spot was chosen ([`MissionConfig::retarget_within_region`]), and
+    /// holds otherwise. Without a confirmation within
     /// [`MissionConfig::max_spot_refinements`] looks, the mission holds with
     /// `NoSafeSpot`: it never descends on a spot it saw as unsafe.
     fn recheck_spot(
@@ -723,6 +754,24 @@ impl Mission {
             return Command::Position { p_world: goal, yaw };
         }
         match candidate {
+            Some((g, _))
+                if self.config.retarget_within_region
+                    && self.in_spot_view_region(g) == Some(false) =>
+            {
+                let detail = format!(
+                    "the spot at ({:.1}, {:.1}) is not clear seen from straight above, and the \
+                     best spot seen from there, ({:.1}, {:.1}, {:.1} m away), lies outside the \
+                     {} region as planned where the spot was chosen: hover and report, do not descend",
+                    spot.x,
+                    spot.y,
+                    g.x,
+                    g.y,
+                    (flat(g) - flat(spot)).length(),
+                    RegionKind::for_target(self.target).name(),
+                );
+                self.hold_no_safe_spot(now, detail);
+                Command::Hover
+            }
             Some((g, c)) => {
                 self.trace
                     .snapshots
@@ -914,6 +963,42 @@ impl Mission {
             return None;
         }
         map.get(u as usize, v as usize)
+    }
+
+    /// Whether world point `p` lies in the descent region of the image the
+    /// spot was chosen in, or within
+    /// [`MissionConfig::retarget_region_tolerance_m`] of it: `Some(false)`
+    /// also when that image did not see `p`; `None` without such an image.
+    fn in_spot_view_region(&self, p: Vec3) -> Option<bool> {
+        let view = self.spot_view.as_ref()?;
+        let mask = &view.plan.region.mask;
+        let k = view
+            .frame
+            .intrinsics
+            .scaled_to(view.labels.width() as u32, view.labels.height() as u32);
+        let p_cam = view.frame.t_world_cam_est().inverse().transform_point(p);
+        let Some((u, v)) = k.project(p_cam) else {
+            return Some(false);
+        };
+        let m_per_px = view.plan.m_per_px.min_element();
+        if !(u.is_finite() && v.is_finite() && m_per_px.is_finite() && m_per_px > 0.0) {
+            return Some(false);
+        }
+        let r = (self.config.retarget_region_tolerance_m / m_per_px).ceil() as i64;
+        let (u0, v0) = (u.floor() as i64, v.floor() as i64);
+        let (w, h) = (mask.width() as i64, mask.height() as i64);
+        let near = (-r..=r).any(|dv| {
+            (-r..=r).any(|du| {
+                let (x, y) = (u0 + du, v0 + dv);
+                (du * du + dv * dv) <= r * r
+                    && x >= 0
+                    && y >= 0
+                    && x < w
+                    && y < h
+                    && mask.get(x as usize, y as usize)
+            })
+        });
+        Some(near)
     }
 
     fn hold_no_safe_spot(&mut self, now: f64, detail: String) {

@@ -418,3 +418,48 @@ fn the_paved_area_is_looked_at_from_15_m_only() {
     assert_eq!(heights.len(), 1, "{heights:?}");
     assert!((heights[0] - 15.0).abs() < 0.3, "{heights:?}");
 }
+
+/// A look from straight above a spot that finds it not clear re-targets only
+/// within the region as planned where the spot was chosen
+/// (`MissionConfig::retarget_within_region`). Development house 115, front
+/// paved area, through the U-Net weights shipped until 2026-12-18
+/// (`models/experiments/steps-12000`; the episode of `bench --suite dev
+/// --noiseless` that failed): the driveway spot was rejected from above it,
+/// where the roof sits at the image's edge, and the new image's best spot
+/// was 19.5 m away on the sidewalk. Without the rule the drone flew there
+/// and released on public land; with it the mission holds and says why.
+#[test]
+fn a_spot_rejected_from_above_is_not_swapped_for_one_across_the_street() {
+    let seed = 115;
+    let mut s = spec(
+        generate(seed, &GeneratorParams::default()),
+        seed,
+        DeliveryTarget::FrontPaved,
+        Vec2::new(-0.379982, -1.813713),
+        23.474503,
+    );
+    s.segmenter = SegmenterKind::Unet;
+    s.segmenter_model = Some(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../models/experiments/steps-12000"),
+    );
+    s.mission.retarget_within_region = false;
+    let free = run_episode(&s).unwrap().result;
+    assert_eq!(
+        free.lot,
+        Some(LotRelation::Public),
+        "the case no longer re-targets across the street: {free:#?}"
+    );
+    s.mission.retarget_within_region = MissionConfig::default().retarget_within_region;
+    let r = run_episode(&s).unwrap().result;
+    match &r.mission_outcome {
+        Some(MissionOutcome::NoSafeSpot { detail }) => {
+            assert!(
+                detail.contains("as planned where the spot was chosen"),
+                "{detail}"
+            );
+            assert!(r.release_point.is_none(), "{r:#?}");
+        }
+        _ => assert!(r.success && r.lot == Some(LotRelation::Recipient), "{r:#?}"),
+    }
+}

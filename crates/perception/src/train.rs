@@ -157,10 +157,11 @@ pub struct TrainConfig {
 impl Default for TrainConfig {
     fn default() -> Self {
         Self {
-            // The shipped weights' recipe (2026-12-17): 12000 steps, which
-            // fit the 56 min budget on this 2-core machine when it is
-            // otherwise idle (54.6 min).
-            steps: 12000,
+            // The shipped weights' recipe (2026-12-18): 18000 steps, which
+            // fit the 56 min budget on this 2-core machine since the direct
+            // convolutions (43.0 min, otherwise idle but for its first
+            // minutes).
+            steps: 18000,
             batch_size: 8,
             crop_px: 128,
             input_px: 256,
