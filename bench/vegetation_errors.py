@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Where the segmenter's vegetation errors are: boundary or interior, spill
-beside a bush or a bush where there is none, by bush size; and, for every
+beside a bush or a bush where there is none, by bush size; the vegetation IoU
+if every outline error, or every recognition error, were put right; and, for every
 class, the IoU of a prediction that is the truth made one pixel fatter or
 thinner (4-neighbour dilation or erosion): how much of a class's IoU one
 pixel of boundary costs at this label resolution.
