@@ -128,6 +128,11 @@ fn dataset_train_eval_segment_round_trip() {
         "100",
         "--test-time-views",
         "2",
+        "--min-shadowed-roof",
+        "0.5",
+        "--shadowed-roof-confidence",
+        "0.9",
+        "--blob-margins",
     ]);
     assert!(out.contains("class bias fitted"), "{out}");
     let sidecar: serde_json::Value =
@@ -145,6 +150,17 @@ fn dataset_train_eval_segment_round_trip() {
         "3",
     ]);
     assert!(err.contains("1, 2, 4 or 8"), "{err}");
+    let err = doorstep_fails(&[
+        "train",
+        "calibrate",
+        "--data",
+        s(&data),
+        "--model",
+        s(&model),
+        "--shadowed-roof-confidence",
+        "1.5",
+    ]);
+    assert!(err.contains("--shadowed-roof-confidence 1.5"), "{err}");
 
     let eval_out = root.join("eval");
     let json = doorstep(&[

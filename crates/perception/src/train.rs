@@ -124,8 +124,17 @@ pub struct TrainConfig {
     /// A class is rare when it covers less than this fraction of the training pixels.
     pub rare_class_fraction: f64,
     /// Probability that a crop is placed around a pixel of a rare class (the
-    /// class drawn uniformly among the rare ones) instead of anywhere.
+    /// class drawn among the rare ones as `rare_crop_frequency_power` says)
+    /// instead of anywhere.
     pub rare_crop_probability: f64,
+    /// How the rare class of a rare-class crop is drawn: with probability
+    /// proportional to `frequency ^ -power` among the rare classes. 0 (the
+    /// default, and what files without the field read as) draws them
+    /// uniformly, from the same random numbers as before the field existed;
+    /// 0.5 gives vegetation (0.18 % of the pixels) about half the rare crops
+    /// beside car and fence (about 1 % and 2 %).
+    #[serde(default)]
+    pub rare_crop_frequency_power: f64,
     /// Fit the per-class logit offsets on the validation split at the end
     /// (`None`: leave them at zero).
     pub calibrate: Option<CalibrateConfig>,
@@ -181,6 +190,7 @@ impl Default for TrainConfig {
             dice_weight: 0.5,
             rare_class_fraction: 0.02,
             rare_crop_probability: 0.4,
+            rare_crop_frequency_power: 0.0,
             calibrate: Some(CalibrateConfig::default()),
             val_every: 200,
             val_max_images: 96,
@@ -231,6 +241,12 @@ impl TrainConfig {
             return bad(format!(
                 "rare_crop_probability {} and rare_class_fraction {} must lie in [0, 1]",
                 self.rare_crop_probability, self.rare_class_fraction
+            ));
+        }
+        if !(0.0..=4.0).contains(&self.rare_crop_frequency_power) {
+            return bad(format!(
+                "rare_crop_frequency_power {} must lie in [0, 4] (0 draws the rare classes uniformly)",
+                self.rare_crop_frequency_power
             ));
         }
         if self.val_every == 0 || self.log_every == 0 {
@@ -325,6 +341,10 @@ pub struct TrainReport {
     /// Classes counted as rare for the crop placement (names).
     #[serde(default)]
     pub rare_classes: Vec<String>,
+    /// The probability that a rare-class crop is placed on each of
+    /// `rare_classes` (empty in reports written before the field).
+    #[serde(default)]
+    pub rare_crop_shares: Vec<f64>,
 }
 
 /// Trains on a dataset directory: its `train` split, validated on its `val`
@@ -458,7 +478,12 @@ pub fn train_on_samples(
         }
     }
     let weights = class_weights(&hist, cfg.class_weight_power, cfg.max_class_weight);
-    let rare = RareCrops::find(&train, &hist, cfg.rare_class_fraction);
+    let rare = RareCrops::find(
+        &train,
+        &hist,
+        cfg.rare_class_fraction,
+        cfg.rare_crop_frequency_power,
+    );
 
     // burn initialises the network (and stores it); the hand-written pass in
     // `segment::backprop` trains it (see that module for why).
@@ -509,6 +534,7 @@ pub fn train_on_samples(
             .iter()
             .map(|&(c, _)| AerialClass::ALL[c].name().to_string())
             .collect(),
+        rare_crop_shares: rare.shares(),
     };
     let (mut acc_loss, mut acc_acc, mut acc_n) = (0.0f64, 0.0f64, 0usize);
     let mut interval_start = Instant::now();
@@ -667,6 +693,7 @@ pub fn train_on_samples(
                     eprintln!("{line}; offsets {:?}", fit.class_bias);
                 }
                 best.set_class_bias(fit.class_bias.clone())?;
+                best.set_blob_min_margin(fit.blob_min_margin.clone())?;
                 best.set_provenance(format!("{}; {line}", best.spec().provenance));
                 best.save(out_dir)?;
                 report.calibration = Some(fit);
@@ -692,10 +719,13 @@ type PixelRef = (u32, u16, u16);
 struct RareCrops {
     /// `(class index, its pixels)` per rare class present in the data.
     classes: Vec<(usize, Vec<PixelRef>)>,
+    /// Cumulative draw probabilities of `classes` (last 1), or empty to draw
+    /// them uniformly (power 0: the draw of the recipes before the field).
+    cumulative: Vec<f64>,
 }
 
 impl RareCrops {
-    fn find(train: &[Prepared], hist: &[u64; AerialClass::COUNT], below: f64) -> Self {
+    fn find(train: &[Prepared], hist: &[u64; AerialClass::COUNT], below: f64, power: f64) -> Self {
         let total = hist.iter().sum::<u64>().max(1) as f64;
         let mut classes: Vec<(usize, Vec<PixelRef>)> = (0..AerialClass::COUNT)
             .filter(|&c| hist[c] > 0 && (hist[c] as f64 / total) < below)
@@ -711,15 +741,65 @@ impl RareCrops {
             }
         }
         classes.retain(|(_, list)| !list.is_empty());
-        Self { classes }
+        Self::with_power(classes, total, power)
     }
 
-    /// A rare class drawn uniformly, then one of its pixels: `(image, x, y)`.
+    /// The draw over `classes` (pixels out of `total`) for a frequency power.
+    fn with_power(classes: Vec<(usize, Vec<PixelRef>)>, total: f64, power: f64) -> Self {
+        let cumulative = if power > 0.0 {
+            let w: Vec<f64> = classes
+                .iter()
+                .map(|(_, list)| (list.len() as f64 / total).powf(-power))
+                .collect();
+            let sum: f64 = w.iter().sum();
+            w.iter()
+                .scan(0.0, |acc, x| {
+                    *acc += x / sum;
+                    Some(*acc)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Self {
+            classes,
+            cumulative,
+        }
+    }
+
+    /// Probability that a rare-class crop is placed on each rare class.
+    fn shares(&self) -> Vec<f64> {
+        if self.cumulative.is_empty() {
+            let n = self.classes.len().max(1) as f64;
+            return vec![1.0 / n; self.classes.len()];
+        }
+        let mut prev = 0.0;
+        self.cumulative
+            .iter()
+            .map(|&c| {
+                let s = c - prev;
+                prev = c;
+                s
+            })
+            .collect()
+    }
+
+    /// A rare class (uniformly, or by the frequency power), then one of its
+    /// pixels: `(image, x, y)`.
     fn draw(&self, rng: &mut impl Rng) -> Option<(usize, usize, usize)> {
         if self.classes.is_empty() {
             return None;
         }
-        let (_, list) = &self.classes[rng.random_range(0..self.classes.len())];
+        let class = if self.cumulative.is_empty() {
+            rng.random_range(0..self.classes.len())
+        } else {
+            let u: f64 = rng.random();
+            self.cumulative
+                .iter()
+                .position(|&c| u < c)
+                .unwrap_or(self.classes.len() - 1)
+        };
+        let (_, list) = &self.classes[class];
         let (i, x, y) = list[rng.random_range(0..list.len())];
         Some((i as usize, x as usize, y as usize))
     }
@@ -835,6 +915,44 @@ mod tests {
         let mid = floor + (cfg.learning_rate - floor) * 0.5;
         assert!((cfg.lr_at_progress(200, 0.5) - mid).abs() < 1e-9);
         assert!((cfg.lr_at_progress(200, 1.5) - floor).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rare_crops_follow_the_frequency_power() {
+        // Each class's pixels lie in their own image, so a draw names its class.
+        let list = |image: u32, n: usize| -> Vec<PixelRef> {
+            (0..n).map(|i| (image, i as u16, 0)).collect()
+        };
+        let classes = || vec![(3, list(0, 10)), (5, list(1, 40)), (6, list(2, 160))];
+        // Power 0: uniform, one `random_range` per class draw as before the field.
+        let uniform = RareCrops::with_power(classes(), 10_000.0, 0.0);
+        assert_eq!(uniform.shares(), vec![1.0 / 3.0; 3]);
+        let mut a = ChaCha8Rng::seed_from_u64(7);
+        let mut b = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..50 {
+            let got = uniform.draw(&mut a).unwrap();
+            let (_, l) = &uniform.classes[b.random_range(0..3)];
+            let (i, x, y) = l[b.random_range(0..l.len())];
+            assert_eq!(got, (i as usize, x as usize, y as usize));
+        }
+        // Power 0.5: shares go as 1/sqrt(frequency), 4 : 2 : 1 here, and the
+        // draws follow them.
+        let weighted = RareCrops::with_power(classes(), 10_000.0, 0.5);
+        let shares = weighted.shares();
+        for (s, want) in shares.iter().zip([4.0 / 7.0, 2.0 / 7.0, 1.0 / 7.0]) {
+            assert!((s - want).abs() < 1e-9, "{shares:?}");
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut hits = [0usize; 3];
+        let n = 20_000;
+        for _ in 0..n {
+            let (image, _, _) = weighted.draw(&mut rng).unwrap();
+            hits[image] += 1;
+        }
+        for (h, want) in hits.iter().zip(&shares) {
+            let f = *h as f64 / n as f64;
+            assert!((f - want).abs() < 0.015, "{hits:?} against {shares:?}");
+        }
     }
 
     #[test]

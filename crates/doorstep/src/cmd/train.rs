@@ -44,6 +44,16 @@ pub struct TrainCalibrateArgs {
     /// (0-1; candidates below it pay 10x the shortfall in mean IoU). 0: off.
     #[arg(long, default_value_t = 0.0)]
     pub min_shadowed_roof: f64,
+    /// Hold the floor with this confidence (0-1): the fraction checked
+    /// against --min-shadowed-roof is its 1 - C quantile over bootstrap
+    /// resamples of the validation houses, not the pooled fraction. 0: pooled.
+    #[arg(long, default_value_t = 0.0)]
+    pub shadowed_roof_confidence: f64,
+    /// Also fit per-class blob margins (a connected patch of a class is kept
+    /// only where the network is sure of it somewhere), each with its class's
+    /// offset; written to the sidecar's `blob_min_margin`.
+    #[arg(long)]
+    pub blob_margins: bool,
     /// Views of each frame averaged at inference (1, 2, 4 or 8 of its flips
     /// and quarter turns; each costs a forward pass), written to the sidecar
     /// and used for the fit. Default: keep the sidecar's.
@@ -120,6 +130,12 @@ fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
         "--min-shadowed-roof {}: give a fraction between 0 and 1 (0.9 for the issue's bar)",
         a.min_shadowed_roof
     );
+    anyhow::ensure!(
+        (0.0..1.0).contains(&a.shadowed_roof_confidence),
+        "--shadowed-roof-confidence {}: give a fraction in [0, 1) (0.9: the floor must hold \
+         in 9 of 10 resamples of the validation houses)",
+        a.shadowed_roof_confidence
+    );
     let mut seg = UnetSegmenter::load(&a.model)
         .with_context(|| format!("loading the model in {}", a.model.display()))?;
     if let Some(v) = a.test_time_views {
@@ -133,6 +149,8 @@ fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
     let cfg = CalibrateConfig {
         height_range_m: [lo, hi],
         min_shadowed_roof_as_roof: a.min_shadowed_roof,
+        shadowed_roof_confidence: a.shadowed_roof_confidence,
+        fit_blob_margins: a.blob_margins,
         ..CalibrateConfig::default()
     };
     let fit = fit_class_bias(&seg, &val, &cfg)?;
@@ -152,11 +170,18 @@ fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
         .unwrap_or_default()
         .to_string();
     seg.set_class_bias(fit.class_bias.clone())?;
+    seg.set_blob_min_margin(fit.blob_min_margin.clone())?;
     seg.set_provenance(format!("{base}; {line}"));
     seg.save(&a.model)?;
     println!("{line}");
-    for (c, b) in AerialClass::ALL.iter().zip(&fit.class_bias) {
-        println!("  {:<11} {b:+.3}", c.name());
+    for (i, (c, b)) in AerialClass::ALL.iter().zip(&fit.class_bias).enumerate() {
+        match fit.blob_min_margin.get(i).filter(|&&m| m > 0.0) {
+            Some(m) => println!(
+                "  {:<11} {b:+.3}  blobs kept from a margin of {m:.2}",
+                c.name()
+            ),
+            None => println!("  {:<11} {b:+.3}", c.name()),
+        }
     }
     println!(
         "written to {}",

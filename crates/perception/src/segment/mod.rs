@@ -16,6 +16,7 @@
 //! ```
 
 pub mod backprop;
+pub(crate) mod blobs;
 mod direct;
 pub mod engine;
 pub mod spec;
@@ -295,6 +296,7 @@ impl UnetSegmenter {
             fw,
             fh,
             &self.spec.class_bias,
+            &self.spec.blob_min_margin,
         ))
     }
 
@@ -365,12 +367,13 @@ impl UnetSegmenter {
     ) -> Result<Vec<LabelMap>, PerceptionError> {
         self.check_inputs(inputs, w, h)?;
         let bias = &self.spec.class_bias;
+        let blobs = &self.spec.blob_min_margin;
         // One image per task on rayon's pool (one thread under `--threads 1`).
         Ok(inputs
             .par_iter()
             .map(|x| {
                 let logits = self.logits(x, h, w);
-                argmax_labels(&logits.data, logits.channels, w, h, bias)
+                argmax_labels(&logits.data, logits.channels, w, h, bias, blobs)
             })
             .collect())
     }
@@ -492,6 +495,16 @@ impl UnetSegmenter {
         Ok(())
     }
 
+    /// Sets the per-class blob margins ([`ModelSpec::blob_min_margin`]; empty
+    /// for none), validated like a loaded sidecar.
+    pub fn set_blob_min_margin(&mut self, margins: Vec<f32>) -> Result<(), PerceptionError> {
+        let mut spec = self.spec.clone();
+        spec.blob_min_margin = margins;
+        spec.validate("blob margins")?;
+        self.spec = spec;
+        Ok(())
+    }
+
     /// Sets how many views of each frame are averaged at inference
     /// ([`ModelSpec::test_time_views`]: 1, 2, 4 or 8; validated like a loaded
     /// sidecar). The class bias was fitted for some number of views; refit it
@@ -512,7 +525,16 @@ impl UnetSegmenter {
 
 /// The class map of `[classes, h, w]` logits: per pixel, the class with the
 /// largest logit plus its offset (`bias` empty: no offsets); the first wins a tie.
-fn argmax_labels(logits: &[f32], classes: usize, w: usize, h: usize, bias: &[f32]) -> LabelMap {
+/// The arg-max of `logits + bias` (planar `[classes, h, w]`), then the weak
+/// blobs dropped ([`blobs`]).
+fn argmax_labels(
+    logits: &[f32],
+    classes: usize,
+    w: usize,
+    h: usize,
+    bias: &[f32],
+    blob_min_margin: &[f32],
+) -> LabelMap {
     let n = w * h;
     let offset = |c: usize| bias.get(c).copied().unwrap_or(0.0);
     let mut best: Vec<f32> = logits[..n].iter().map(|v| v + offset(0)).collect();
@@ -529,6 +551,9 @@ fn argmax_labels(logits: &[f32], classes: usize, w: usize, h: usize, bias: &[f32
                 *bi = c as i64;
             }
         }
+    }
+    if blob_min_margin.iter().any(|&m| m > 0.0) {
+        blobs::drop_weak_blobs(&mut idx, logits, classes, w, h, bias, blob_min_margin);
     }
     labels_from_argmax(w, h, &idx)
 }

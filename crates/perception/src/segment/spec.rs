@@ -95,6 +95,11 @@ pub struct ModelSpec {
     /// validation split by [`crate::calibrate`], undo that skew for mean IoU.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub class_bias: Vec<f32>,
+    /// Per-class least margin a blob must reach somewhere to be kept (one per
+    /// class, 0 for none, or empty for none): see
+    /// [`super::blobs`]. Fitted with the offsets by [`crate::calibrate`].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub blob_min_margin: Vec<f32>,
 }
 
 impl ModelSpec {
@@ -122,6 +127,7 @@ impl ModelSpec {
             reference_gsd_m: DEFAULT_REFERENCE_GSD_M,
             provenance: String::new(),
             class_bias: Vec::new(),
+            blob_min_margin: Vec::new(),
         }
     }
 
@@ -221,6 +227,23 @@ impl ModelSpec {
         {
             return Err(bad(format!(
                 "class_bias value {b} must be a finite logit offset within +-{MAX_CLASS_BIAS}"
+            )));
+        }
+        if !self.blob_min_margin.is_empty() && self.blob_min_margin.len() != self.classes.len() {
+            return Err(bad(format!(
+                "blob_min_margin has {} values for {} classes; give one per class or none",
+                self.blob_min_margin.len(),
+                self.classes.len()
+            )));
+        }
+        if let Some(m) = self
+            .blob_min_margin
+            .iter()
+            .find(|m| !(m.is_finite() && **m >= 0.0 && **m <= 2.0 * MAX_CLASS_BIAS))
+        {
+            return Err(bad(format!(
+                "blob_min_margin value {m} must be a logit margin within 0..={}",
+                2.0 * MAX_CLASS_BIAS
             )));
         }
         let expected: Vec<&str> = AerialClass::ALL.iter().map(|c| c.name()).collect();
@@ -349,5 +372,21 @@ mod tests {
         spec.validate("m.json").unwrap();
         let back = ModelSpec::from_json_str(&spec.to_json_pretty(), "m.json").unwrap();
         assert_eq!(back.class_bias, spec.class_bias);
+        // Sidecars without blob margins keep every blob and write none.
+        assert!(back.blob_min_margin.is_empty());
+        assert!(!spec.to_json_pretty().contains("blob_min_margin"));
+        spec.blob_min_margin = vec![0.0; 2];
+        let e = spec.validate("m.json").unwrap_err().to_string();
+        assert!(
+            e.contains("blob_min_margin has 2 values for 8 classes"),
+            "{e}"
+        );
+        spec.blob_min_margin = vec![0.0; 8];
+        spec.blob_min_margin[3] = -0.5;
+        let e = spec.validate("m.json").unwrap_err().to_string();
+        assert!(e.contains("blob_min_margin value -0.5"), "{e}");
+        spec.blob_min_margin[3] = 1.25;
+        let back = ModelSpec::from_json_str(&spec.to_json_pretty(), "m.json").unwrap();
+        assert_eq!(back.blob_min_margin, spec.blob_min_margin);
     }
 }
