@@ -325,3 +325,17 @@ fn scoring_at_the_camera_resolution_reads_the_frames_own_labels() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_fingerprint_names_the_files_built_in_and_changes_with_any_byte() {
+    use doorstep_perception::segment::{dir_fingerprint, model_fingerprint, shipped_fingerprint};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/segmenter");
+    // The build tracks the included files, so the binary's weights are the ones on disk.
+    assert_eq!(dir_fingerprint(&dir), Some(shipped_fingerprint()));
+    assert_eq!(dir_fingerprint(&dir.join("no-such-dir")), None);
+    let a = model_fingerprint(b"{\"x\":1}", &[1, 2, 3]);
+    assert_eq!(a.len(), 16);
+    assert_ne!(a, model_fingerprint(b"{\"x\":2}", &[1, 2, 3]));
+    assert_ne!(a, model_fingerprint(b"{\"x\":1}", &[1, 2, 4]));
+    assert_eq!(a, model_fingerprint(b"{\"x\":1}", &[1, 2, 3]));
+}

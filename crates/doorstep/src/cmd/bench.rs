@@ -267,6 +267,22 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         wall_s,
         rayon::current_num_threads()
     );
+    if results.first().is_some_and(|r| r.segmenter == "unet") {
+        let built_in = doorstep_perception::segment::shipped_fingerprint();
+        println!("segmenter weights built into this binary: fingerprint {built_in}");
+        // A binary built before `train calibrate` rewrote the sidecar flies the
+        // old one: say so when the files here differ.
+        let here = std::path::Path::new("models/segmenter");
+        if let Some(on_disk) = doorstep_perception::segment::dir_fingerprint(here)
+            && on_disk != built_in
+        {
+            eprintln!(
+                "note: models/segmenter/ here (fingerprint {on_disk}) differs from the weights \
+                 built into this binary; rebuild (`cargo build --release`) to fly it, or pass \
+                 --segmenter-model models/segmenter"
+            );
+        }
+    }
     println!(
         "{:<12} {:>8} {:>9} {:>8} {:>8} {:>8} {:>10} {:>10}",
         "target", "success", "rate", "mean s", "std s", "median", "collisions", "roof ok"

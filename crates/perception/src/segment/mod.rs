@@ -51,6 +51,30 @@ const SHIPPED_WEIGHTS: &[u8] = include_bytes!(concat!(
     "/../../models/segmenter/segmenter.safetensors"
 ));
 
+/// A short fingerprint of a sidecar and its weights (64-bit FNV-1a over both,
+/// as 16 hex digits): what a report prints so that a run can be matched to
+/// the model files it flew.
+pub fn model_fingerprint(spec_json: &[u8], weights: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in spec_json.iter().chain(weights) {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The fingerprint of the weights compiled into this binary.
+pub fn shipped_fingerprint() -> String {
+    model_fingerprint(SHIPPED_SPEC.as_bytes(), SHIPPED_WEIGHTS)
+}
+
+/// The fingerprint of the model files in `dir` (`None` if either is missing).
+pub fn dir_fingerprint(dir: &Path) -> Option<String> {
+    let spec = std::fs::read(dir.join(SPEC_FILE)).ok()?;
+    let weights = std::fs::read(dir.join(WEIGHTS_FILE)).ok()?;
+    Some(model_fingerprint(&spec, &weights))
+}
+
 /// The device the segmenter runs on: burn's pure-Rust CPU backend.
 pub fn cpu_device() -> Device {
     Device::flex()
