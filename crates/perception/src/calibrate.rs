@@ -91,7 +91,28 @@ pub struct CalibrateConfig {
     /// by default and in files without the field.
     #[serde(default)]
     pub fit_blob_margins: bool,
+    /// Before the offsets' final fit, choose the shadow roof boost
+    /// ([`ModelSpec::shadow_roof_boost`](crate::ModelSpec)): every
+    /// (luminance, logit) pair of [`BOOST_LUMA_GRID`] x [`BOOST_LOGIT_GRID`]
+    /// is tried with offsets fitted for it, and the pair whose fit scores
+    /// best is kept if it gains [`BOOST_MIN_GAIN`] over none. Off by default
+    /// and in files without the field.
+    #[serde(default)]
+    pub fit_shadow_roof_boost: bool,
 }
+
+/// Luminances below which a pixel may count as dark for the shadow roof
+/// boost. The validation split's shadowed roof pixels have a median
+/// luminance of 0.29 and sunlit roof 0.48 (the shipped weights' inputs,
+/// 2026-12-18); the grid spans both sides of the shadowed median.
+pub const BOOST_LUMA_GRID: [f32; 5] = [0.25, 0.30, 0.35, 0.40, 0.45];
+
+/// Roof logits the shadow roof boost may add.
+pub const BOOST_LOGIT_GRID: [f32; 8] = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0];
+
+/// A boost is kept only if its fit's objective beats the fit without one by
+/// this much (noise guard, as for the blob margins: two more parameters).
+const BOOST_MIN_GAIN: f64 = 2e-4;
 
 /// Blob margins searched: `0, 0.25, .., 4` logits.
 const BLOB_MARGIN_GRID: [f32; 17] = [
@@ -127,6 +148,7 @@ impl Default for CalibrateConfig {
             min_shadowed_roof_as_roof: 0.0,
             shadowed_roof_confidence: 0.0,
             fit_blob_margins: false,
+            fit_shadow_roof_boost: false,
         }
     }
 }
@@ -167,6 +189,9 @@ pub struct CalibrationReport {
     /// margins (and the offsets fitted with them) were added (`None` without them).
     #[serde(default)]
     pub mean_iou_without_blobs: Option<f64>,
+    /// The shadow roof boost chosen (`None`: not fitted, or none gained).
+    #[serde(default)]
+    pub shadow_roof_boost: Option<crate::segment::ShadowRoofBoost>,
 }
 
 impl CalibrationReport {
@@ -185,6 +210,12 @@ impl CalibrationReport {
         }
         if let Some(w) = self.mean_iou_without_blobs {
             s.push_str(&format!(" ({w:.4} before the blob margins)"));
+        }
+        if let Some(b) = self.shadow_roof_boost {
+            s.push_str(&format!(
+                ", roof +{:.2} below luminance {:.2}",
+                b.logit, b.luma_below
+            ));
         }
         if let Some(q) = self.shadowed_roof_lower_quantile_after {
             s.push_str(&format!(
@@ -205,6 +236,9 @@ struct Pixels {
     shadowed_roof: Vec<bool>,
     /// The house (index into the distinct scene seeds) of each pixel.
     house: Vec<u16>,
+    /// Each pixel's luminance ([`crate::segment::output_luma`]), for the
+    /// shadow roof boost.
+    luma: Vec<f32>,
     /// How the shadowed-roof fraction is estimated from the houses' counts.
     estimate: ShadowEstimate,
     /// Each image's size (`width * height` pixels each, in order).
@@ -288,6 +322,17 @@ fn objective(mean_iou: f64, shadowed_roof_as_roof: Option<f64>, floor: f64) -> f
 }
 
 impl Pixels {
+    /// Adds the shadow roof boost to the logits, as inference does.
+    fn boost(&mut self, b: crate::segment::ShadowRoofBoost) {
+        let k = AerialClass::COUNT;
+        let roof = AerialClass::Roof.index() as usize;
+        for (row, &y) in self.logits.chunks_exact_mut(k).zip(&self.luma) {
+            if y < b.luma_below {
+                row[roof] += b.logit;
+            }
+        }
+    }
+
     fn len(&self) -> usize {
         self.truth.len()
     }
@@ -645,30 +690,15 @@ pub fn fit_class_bias(
     let mut pixels = collect_pixels(seg, &used)?;
     let houses = pixels.houses();
     pixels.estimate = ShadowEstimate::new(houses, cfg.shadowed_roof_confidence);
-    let k = AerialClass::COUNT;
-    let reference = AerialClass::Grass.index() as usize;
-    let mut bias = vec![0.0f32; k];
-    let before = pixels.confusion(&bias).mean_iou();
-    let shadow_before = pixels.shadowed_roof_as_roof(&bias);
+    let zero = vec![0.0f32; AerialClass::COUNT];
+    let before = pixels.confusion(&zero).mean_iou();
+    let shadow_before = pixels.shadowed_roof_as_roof(&zero);
     let floor = cfg.min_shadowed_roof_as_roof;
-    let floor_before = pixels.shadowed_roof_for_floor(&bias);
-    let n_steps = (cfg.max_bias / cfg.step).round() as i32;
-    let grid: Vec<f32> = (-n_steps..=n_steps).map(|i| i as f32 * cfg.step).collect();
-    let mut best_score = objective(before, floor_before, floor);
-    for _ in 0..cfg.sweeps {
-        let mut changed = false;
-        for c in (0..k).filter(|&c| c != reference) {
-            let (b, score) = best_offset_for(&pixels, &bias, c, &grid, floor);
-            if score > best_score + 1e-12 {
-                bias[c] = b;
-                best_score = score;
-                changed = true;
-            }
-        }
-        if !changed {
-            break;
-        }
-    }
+    let (boost, mut bias) = if cfg.fit_shadow_roof_boost {
+        choose_boost(&mut pixels, cfg)
+    } else {
+        (None, fit_offsets(&pixels, cfg).0)
+    };
     let mut margins = Vec::new();
     let mut mean_iou_without_blobs = None;
     let mut after = pixels.confusion(&bias).mean_iou();
@@ -701,7 +731,67 @@ pub fn fit_class_bias(
         class_bias: bias,
         blob_min_margin: margins,
         mean_iou_without_blobs,
+        shadow_roof_boost: boost,
     })
+}
+
+/// The shadow roof boost of [`BOOST_LUMA_GRID`] x [`BOOST_LOGIT_GRID`]
+/// whose fitted offsets score best, if it beats none by [`BOOST_MIN_GAIN`],
+/// and those offsets. `pixels` keep the boost chosen (none: as they came).
+fn choose_boost(
+    pixels: &mut Pixels,
+    cfg: &CalibrateConfig,
+) -> (Option<crate::segment::ShadowRoofBoost>, Vec<f32>) {
+    let (plain, plain_score) = fit_offsets(pixels, cfg);
+    let raw = pixels.logits.clone();
+    let mut best = (plain_score + BOOST_MIN_GAIN, None, plain);
+    for &luma_below in &BOOST_LUMA_GRID {
+        for &logit in &BOOST_LOGIT_GRID {
+            let b = crate::segment::ShadowRoofBoost { luma_below, logit };
+            pixels.logits.copy_from_slice(&raw);
+            pixels.boost(b);
+            let (fit, score) = fit_offsets(pixels, cfg);
+            if score > best.0 {
+                best = (score, Some(b), fit);
+            }
+        }
+    }
+    pixels.logits = raw;
+    if let Some(b) = best.1 {
+        pixels.boost(b);
+    }
+    (best.1, best.2)
+}
+
+/// Coordinate ascent on the class offsets (grass, the reference, stays 0)
+/// for the [`objective`] on `pixels`: the offsets and their score.
+fn fit_offsets(pixels: &Pixels, cfg: &CalibrateConfig) -> (Vec<f32>, f64) {
+    let k = AerialClass::COUNT;
+    let reference = AerialClass::Grass.index() as usize;
+    let floor = cfg.min_shadowed_roof_as_roof;
+    let mut bias = vec![0.0f32; k];
+    let n_steps = (cfg.max_bias / cfg.step).round() as i32;
+    let grid: Vec<f32> = (-n_steps..=n_steps).map(|i| i as f32 * cfg.step).collect();
+    let mut best_score = objective(
+        pixels.confusion(&bias).mean_iou(),
+        pixels.shadowed_roof_for_floor(&bias),
+        floor,
+    );
+    for _ in 0..cfg.sweeps {
+        let mut changed = false;
+        for c in (0..k).filter(|&c| c != reference) {
+            let (b, score) = best_offset_for(pixels, &bias, c, &grid, floor);
+            if score > best_score + 1e-12 {
+                bias[c] = b;
+                best_score = score;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    (bias, best_score)
 }
 
 /// The offset of class `c` (others fixed) with the best [`objective`], scored
@@ -792,6 +882,8 @@ fn collect_pixels(seg: &UnetSegmenter, used: &[&Sample]) -> Result<Pixels, Perce
     let mut truth = Vec::with_capacity(used.len() * area);
     let mut shadowed_roof = Vec::with_capacity(used.len() * area);
     let mut house = Vec::with_capacity(used.len() * area);
+    let mut luma = Vec::with_capacity(used.len() * area);
+    let scale = spec.full_res_scale;
     // Houses numbered in order of first appearance.
     let mut seeds: Vec<u64> = Vec::new();
     for chunk in used.chunks(BATCH) {
@@ -807,7 +899,15 @@ fn collect_pixels(seg: &UnetSegmenter, used: &[&Sample]) -> Result<Pixels, Perce
                 chunk.len()
             )));
         }
-        for (s, img) in chunk.iter().zip(out.chunks_exact(k * area)) {
+        for ((s, img), x) in chunk.iter().zip(out.chunks_exact(k * area)).zip(&inputs) {
+            let y = crate::segment::output_luma(x, scale, h as usize, w as usize);
+            if y.len() != area {
+                return Err(PerceptionError::Network(format!(
+                    "an input of {} values does not make a {w}x{h} image at scale {scale}",
+                    x.len()
+                )));
+            }
+            luma.extend_from_slice(&y);
             let h_index = match seeds.iter().position(|&x| x == s.info.seed) {
                 Some(i) => i,
                 None => {
@@ -856,6 +956,7 @@ fn collect_pixels(seg: &UnetSegmenter, used: &[&Sample]) -> Result<Pixels, Perce
         truth,
         shadowed_roof,
         house,
+        luma,
         estimate: ShadowEstimate::default(),
         width: w as usize,
         height: h as usize,
@@ -881,12 +982,14 @@ mod tests {
         }
         let shadowed_roof = vec![false; truth.len()];
         let house = vec![0; truth.len()];
+        let luma = vec![0.5; truth.len()];
         let width = truth.len();
         Pixels {
             logits,
             truth,
             shadowed_roof,
             house,
+            luma,
             estimate: ShadowEstimate::default(),
             width,
             height: 1,
@@ -953,12 +1056,14 @@ mod tests {
             push(AerialClass::Grass.index(), 0.0, 0.0, 1.0, false);
         }
         let house = vec![0; truth.len()];
+        let luma = vec![0.5; truth.len()];
         let width = truth.len();
         let p = Pixels {
             logits,
             truth,
             shadowed_roof,
             house,
+            luma,
             estimate: ShadowEstimate::default(),
             width,
             height: 1,
@@ -1037,12 +1142,14 @@ mod tests {
         for _ in 0..8 {
             push(roof, 1.0, 1.4, 0.0, true, 1);
         }
+        let luma = vec![0.5; truth.len()];
         let width = truth.len();
         let mut p = Pixels {
             logits,
             truth,
             shadowed_roof,
             house,
+            luma,
             estimate: ShadowEstimate::default(),
             width,
             height: 1,
@@ -1097,6 +1204,7 @@ mod tests {
             truth,
             shadowed_roof: vec![false; n],
             house: vec![0; n],
+            luma: vec![0.5; n],
             estimate: ShadowEstimate::default(),
             width: w,
             height: h,
@@ -1121,5 +1229,86 @@ mod tests {
         let (got, without, with) = fit_blob_margins(&p, &mut fitted, 0.0, 0.125, 4.0);
         assert!(got[veg as usize] > 0.4, "{got:?}");
         assert!(with > without + BLOB_MIN_GAIN, "{without} -> {with}");
+    }
+
+    #[test]
+    fn a_dark_roof_outline_gets_the_boost_where_a_global_roof_offset_would_eat_sunlit_walls() {
+        let roof = AerialClass::Roof.index();
+        let other = AerialClass::Other.index();
+        let grass = AerialClass::Grass.index();
+        let k = AerialClass::COUNT;
+        let (mut logits, mut truth, mut shadowed_roof, mut luma) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut push = |t: u8, roof_l: f32, other_l: f32, grass_l: f32, dark: bool| {
+            let mut row = vec![0.0f32; k];
+            row[roof as usize] = roof_l;
+            row[other as usize] = other_l;
+            row[grass as usize] = grass_l;
+            logits.extend(row);
+            truth.push(t);
+            shadowed_roof.push(t == roof && dark);
+            luma.push(if dark { 0.2 } else { 0.6 });
+        };
+        // Sunlit: 100 roof pixels read as roof, 100 wall ("other") pixels
+        // read as other by only 0.5. In shadow: 20 roof pixels read as other
+        // by 0.8, 50 wall pixels read as other by 2. And 200 lawn pixels.
+        for _ in 0..100 {
+            push(roof, 3.0, 1.0, 0.0, false);
+            push(other, 1.5, 2.0, 0.0, false);
+        }
+        for _ in 0..20 {
+            push(roof, 1.2, 2.0, 0.0, true);
+        }
+        for _ in 0..50 {
+            push(other, 1.0, 3.0, 0.0, true);
+        }
+        for _ in 0..200 {
+            push(grass, 0.0, 0.0, 1.0, false);
+        }
+        let n = truth.len();
+        let mut p = Pixels {
+            logits,
+            truth,
+            shadowed_roof,
+            house: vec![0; n],
+            luma,
+            estimate: ShadowEstimate::default(),
+            width: n,
+            height: 1,
+        };
+        let cfg = CalibrateConfig {
+            min_shadowed_roof_as_roof: 0.9,
+            fit_shadow_roof_boost: true,
+            ..CalibrateConfig::default()
+        };
+        // Offsets alone meet the floor only by moving roof past "other" by
+        // 0.8 everywhere, which takes the sunlit walls (margin 0.5) too.
+        let (plain, plain_score) = fit_offsets(&p, &cfg);
+        let plain_confusion = p.confusion(&plain);
+        assert!(
+            plain_confusion.counts[other as usize][roof as usize] >= 100,
+            "{plain:?}"
+        );
+        // The boost lifts roof on the dark pixels only. With the offsets, roof
+        // gains on "other" less than 0.5 in the sun (the sunlit walls) and,
+        // in the dark, more than 0.8 (the dark roof) and less than 2 (the
+        // dark walls).
+        let (boost, bias) = choose_boost(&mut p, &cfg);
+        let b = boost.unwrap();
+        assert!(b.luma_below > 0.2 && b.luma_below <= 0.6, "{b:?}");
+        let sunlit = bias[roof as usize] - bias[other as usize];
+        assert!(sunlit < 0.5, "{b:?} {bias:?}");
+        assert!(
+            sunlit + b.logit > 0.8 && sunlit + b.logit < 2.0,
+            "{b:?} {bias:?}"
+        );
+        assert_eq!(p.shadowed_roof_as_roof(&bias), Some(1.0));
+        let c = p.confusion(&bias);
+        assert_eq!(c.counts[other as usize][other as usize], 150, "{bias:?}");
+        assert!(
+            c.mean_iou() > plain_score,
+            "{} vs {plain_score}",
+            c.mean_iou()
+        );
     }
 }

@@ -694,6 +694,7 @@ pub fn train_on_samples(
                 }
                 best.set_class_bias(fit.class_bias.clone())?;
                 best.set_blob_min_margin(fit.blob_min_margin.clone())?;
+                best.set_shadow_roof_boost(fit.shadow_roof_boost)?;
                 best.set_provenance(format!("{}; {line}", best.spec().provenance));
                 best.save(out_dir)?;
                 report.calibration = Some(fit);

@@ -54,6 +54,14 @@ pub struct TrainCalibrateArgs {
     /// offset; written to the sidecar's `blob_min_margin`.
     #[arg(long)]
     pub blob_margins: bool,
+    /// Also fit a roof offset for dark pixels only (the sidecar's
+    /// `shadow_roof_boost`): a shadowed roof's outline is the one misread, and
+    /// an offset for every pixel fattens the sunlit outlines too. Each
+    /// (luminance, logit) pair of a small grid is tried with offsets fitted
+    /// for it; the best is kept if it gains. Without the flag any boost in
+    /// the sidecar is removed (the offsets are refitted without one).
+    #[arg(long)]
+    pub shadow_roof_boost: bool,
     /// Views of each frame averaged at inference (1, 2, 4 or 8 of its flips
     /// and quarter turns; each costs a forward pass), written to the sidecar
     /// and used for the fit. Default: keep the sidecar's.
@@ -151,6 +159,7 @@ fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
         min_shadowed_roof_as_roof: a.min_shadowed_roof,
         shadowed_roof_confidence: a.shadowed_roof_confidence,
         fit_blob_margins: a.blob_margins,
+        fit_shadow_roof_boost: a.shadow_roof_boost,
         ..CalibrateConfig::default()
     };
     let fit = fit_class_bias(&seg, &val, &cfg)?;
@@ -171,6 +180,7 @@ fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
         .to_string();
     seg.set_class_bias(fit.class_bias.clone())?;
     seg.set_blob_min_margin(fit.blob_min_margin.clone())?;
+    seg.set_shadow_roof_boost(fit.shadow_roof_boost)?;
     seg.set_provenance(format!("{base}; {line}"));
     seg.save(&a.model)?;
     println!("{line}");
@@ -182,6 +192,12 @@ fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
             ),
             None => println!("  {:<11} {b:+.3}", c.name()),
         }
+    }
+    if let Some(b) = fit.shadow_roof_boost {
+        println!(
+            "  roof {:+.3} more where the luminance is below {:.2}",
+            b.logit, b.luma_below
+        );
     }
     println!(
         "written to {}",

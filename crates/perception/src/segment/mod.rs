@@ -22,7 +22,7 @@ pub mod engine;
 pub mod spec;
 pub mod unet;
 
-pub use spec::{MODEL_FORMAT, ModelSpec};
+pub use spec::{MODEL_FORMAT, ModelSpec, ShadowRoofBoost};
 pub use unet::{UNET_STRIDE, Unet, UnetShape};
 
 use crate::image_ops::{
@@ -313,7 +313,21 @@ impl UnetSegmenter {
         let logits = self.logits(&x, h, w);
         let frame = sample.camera_frame();
         let (fw, fh) = (frame.width() as usize, frame.height() as usize);
-        let up = engine::upsample_bilinear(&logits, fh, fw);
+        let mut up = engine::upsample_bilinear(&logits, fh, fw);
+        if let Some(boost) = self.spec.shadow_roof_boost {
+            // The luminance follows the logits' path: per network pixel, then up-sampled.
+            let luma = engine::FeatureMap {
+                channels: 1,
+                height: h,
+                width: w,
+                data: output_luma(&x, self.spec.full_res_scale, h, w),
+            };
+            boost_shadowed_roof(
+                &mut up.data,
+                &engine::upsample_bilinear(&luma, fh, fw).data,
+                boost,
+            );
+        }
         Ok(argmax_labels(
             &up.data,
             up.channels,
@@ -396,10 +410,21 @@ impl UnetSegmenter {
         Ok(inputs
             .par_iter()
             .map(|x| {
-                let logits = self.logits(x, h, w);
+                let logits = self.boosted_logits(x, h, w);
                 argmax_labels(&logits.data, logits.channels, w, h, bias, blobs)
             })
             .collect())
+    }
+
+    /// [`Self::logits`] with the sidecar's [`ModelSpec::shadow_roof_boost`]
+    /// added (the class offsets are not: the arg-max adds them).
+    fn boosted_logits(&self, x: &[f32], h: usize, w: usize) -> engine::FeatureMap {
+        let mut logits = self.logits(x, h, w);
+        if let Some(boost) = self.spec.shadow_roof_boost {
+            let luma = output_luma(x, self.spec.full_res_scale, h, w);
+            boost_shadowed_roof(&mut logits.data, &luma, boost);
+        }
+        logits
     }
 
     /// The raw logits (no class bias) of `w x h` planar inputs, `[N, C, h, w]`
@@ -529,6 +554,18 @@ impl UnetSegmenter {
         Ok(())
     }
 
+    /// Sets [`ModelSpec::shadow_roof_boost`] (validated like a loaded sidecar).
+    pub fn set_shadow_roof_boost(
+        &mut self,
+        boost: Option<spec::ShadowRoofBoost>,
+    ) -> Result<(), PerceptionError> {
+        let mut spec = self.spec.clone();
+        spec.shadow_roof_boost = boost;
+        spec.validate("shadow roof boost")?;
+        self.spec = spec;
+        Ok(())
+    }
+
     /// Sets how many views of each frame are averaged at inference
     /// ([`ModelSpec::test_time_views`]: 1, 2, 4 or 8; validated like a loaded
     /// sidecar). The class bias was fitted for some number of views; refit it
@@ -544,6 +581,46 @@ impl UnetSegmenter {
     /// The sidecar, mutable for its free-text fields (provenance).
     pub fn set_provenance(&mut self, provenance: String) {
         self.spec.provenance = provenance;
+    }
+}
+
+/// Per output pixel of a network reading `3 x (s h) x (s w)` planar input `x`
+/// ([`rgb_to_planar`]), the mean Rec. 601 luminance (0 black, 1 white) of the
+/// `s x s` input pixels it covers. Empty when `x` is not that size.
+pub fn output_luma(x: &[f32], s: usize, h: usize, w: usize) -> Vec<f32> {
+    let (sh, sw) = (s * h, s * w);
+    let plane = sh * sw;
+    if s == 0 || x.len() != 3 * plane {
+        return Vec::new();
+    }
+    let inv = 1.0 / (s * s) as f32;
+    let mut out = vec![0.0f32; h * w];
+    for (v, row) in out.chunks_exact_mut(w).enumerate() {
+        for (u, o) in row.iter_mut().enumerate() {
+            let mut sum = 0.0;
+            for dv in 0..s {
+                let i0 = (v * s + dv) * sw + u * s;
+                for i in i0..i0 + s {
+                    sum += 0.299 * x[i] + 0.587 * x[plane + i] + 0.114 * x[2 * plane + i];
+                }
+            }
+            *o = sum * inv + crate::image_ops::INPUT_OFFSET;
+        }
+    }
+    out
+}
+
+/// Adds `boost.logit` to the roof plane of planar `[classes, n]` logits where
+/// the pixel's luminance (`luma`, `n` values) is below `boost.luma_below`.
+pub fn boost_shadowed_roof(logits: &mut [f32], luma: &[f32], boost: spec::ShadowRoofBoost) {
+    let n = luma.len();
+    let roof = doorstep_core::AerialClass::Roof.index() as usize;
+    if let Some(plane) = logits.get_mut(roof * n..(roof + 1) * n) {
+        for (l, &y) in plane.iter_mut().zip(luma) {
+            if y < boost.luma_below {
+                *l += boost.logit;
+            }
+        }
     }
 }
 
@@ -603,5 +680,47 @@ impl Segmenter for UnetSegmenter {
 
     fn name(&self) -> &str {
         &self.name
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_luminance_is_the_mean_of_the_input_pixels_a_network_pixel_covers() {
+        // A 4 x 2 input at scale 2 makes 2 x 1 network pixels: the left block
+        // black, the right block two white and two pure green pixels.
+        let white = image::Rgb([255u8, 255, 255]);
+        let green = image::Rgb([0u8, 255, 0]);
+        let img = RgbImage::from_fn(4, 2, |u, v| match (u >= 2, v) {
+            (false, _) => image::Rgb([0, 0, 0]),
+            (true, 0) => white,
+            (true, _) => green,
+        });
+        let luma = output_luma(&rgb_to_planar(&img), 2, 1, 2);
+        assert_eq!(luma.len(), 2);
+        assert!(luma[0].abs() < 1e-6, "{luma:?}");
+        assert!((luma[1] - (1.0 + 0.587) / 2.0).abs() < 1e-5, "{luma:?}");
+        // A wrongly sized input gives nothing rather than garbage.
+        assert!(output_luma(&rgb_to_planar(&img), 2, 2, 2).is_empty());
+    }
+
+    #[test]
+    fn the_boost_lifts_roof_on_dark_pixels_only() {
+        let roof = doorstep_core::AerialClass::Roof.index() as usize;
+        let classes = doorstep_core::AerialClass::COUNT;
+        let luma = [0.1f32, 0.5, 0.34, 0.36];
+        let mut logits = vec![0.0f32; classes * luma.len()];
+        let boost = spec::ShadowRoofBoost {
+            luma_below: 0.35,
+            logit: 1.5,
+        };
+        boost_shadowed_roof(&mut logits, &luma, boost);
+        let plane = &logits[roof * 4..roof * 4 + 4];
+        assert_eq!(plane, &[1.5, 0.0, 1.5, 0.0]);
+        let others: f32 = logits.iter().sum::<f32>() - plane.iter().sum::<f32>();
+        assert_eq!(others, 0.0);
     }
 }

@@ -100,6 +100,25 @@ pub struct ModelSpec {
     /// [`super::blobs`]. Fitted with the offsets by [`crate::calibrate`].
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub blob_min_margin: Vec<f32>,
+    /// An extra roof offset for the pixels darker than a luminance (`None`:
+    /// none). The paper's named failure is a shadowed roof read as something
+    /// else; here it is read as "other" (the walls in shadow beside it) at
+    /// the roof's outline. A roof offset for every pixel fattens the sunlit
+    /// outlines too, which the drone's regions are cut along; this one moves
+    /// only the dark outlines. Fitted with the offsets by [`crate::calibrate`]
+    /// (`train calibrate --shadow-roof-boost`). Absent in older sidecars.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shadow_roof_boost: Option<ShadowRoofBoost>,
+}
+
+/// See [`ModelSpec::shadow_roof_boost`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ShadowRoofBoost {
+    /// A network pixel is dark when the mean luminance (Rec. 601 weights,
+    /// 0 black to 1 white) of the input pixels it covers is below this.
+    pub luma_below: f32,
+    /// The logit added to roof on dark pixels, on top of its class offset.
+    pub logit: f32,
 }
 
 impl ModelSpec {
@@ -128,6 +147,7 @@ impl ModelSpec {
             provenance: String::new(),
             class_bias: Vec::new(),
             blob_min_margin: Vec::new(),
+            shadow_roof_boost: None,
         }
     }
 
@@ -244,6 +264,19 @@ impl ModelSpec {
             return Err(bad(format!(
                 "blob_min_margin value {m} must be a logit margin within 0..={}",
                 2.0 * MAX_CLASS_BIAS
+            )));
+        }
+        if let Some(b) = self.shadow_roof_boost
+            && !(b.luma_below > 0.0
+                && b.luma_below <= 1.0
+                && b.logit.is_finite()
+                && b.logit >= 0.0
+                && b.logit <= MAX_CLASS_BIAS)
+        {
+            return Err(bad(format!(
+                "shadow_roof_boost {{ luma_below: {}, logit: {} }} needs a luminance in (0, 1] \
+                 and a logit within 0..={MAX_CLASS_BIAS}",
+                b.luma_below, b.logit
             )));
         }
         let expected: Vec<&str> = AerialClass::ALL.iter().map(|c| c.name()).collect();
@@ -388,5 +421,19 @@ mod tests {
         spec.blob_min_margin[3] = 1.25;
         let back = ModelSpec::from_json_str(&spec.to_json_pretty(), "m.json").unwrap();
         assert_eq!(back.blob_min_margin, spec.blob_min_margin);
+        // The shadow roof boost: absent from older sidecars, checked when present.
+        assert!(back.shadow_roof_boost.is_none());
+        assert!(!spec.to_json_pretty().contains("shadow_roof_boost"));
+        for (luma_below, logit) in [(0.0, 1.0), (1.5, 1.0), (0.3, -1.0), (0.3, f32::NAN)] {
+            spec.shadow_roof_boost = Some(ShadowRoofBoost { luma_below, logit });
+            let e = spec.validate("m.json").unwrap_err().to_string();
+            assert!(e.contains("shadow_roof_boost"), "{e}");
+        }
+        spec.shadow_roof_boost = Some(ShadowRoofBoost {
+            luma_below: 0.35,
+            logit: 1.5,
+        });
+        let back = ModelSpec::from_json_str(&spec.to_json_pretty(), "m.json").unwrap();
+        assert_eq!(back.shadow_roof_boost, spec.shadow_roof_boost);
     }
 }
