@@ -8,12 +8,15 @@
 //!   edge of its footprint toward a neighbor (the paper's failure case).
 //! * `dev`: the empirical layout on the development houses (`DEV_20`, seeds
 //!   101..=120): where variants are compared, so paper-20 stays unseen.
+//! * `fresh`: the same layout on the held-out development houses
+//!   (`FRESH_40`, seeds 121..=160): the tie-breaker between an incumbent
+//!   tuned on dev and a challenger (EVALUATION.md logs each use).
 //! * `osm`: houses drawn from an OpenStreetMap extract, one start over the
 //!   house centre each, heights drawn in 20-30 m.
 
 use doorstep_core::rng::derive_seed;
 use doorstep_core::{DeliveryTarget, Vec2};
-use doorstep_sim::generate::{DEV_20, PAPER_20};
+use doorstep_sim::generate::{DEV_20, FRESH_40, PAPER_20};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -38,6 +41,10 @@ pub enum Suite {
     /// The empirical layout on the development houses (seeds 101..=120), for
     /// choosing between variants without looking at paper-20.
     Dev,
+    /// The same layout on the held-out development houses (seeds
+    /// 121..=160): an incumbent against a challenger when dev has tuned
+    /// the incumbent.
+    Fresh,
 }
 
 /// Where one episode of a suite starts, relative to the house.
@@ -87,12 +94,13 @@ pub fn episodes(
     let houses: Vec<u64> = match suite {
         Suite::Osm => osm_houses.iter().map(|&i| i as u64).collect(),
         Suite::Dev => DEV_20.collect(),
+        Suite::Fresh => FRESH_40.collect(),
         Suite::Empirical | Suite::Edge80 => PAPER_20.collect(),
     };
     for house in houses {
         let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(suite_seed ^ house, "suite-starts"));
         let starts: Vec<SuiteStart> = match suite {
-            Suite::Empirical | Suite::Dev => (0..3)
+            Suite::Empirical | Suite::Dev | Suite::Fresh => (0..3)
                 .map(|i| {
                     let (f, s) = if i == 0 {
                         (0.0, 0.0)
@@ -182,6 +190,14 @@ mod tests {
         assert_eq!(dev.len(), 20 * 3);
         assert!(dev.iter().all(|e| DEV_20.contains(&e.house_seed)));
         assert!(dev.iter().all(|e| !PAPER_20.contains(&e.house_seed)));
+        let fresh = episodes(Suite::Fresh, &t, 0, &[]);
+        assert_eq!(fresh.len(), 40 * 3);
+        assert!(fresh.iter().all(|e| FRESH_40.contains(&e.house_seed)));
+        assert!(
+            fresh
+                .iter()
+                .all(|e| !DEV_20.contains(&e.house_seed) && !PAPER_20.contains(&e.house_seed))
+        );
     }
 
     #[test]

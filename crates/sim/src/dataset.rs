@@ -11,7 +11,7 @@
 //! flag (stored for roof pixels only, the paper's failure case) says whether a
 //! ray toward the sun is blocked. The layout is [`doorstep_core::dataset`].
 
-use crate::generate::{DEV_20, GeneratorParams, PAPER_20, generate};
+use crate::generate::{DEV_20, FRESH_40, GeneratorParams, PAPER_20, generate};
 use crate::geometry::Lighting;
 use crate::render::{CameraView, RenderOutput, Renderer};
 use doorstep_core::dataset::{
@@ -141,6 +141,17 @@ pub fn split_seeds(
             "{first}..{last} overlaps the development houses ({}..{}), on which variants are \
              chosen; use seeds above {}",
             dev.first, dev.last, dev.last
+        )));
+    }
+    let fresh = SeedRange {
+        first: *FRESH_40.start(),
+        last: *FRESH_40.end(),
+    };
+    if all.overlaps(&fresh) {
+        return Err(DatasetError::Seeds(format!(
+            "{first}..{last} overlaps the held-out development houses ({}..{}); use seeds \
+             above {}",
+            fresh.first, fresh.last, fresh.last
         )));
     }
     let n = all.len();
@@ -451,7 +462,10 @@ mod tests {
         assert!(split_seeds(200, 201, 0.1, 0.1).is_err());
         // Nor the development houses.
         assert!(split_seeds(100, 199, 0.1, 0.1).is_err());
-        assert!(split_seeds(121, 220, 0.1, 0.1).is_ok());
+        // Nor the held-out development houses.
+        let e = split_seeds(121, 220, 0.1, 0.1).unwrap_err().to_string();
+        assert!(e.contains("held-out development houses (121..160)"), "{e}");
+        assert!(split_seeds(161, 260, 0.1, 0.1).is_ok());
     }
 
     #[test]

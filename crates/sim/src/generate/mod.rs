@@ -46,6 +46,14 @@ pub const PAPER_20: std::ops::RangeInclusive<u64> = 1..=20;
 /// from the segmenter's data (`doorstep dataset aerial` refuses both).
 pub const DEV_20: std::ops::RangeInclusive<u64> = 101..=120;
 
+/// The held-out development houses: seeds 121 to 160, default parameters.
+/// The development houses have tuned the planner and chosen the shipped
+/// weights, so a challenger flown there competes with an incumbent fitted
+/// to their failures. These forty decide between an incumbent and a
+/// challenger when dev cannot; no threshold is tuned on them, each use is
+/// logged in EVALUATION.md, and `doorstep dataset aerial` refuses them too.
+pub const FRESH_40: std::ops::RangeInclusive<u64> = 121..=160;
+
 /// The built-in default house: a rectangular house with its front door in
 /// plain sight and an open front lawn (see docs/paper-20.md).
 pub const DEFAULT_SEED: u64 = 11;
