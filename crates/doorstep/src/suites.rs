@@ -11,12 +11,14 @@
 //! * `fresh`: the same layout on the held-out development houses
 //!   (`FRESH_40`, seeds 121..=160): the tie-breaker between an incumbent
 //!   tuned on dev and a challenger (EVALUATION.md logs each use).
+//! * `tune`: the same layout on the tuning houses (`TUNE_60`, seeds
+//!   201..=260): where region-planning work is tuned from 2026-12-18 on.
 //! * `osm`: houses drawn from an OpenStreetMap extract, one start over the
 //!   house centre each, heights drawn in 20-30 m.
 
 use doorstep_core::rng::derive_seed;
 use doorstep_core::{DeliveryTarget, Vec2};
-use doorstep_sim::generate::{DEV_20, FRESH_40, PAPER_20};
+use doorstep_sim::generate::{DEV_20, FRESH_40, PAPER_20, TUNE_60};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -45,6 +47,10 @@ pub enum Suite {
     /// 121..=160): an incumbent against a challenger when dev has tuned
     /// the incumbent.
     Fresh,
+    /// The same layout on the tuning houses (seeds 201..=260), where planner
+    /// work is tuned: sixty houses, so that a rule fits a kind of house
+    /// rather than one house's failure.
+    Tune,
 }
 
 /// Where one episode of a suite starts, relative to the house.
@@ -95,12 +101,13 @@ pub fn episodes(
         Suite::Osm => osm_houses.iter().map(|&i| i as u64).collect(),
         Suite::Dev => DEV_20.collect(),
         Suite::Fresh => FRESH_40.collect(),
+        Suite::Tune => TUNE_60.collect(),
         Suite::Empirical | Suite::Edge80 => PAPER_20.collect(),
     };
     for house in houses {
         let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(suite_seed ^ house, "suite-starts"));
         let starts: Vec<SuiteStart> = match suite {
-            Suite::Empirical | Suite::Dev | Suite::Fresh => (0..3)
+            Suite::Empirical | Suite::Dev | Suite::Fresh | Suite::Tune => (0..3)
                 .map(|i| {
                     let (f, s) = if i == 0 {
                         (0.0, 0.0)
@@ -198,6 +205,10 @@ mod tests {
                 .iter()
                 .all(|e| !DEV_20.contains(&e.house_seed) && !PAPER_20.contains(&e.house_seed))
         );
+        let tune = episodes(Suite::Tune, &t, 0, &[]);
+        assert_eq!(tune.len(), 60 * 3);
+        assert!(tune.iter().all(|e| TUNE_60.contains(&e.house_seed)));
+        assert!(tune.iter().all(|e| !FRESH_40.contains(&e.house_seed)));
     }
 
     #[test]

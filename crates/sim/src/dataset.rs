@@ -11,7 +11,7 @@
 //! flag (stored for roof pixels only, the paper's failure case) says whether a
 //! ray toward the sun is blocked. The layout is [`doorstep_core::dataset`].
 
-use crate::generate::{DEV_20, FRESH_40, GeneratorParams, PAPER_20, generate};
+use crate::generate::{DEV_20, FRESH_40, GeneratorParams, PAPER_20, TUNE_60, generate};
 use crate::geometry::Lighting;
 use crate::render::{CameraView, RenderOutput, Renderer};
 use doorstep_core::dataset::{
@@ -152,6 +152,17 @@ pub fn split_seeds(
             "{first}..{last} overlaps the held-out development houses ({}..{}); use seeds \
              above {}",
             fresh.first, fresh.last, fresh.last
+        )));
+    }
+    let tune = SeedRange {
+        first: *TUNE_60.start(),
+        last: *TUNE_60.end(),
+    };
+    if all.overlaps(&tune) {
+        return Err(DatasetError::Seeds(format!(
+            "{first}..{last} overlaps the tuning houses ({}..{}), on which the planner is \
+             tuned; use seeds above {}",
+            tune.first, tune.last, tune.last
         )));
     }
     let n = all.len();
@@ -452,10 +463,10 @@ mod tests {
 
     #[test]
     fn seed_splits_are_disjoint_cover_the_range_and_avoid_paper_20() {
-        let s = split_seeds(200, 299, 0.1, 0.1).unwrap();
+        let s = split_seeds(300, 399, 0.1, 0.1).unwrap();
         assert!(s.are_disjoint());
-        assert_eq!(s.train.first, 200);
-        assert_eq!(s.test.last, 299);
+        assert_eq!(s.train.first, 300);
+        assert_eq!(s.test.last, 399);
         assert_eq!(s.train.len() + s.val.len() + s.test.len(), 100);
         assert_eq!((s.val.len(), s.test.len()), (10, 10));
         assert!(split_seeds(15, 60, 0.1, 0.1).is_err());
@@ -465,7 +476,11 @@ mod tests {
         // Nor the held-out development houses.
         let e = split_seeds(121, 220, 0.1, 0.1).unwrap_err().to_string();
         assert!(e.contains("held-out development houses (121..160)"), "{e}");
-        assert!(split_seeds(161, 260, 0.1, 0.1).is_ok());
+        // Nor the tuning houses.
+        let e = split_seeds(161, 260, 0.1, 0.1).unwrap_err().to_string();
+        assert!(e.contains("tuning houses (201..260)"), "{e}");
+        assert!(split_seeds(161, 200, 0.1, 0.1).is_ok());
+        assert!(split_seeds(261, 360, 0.1, 0.1).is_ok());
     }
 
     #[test]

@@ -54,6 +54,13 @@ pub const DEV_20: std::ops::RangeInclusive<u64> = 101..=120;
 /// logged in EVALUATION.md, and `doorstep dataset aerial` refuses them too.
 pub const FRESH_40: std::ops::RangeInclusive<u64> = 121..=160;
 
+/// The tuning houses: seeds 201 to 260, default parameters. Twenty
+/// development houses proved too few to tune the region planning on (it
+/// came to fit their failures: 1 wrong release there, 20 on [`FRESH_40`]);
+/// planner work is tuned on these sixty, and checked once on `FRESH_40`.
+/// `doorstep dataset aerial` refuses them.
+pub const TUNE_60: std::ops::RangeInclusive<u64> = 201..=260;
+
 /// The built-in default house: a rectangular house with its front door in
 /// plain sight and an open front lawn (see docs/paper-20.md).
 pub const DEFAULT_SEED: u64 = 11;
