@@ -421,34 +421,35 @@ fn the_paved_area_is_looked_at_from_15_m_only() {
 
 /// A look from straight above a spot that finds it not clear re-targets only
 /// within the region as planned where the spot was chosen
-/// (`MissionConfig::retarget_within_region`). Development house 115, front
-/// paved area, through the U-Net weights shipped until 2026-12-18
-/// (`models/experiments/steps-12000`; the episode of `bench --suite dev
-/// --noiseless` that failed): the driveway spot was rejected from above it,
-/// where the roof sits at the image's edge, and the new image's best spot
-/// was 19.5 m away on the sidewalk. Without the rule the drone flew there
-/// and released on public land; with it the mission holds and says why.
+/// (`MissionConfig::retarget_within_region`). Tuning house 230, front yard,
+/// through the shipped U-Net (an episode of `bench --suite tune
+/// --noiseless`, 2026-12-18): the lawn spot was rejected from above it, and
+/// the new image's best spot lay 8.3 m away, past the lot's front line.
+/// Without the rule the drone flew there and released on public land; with
+/// it the mission holds and says why. (Until 2026-12-18 the case was
+/// development house 115's front paved area through the 12000-step weights;
+/// the planner's sidewalk and road-direction changes of that day fixed that
+/// episode by other means.) New weights can move the case: when the first
+/// assertion fails, find another with `bench`'s "as planned where the spot
+/// was chosen" holds and `--mission-config` `{"retarget_within_region": false}`.
 #[test]
-fn a_spot_rejected_from_above_is_not_swapped_for_one_across_the_street() {
-    let seed = 115;
+fn a_spot_rejected_from_above_is_not_swapped_for_one_off_the_lot() {
+    let seed = 230;
     let mut s = spec(
         generate(seed, &GeneratorParams::default()),
         seed,
-        DeliveryTarget::FrontPaved,
-        Vec2::new(-0.379982, -1.813713),
-        23.474503,
+        DeliveryTarget::FrontYard,
+        Vec2::new(0.77555907, 1.8212149),
+        24.969082,
     );
+    s.seed = 8834259029050304083;
     s.segmenter = SegmenterKind::Unet;
-    s.segmenter_model = Some(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../models/experiments/steps-12000"),
-    );
     s.mission.retarget_within_region = false;
     let free = run_episode(&s).unwrap().result;
     assert_eq!(
         free.lot,
         Some(LotRelation::Public),
-        "the case no longer re-targets across the street: {free:#?}"
+        "the case no longer re-targets off the lot: {free:#?}"
     );
     s.mission.retarget_within_region = MissionConfig::default().retarget_within_region;
     let r = run_episode(&s).unwrap().result;

@@ -152,8 +152,13 @@ fn assert_engine_matches_burn(seg: &UnetSegmenter, w: usize, h: usize, what: &st
 }
 
 /// A freshly initialised network of this spec.
+/// A network drawn from a fixed seed: an unseeded draw made the mirror
+/// test below fail once in a workspace run (a draw that happened to be
+/// mirror-symmetric), and every RNG here is seeded. Some draws are: seed
+/// 20261218 gives logits that do not change when the frame is mirrored at
+/// all, which that test's own check of its fixture catches.
 fn random_network(spec: ModelSpec) -> UnetSegmenter {
-    UnetSegmenter::from_model(Unet::new(spec.shape(), &cpu_device()), spec).unwrap()
+    UnetSegmenter::from_model(Unet::seeded(spec.shape(), &cpu_device(), 2026), spec).unwrap()
 }
 
 #[test]

@@ -222,6 +222,16 @@ pub struct DescentConfig {
     /// with no room (trees) sent the drone over its back fence to the lawn
     /// beyond, off the lot (development house 115).
     pub fences_bound_yards: bool,
+    /// Drop from the front paved area the pixels whose paved run across the
+    /// lot is longer than the house is wide plus 4 m on each side: a
+    /// sidewalk or road the street band missed (see
+    /// `region::drop_street_runs`).
+    pub drop_street_runs: bool,
+    /// Measure the house's width and facade lines on the roof outline
+    /// pulled to the ground (its eaves at `obstacle_heights.roof_m`), not
+    /// where the image draws it, wider by `h / (h - z)` (see
+    /// `region::RoofOnGround`).
+    pub roof_outline_on_ground: bool,
     /// For a front-door delivery, descend in the front yard when the front
     /// paved area has no safe spot (both lead to the front door).
     pub front_door_yard_fallback: bool,
@@ -266,6 +276,8 @@ impl Default for DescentConfig {
             paved_min_width_m: 1.0,
             roof_min_neck_m: 2.0,
             fences_bound_yards: true,
+            drop_street_runs: true,
+            roof_outline_on_ground: false,
             front_door_yard_fallback: true,
             max_yard_distance_m: 25.0,
             max_front_paved_distance_m: 15.0,

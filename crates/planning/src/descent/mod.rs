@@ -10,6 +10,7 @@
 //! | house orientation | Eq. 2 (sign and centroid corrected) | [`orientation`] |
 //! | front/back grass | Eqs. 3-5 (angle from the roof) | [`yards`] |
 //! | descent region per target | Sec. IV-A | [`region`] |
+//! | fences continued under canopies | (lot lines for the yards) | [`fences`] |
 //! | motion, "over the region" | Eq. 6 (sign corrected) | [`motion`] |
 //! | exact distance transform | (for Eq. 7's clearance) | [`edt`] |
 //! | safe spot | Eq. 7, 2.5 m clearance | [`safe_spot`] |
@@ -40,6 +41,7 @@ pub mod components;
 pub mod config;
 pub mod edt;
 pub mod error;
+pub mod fences;
 pub mod look;
 pub mod mask;
 pub mod motion;
@@ -64,7 +66,7 @@ pub use mask::{Pixel, PixelMask};
 pub use motion::{Motion, MotionGoal};
 pub use orientation::{FrontEstimate, FrontMethod};
 pub use planner::{AerialView, DescentPlan, DescentPlanner, DescentSummary};
-pub use region::{DescentRegion, RegionKind};
+pub use region::{DescentRegion, RegionKind, RoofOnGround};
 pub use roof::{CameraGround, RoofChoice, RoofTracker};
 pub use safe_spot::{HouseAxis, SafeSpot, elevated_clearance_map, elevated_obstacle_mask};
 pub use yards::YardSplit;

@@ -101,6 +101,12 @@ pub struct FrontEstimate {
     pub street_offset_px: Option<f32>,
     /// Whether `front_px` was snapped to an axis of the roof's rectangle.
     pub snapped_to_roof_axis: bool,
+    /// The direction the fitted road runs in the image (unit, sign
+    /// arbitrary) when [`FrontMethod::RoadNormal`] found one in this frame,
+    /// before any snap: a house may stand at an angle to its street, and
+    /// the sidewalk runs along the street, not along the facade.
+    #[serde(default)]
+    pub street_dir_px: Option<Vec2>,
 }
 
 /// Confidence of each method (the road normal's is scaled by how elongated
@@ -113,7 +119,7 @@ const PAVED_CENTROID_CONFIDENCE: f32 = 0.2;
 /// visible, unobstructed pixels (see [`DescentConfig`]) across the house's
 /// width plus this much on each side (m): a sidewalk or road crosses the
 /// whole lot, a wide driveway does not.
-const STREET_BAND_SIDE_EXTENSION_M: f32 = 4.0;
+pub(crate) const STREET_BAND_SIDE_EXTENSION_M: f32 = 4.0;
 /// ... and at least this fraction of the row lies inside the image.
 const STREET_BAND_MIN_VISIBLE: f32 = 0.5;
 /// Thickness of the rows of the street-band search (m).
@@ -170,8 +176,14 @@ pub fn estimate_front(
     }
     let axis = roof_rectangle_axis(roof);
 
+    let mut street_dir_px = None;
+    let mut road_is_a_blob = false;
     let (raw_front, anchor, method, confidence, segment) =
-        if let Some((n, anchor, elongation)) = road_normal(&all_paved, c_roof, m_per_px, config) {
+        if let Some((n, anchor, elongation, dir, fitted)) =
+            road_normal(&all_paved, c_roof, m_per_px, config)
+        {
+            street_dir_px = fitted.then_some(dir);
+            road_is_a_blob = !fitted;
             (
                 n,
                 anchor,
@@ -238,6 +250,33 @@ pub fn estimate_front(
         _ => Some(f32::NEG_INFINITY),
     };
     let (front_px, snapped) = match (axis, max_snap_cos) {
+        // The road is seen as a blob, or the house seems to lie beyond its
+        // end (a short stretch at the border, where a wide driveway joins
+        // it): the front is only "toward the nearest road point". That direction can fall
+        // half-way between two of the house's axes (tuning house 247: 45 deg,
+        // the front yard became the neighbour's side yard). Of those two,
+        // the front is the one a street band (sidewalk or road across the
+        // lot) lies along; with both or neither, the nearer.
+        (Some(a), Some(_)) if road_is_a_blob => {
+            let mut axes = [a, -a, a.perp(), -a.perp()];
+            axes.sort_by(|x, y| y.dot(raw_front).total_cmp(&x.dot(raw_front)));
+            let band = |f: Vec2| {
+                street_band_offset(
+                    roof,
+                    &all_paved,
+                    obstacles,
+                    f,
+                    m_per_px,
+                    config.street_band_fraction,
+                )
+            };
+            let [first, second, ..] = axes;
+            let chosen = match (band(first), band(second)) {
+                (None, Some(_)) => second,
+                _ => first,
+            };
+            (chosen, true)
+        }
         (Some(a), Some(min_cos)) => {
             let best = [a, -a, a.perp(), -a.perp()]
                 .into_iter()
@@ -268,17 +307,21 @@ pub fn estimate_front(
         paved_segment: segment,
         street_offset_px,
         snapped_to_roof_axis: snapped,
+        street_dir_px,
     })
 }
 
 /// The road's unit normal toward it from `c_roof`, the nearest road core point,
-/// and how elongated the fitted patch is (0..1); `None` when no road is in view.
+/// how elongated the fitted patch is (0..1), the fitted axis (unit), and
+/// whether the normal is the fitted axis's (`false`: the patch is a blob, or
+/// the house lies beyond its end, and the normal is only the direction to
+/// the nearest road point); `None` when no road is in view.
 fn road_normal(
     paved: &PixelMask,
     c_roof: Vec2,
     m_per_px: f32,
     config: &DescentConfig,
-) -> Option<(Vec2, Vec2, f32)> {
+) -> Option<(Vec2, Vec2, f32, Vec2, bool)> {
     let (w, h) = (paved.width(), paved.height());
     // Specks of other labels inside the road (segmentation noise, a manhole)
     // would break its core: ignore non-paved parts under the noise threshold.
@@ -364,6 +407,21 @@ fn road_normal(
     } else {
         &part
     };
+    // The road's direction is the line the most core pixels lie along (see
+    // [`dominant_line`]); the principal axis of all of them tilts where a
+    // double-width driveway joins the road with a core of its own (tuning
+    // house 247: 40 deg off, the front yard became the neighbour's side
+    // yard). The axis is then refined on the pixels of that line only.
+    let band_px = ROAD_LINE_BAND_M / m_per_px;
+    let inliers: Vec<Vec2> = match dominant_line(fit, band_px) {
+        Some((n, offset)) => fit
+            .iter()
+            .copied()
+            .filter(|p| (p.dot(n) - offset).abs() <= 0.5 * band_px + ROAD_LINE_SLACK_M / m_per_px)
+            .collect(),
+        None => fit.clone(),
+    };
+    let fit = if inliers.len() >= 8 { &inliers } else { fit };
     let pts: Vec<DVec2> = fit.iter().map(|p| p.as_dvec2()).collect();
     let n = pts.len().max(1) as f64;
     let mean = pts.iter().copied().sum::<DVec2>() / n;
@@ -413,7 +471,7 @@ fn road_normal(
     // core along its axis, the normal points sideways, and the way to the
     // street is the direction to its nearest point.
     let along = |p: DVec2| (p - mean).as_vec2().dot(dir);
-    let (t_lo, t_hi) = part
+    let (t_lo, t_hi) = fit
         .iter()
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
             let t = along(p.as_dvec2());
@@ -421,9 +479,70 @@ fn road_normal(
         });
     let t_c = along(c_roof.as_dvec2());
     if elongation > 0.5 && (t_c < t_lo || t_c > t_hi) {
-        return Some((to_road.normalize(), nearest, elongation));
+        return Some((to_road.normalize(), nearest, elongation, dir, false));
     }
-    Some((normal, nearest, elongation))
+    Some((normal, nearest, elongation, dir, elongation > 0.5))
+}
+
+/// Width of the strip [`dominant_line`] counts a road's core pixels in (m):
+/// narrower than the core of any street (a 7.5 m street has a 3 m core), so
+/// the count is the strip's length along the road.
+const ROAD_LINE_BAND_M: f32 = 2.0;
+/// The road's axis is refined on the core pixels within the strip and this
+/// much either side of it (m). Only the strip: where the road is seen for a
+/// short stretch at the border and a double driveway joins it, the core is
+/// a blob barely longer than wide (tuning house 247: 9 x 19 m), and any
+/// wider band takes in the driveway and tilts the axis again.
+const ROAD_LINE_SLACK_M: f32 = 0.5;
+/// Directions [`dominant_line`] tries, evenly over 180 deg.
+const ROAD_LINE_DIRECTIONS: usize = 180;
+
+/// The straight strip `band_px` wide that holds the most of `pts` (a Hough
+/// transform over directions in 1 deg steps and offsets in quarter-band
+/// steps): its unit normal `n` and centre offset, `p . n == offset` on its
+/// centre line. Ties go to the first direction and offset, so the answer is
+/// a pure function of the points. `None` for no points or a band under a
+/// pixel.
+pub(crate) fn dominant_line(pts: &[Vec2], band_px: f32) -> Option<(Vec2, f32)> {
+    if pts.is_empty() || !(band_px.is_finite() && band_px >= 1.0) {
+        return None;
+    }
+    const SUB: usize = 4;
+    let bin = band_px / SUB as f32;
+    let mut best: Option<(usize, Vec2, f32)> = None;
+    let mut counts: Vec<usize> = Vec::new();
+    for k in 0..ROAD_LINE_DIRECTIONS {
+        let theta = std::f32::consts::PI * k as f32 / ROAD_LINE_DIRECTIONS as f32;
+        let n = Vec2::new(theta.cos(), theta.sin());
+        let (lo, hi) = pts
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+                let o = p.dot(n);
+                (lo.min(o), hi.max(o))
+            });
+        let bins = (((hi - lo) / bin).floor() as usize).saturating_add(1);
+        counts.clear();
+        counts.resize(bins, 0);
+        for p in pts {
+            let i = (((p.dot(n) - lo) / bin) as usize).min(bins - 1);
+            counts[i] += 1;
+        }
+        let mut window: usize = counts.iter().take(SUB).sum();
+        let mut at = 0;
+        let mut top = (window, at);
+        while at + SUB < bins {
+            window = window + counts[at + SUB] - counts[at];
+            at += 1;
+            if window > top.0 {
+                top = (window, at);
+            }
+        }
+        if best.is_none_or(|(c, _, _)| top.0 > c) {
+            let centre = lo + (top.1 as f32 + 0.5 * SUB as f32) * bin;
+            best = Some((top.0, n, centre));
+        }
+    }
+    best.map(|(_, n, offset)| (n, offset))
 }
 
 /// Unit direction from `c_roof` to the mean of the segment's pixels on the
@@ -796,6 +915,81 @@ mod tests {
         let paved = class_segments(&m, AerialClass::Paved, Connectivity::Four, 4);
         let old = estimate_front(roof, &d, &paved, &PixelMask::obstacles(&m), 0.25, &cfg).unwrap();
         assert!(old.front_px.dot(Vec2::Y) < 0.5, "{old:?}");
+    }
+
+    #[test]
+    fn double_driveways_joining_the_road_do_not_tilt_it() {
+        // 50 m view at 0.25 m/px; a 10 x 8 m roof at the centre, facing -u;
+        // an 8 m street runs along v at u = -21 m, set at 30 deg to the image
+        // axes with the house; two 7 m wide pads (each with a core of its
+        // own) leave it toward the house, one to the roof, one 14 m further
+        // on (tuning house 247). The principal axis of the whole core tilts
+        // toward the pads; the densest line is the street.
+        let turn = 30f32.to_radians();
+        let m = LabelMap::from_fn(200, 200, |u, v| {
+            let q = (Vec2::new(u as f32 + 0.5, v as f32 + 0.5) - Vec2::splat(100.0)) * 0.25;
+            let h = Vec2::from_angle(-turn).rotate(q);
+            if h.x.abs() <= 5.0 && h.y.abs() <= 4.0 {
+                AerialClass::Roof
+            } else if (-25.0..=-17.0).contains(&h.x)
+                || ((-17.0..-5.0).contains(&h.x) && h.y.abs() <= 3.5)
+                || ((-17.0..-7.0).contains(&h.x) && (-21.0..=-14.0).contains(&h.y))
+            {
+                AerialClass::Paved
+            } else {
+                AerialClass::Grass
+            }
+        });
+        // No snap to the roof's axes: the fit itself must be right.
+        let cfg = DescentConfig {
+            axis_snap_max_deg: 0.0,
+            ..DescentConfig::default()
+        };
+        let f = estimate_with(&m, &cfg);
+        assert_eq!(f.method, FrontMethod::RoadNormal);
+        let want = Vec2::from_angle(turn).rotate(-Vec2::X);
+        let off = f.front_px.angle_to(want).abs().to_degrees();
+        assert!(off < 3.0, "{off} deg off: {f:?}");
+        // A line through three points of a strip, and one point off it.
+        let pts = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(10.0, 0.2),
+            Vec2::new(20.0, -0.2),
+            Vec2::new(5.0, 30.0),
+        ];
+        let (n, o) = dominant_line(&pts, 2.0).unwrap();
+        let inside = |p: &Vec2| (p.dot(n) - o).abs() <= 1.0;
+        assert!(pts[..3].iter().all(inside) && !inside(&pts[3]), "{n:?} {o}");
+        assert!(dominant_line(&[], 2.0).is_none());
+        assert!(dominant_line(&pts, f32::NAN).is_none());
+    }
+
+    #[test]
+    fn a_road_seen_only_in_a_corner_is_told_apart_by_its_sidewalk() {
+        // 50 m view at 0.25 m/px; a 10 x 8 m roof at the centre, facing -u.
+        // The street (u < -17 m) is seen only in the top-left corner down
+        // to v = -4 m; a 6 m pad leaves it toward the house's top-left, and
+        // the sidewalk (u in -16..-14.5 m) runs the whole height. The road
+        // patch is short and the house lies beyond its end, so the front is
+        // only "toward the nearest road point", up and to the left; the
+        // sidewalk says which of the two axes the street is on (tuning
+        // house 247).
+        let m = LabelMap::from_fn(200, 200, |u, v| {
+            let q = (Vec2::new(u as f32 + 0.5, v as f32 + 0.5) - Vec2::splat(100.0)) * 0.25;
+            if q.x.abs() <= 5.0 && q.y.abs() <= 4.0 {
+                AerialClass::Roof
+            } else if (q.x <= -17.0 && q.y <= -4.0)
+                || ((-17.0..-5.0).contains(&q.x) && (-14.0..=-8.0).contains(&q.y))
+                || (-16.0..=-14.5).contains(&q.x)
+            {
+                AerialClass::Paved
+            } else {
+                AerialClass::Grass
+            }
+        });
+        let f = estimate(&m);
+        assert_eq!(f.method, FrontMethod::RoadNormal);
+        assert!(f.front_px.dot(-Vec2::X) > 0.99, "{f:?}");
     }
 
     #[test]

@@ -27,6 +27,10 @@
 //!   lawns across the street are not the recipient's.
 //! * **Back yard**: grass classified back by Eq. 5, wholly behind the roof's rear
 //!   extent.
+//! * **Yards end at fences**: of a yard's side of the house, only the parts
+//!   that reach the roof without crossing a fence are its yard
+//!   ([`DescentConfig::fences_bound_yards`]); a fence hidden under a tree
+//!   canopy is continued along its line ([`super::fences`]).
 //! * **Front paved area**: paved pixels of the paved segment that touches the roof
 //!   (Eq. 2's segment, and any other paved segment touching the roof; any paved
 //!   pixel when there is none), on the
@@ -36,15 +40,19 @@
 //!   ownership is decided per connected part: a part that touches the
 //!   recipient's roof and no other is the recipient's whole (a driveway may run
 //!   nearer the neighbour's house than ours), any other part keeps only its
-//!   pixels in the roof's Voronoi cell.
+//!   pixels in the roof's Voronoi cell. Pixels whose paved run across the lot
+//!   is longer than the house is wide plus 4 m either side are a sidewalk or
+//!   road the street band missed, and are dropped
+//!   ([`DescentConfig::drop_street_runs`]).
 //!
 //! Segments of the region smaller than the noise threshold are dropped.
 
 use super::components::{Components, Connectivity, Segment, connected_components};
 use super::config::DescentConfig;
 use super::edt::{DistanceField, PixelSpacing, distance_transform};
+use super::fences::{cut_along, fence_lines};
 use super::mask::PixelMask;
-use super::orientation::{FrontEstimate, FrontMethod};
+use super::orientation::{FrontEstimate, FrontMethod, STREET_BAND_SIDE_EXTENSION_M};
 use super::yards::YardSplit;
 use doorstep_core::{AerialClass, DeliveryTarget, LabelMap};
 use glam::Vec2;
@@ -124,6 +132,43 @@ pub struct HouseContext<'a> {
     pub m_per_px: f32,
     /// Segments under this many pixels are noise.
     pub min_area_px: usize,
+    /// The roof outline on the ground (see [`RoofOnGround`]); `None` takes
+    /// the roof's pixels where the image shows them.
+    pub roof_on_ground: Option<RoofOnGround>,
+}
+
+/// Where a roof's outline meets the ground in a downward image. The camera
+/// sees the eaves, `z` above the ground, and a point `d` from the nadir at
+/// height `z` is drawn `d h / (h - z)` from it (the same geometry as
+/// [`super::safe_spot::elevated_obstacle_mask`]): from 25 m a roof whose eaves
+/// are 3 m up is drawn 14 % wider than the house. The region rules measure
+/// the house's width and its facade lines on the ground, so the outline is
+/// pulled toward the nadir by `(h - z) / h`, with `z` the roof's outline
+/// prior ([`super::config::ObstacleHeights::roof_m`]). Tuning house 215:
+/// its roof was drawn 26 m wide for a 21 m house, and the front paved area
+/// took in the neighbour's driveway 2.5 m past its side.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RoofOnGround {
+    /// The nadir: the principal point of a level camera (pixels).
+    pub nadir_px: Vec2,
+    /// `(h - z) / h`, in `(0, 1]`.
+    pub shrink: f32,
+}
+
+impl RoofOnGround {
+    /// For a camera `height_m` above the ground and eaves `eave_m` up;
+    /// `None` when the numbers make no sense (or the eaves are at the
+    /// camera).
+    pub fn new(nadir_px: Vec2, height_m: f32, eave_m: f32) -> Option<Self> {
+        let shrink = (height_m - eave_m) / height_m;
+        (nadir_px.is_finite() && shrink.is_finite() && shrink > 0.0 && shrink <= 1.0)
+            .then_some(Self { nadir_px, shrink })
+    }
+
+    /// Where the image point `p` of the outline meets the ground.
+    pub fn ground(&self, p: Vec2) -> Vec2 {
+        self.nadir_px + (p - self.nadir_px) * self.shrink
+    }
 }
 
 /// The descent region of `kind` (see the module docs for the rules).
@@ -154,11 +199,19 @@ pub fn descent_region_widened(
     let f = house.front.front_px;
     let c = house.front.roof_centroid_px;
     let s_of = |u: usize, v: usize| (Vec2::new(u as f32 + 0.5, v as f32 + 0.5) - c).dot(f);
+    let on_ground = |p: Vec2| house.roof_on_ground.map_or(p, |g| g.ground(p));
     let (mut roof_front_s, mut roof_back_s) = (f32::NEG_INFINITY, f32::INFINITY);
+    // The facade lines as drawn, for the flood that finds what reaches the
+    // roof: between the drawn roof and the outline on the ground lie the
+    // walls, and the yard must not lose its touch with the roof there.
+    let (mut drawn_front_s, mut drawn_back_s) = (f32::NEG_INFINITY, f32::INFINITY);
     for p in &house.roof.pixels {
-        let s = (p.center() - c).dot(f);
+        let s = (on_ground(p.center()) - c).dot(f);
         roof_front_s = roof_front_s.max(s);
         roof_back_s = roof_back_s.min(s);
+        let drawn = (p.center() - c).dot(f);
+        drawn_front_s = drawn_front_s.max(drawn);
+        drawn_back_s = drawn_back_s.min(drawn);
     }
     let m_per_px = house.m_per_px.max(f32::MIN_POSITIVE);
     let street_limit_s = house.front.street_offset_px.map_or(f32::INFINITY, |o| {
@@ -201,7 +254,7 @@ pub fn descent_region_widened(
     let side = f.perp();
     let (mut t_min, mut t_max) = (f32::INFINITY, f32::NEG_INFINITY);
     for p in &house.roof.pixels {
-        let t = (p.center() - c).dot(side);
+        let t = (on_ground(p.center()) - c).dot(side);
         t_min = t_min.min(t);
         t_max = t_max.max(t);
     }
@@ -244,6 +297,13 @@ pub fn descent_region_widened(
     });
     let mask = match kind {
         RegionKind::FrontPaved => {
+            let mask = if config.drop_street_runs {
+                let width_px = t_max - t_min;
+                let along = house.front.street_dir_px.unwrap_or(side);
+                drop_street_runs(&mask, labels, along, width_px, m_per_px)
+            } else {
+                mask
+            };
             let mask = paved_parts_we_own(
                 &mask,
                 house.roof_distance_m,
@@ -260,8 +320,10 @@ pub fn descent_region_widened(
             let side_of_house = |u: usize, v: usize| {
                 let s = s_of(u, v);
                 match kind {
-                    RegionKind::FrontYard => s > roof_front_s && s < street_limit_s,
-                    _ => s < roof_back_s,
+                    RegionKind::FrontYard => {
+                        s > roof_front_s.min(drawn_front_s) && s < street_limit_s
+                    }
+                    _ => s < roof_back_s.max(drawn_back_s),
                 }
             };
             let open = PixelMask::from_fn(w, h, |u, v| {
@@ -273,6 +335,10 @@ pub fn descent_region_widened(
                         Some(AerialClass::Fence | AerialClass::Roof)
                     )
             });
+            // Fences hidden under a canopy are continued (see
+            // [`super::fences`]): the lawn behind a tree at the back fence
+            // is not the yard.
+            let open = cut_along(&open, &fence_lines(labels, m_per_px));
             let inside = parts_reaching_the_roof(&open, house.roof_distance_m, config);
             mask.and(&inside)
         }
@@ -291,6 +357,88 @@ pub fn descent_region_widened(
         area_px: clean.count(),
         mask: clean,
     }
+}
+
+/// Largest gap of other labels a street run may have (m): the segmenter
+/// reads a few pixels of a sidewalk as grass.
+const STREET_RUN_MAX_GAP_M: f32 = 0.6;
+/// Runs are followed this far either side of the street's direction (deg)
+/// ...: a ray 2 deg off stays on a 1.5 m sidewalk for 20 m. Wider, the rays
+/// from the driveway's last metre before the sidewalk turn into it and run
+/// on, and the driveway loses the end where its room often is (tuning
+/// houses 208, 211, 220, 245 and 246 held with 8 deg).
+const STREET_RUN_MAX_TILT_DEG: f32 = 2.0;
+/// ... in this many directions (1 deg apart).
+const STREET_RUN_DIRECTIONS: usize = 5;
+
+/// `candidates` without its street-like pixels: those whose run of paved
+/// pixels across the lot (along `side`: the fitted street's direction, else
+/// perpendicular to the front) is
+/// longer than the house is wide (`width_px`) plus
+/// [`STREET_BAND_SIDE_EXTENSION_M`] on each side. A sidewalk or road crosses
+/// the whole lot; a driveway, a walkway or a parking pad does not. Cars and
+/// trees over the run and gaps of up to [`STREET_RUN_MAX_GAP_M`] do not end
+/// it. The street band of the orientation step cuts the front regions at
+/// the first such band it finds along the front; this catches the pieces it
+/// misses where the segmenter broke the band (tuning houses 243 and 257
+/// through the U-Net: releases on the sidewalk where the walkway meets it).
+fn drop_street_runs(
+    candidates: &PixelMask,
+    labels: &LabelMap,
+    side: Vec2,
+    width_px: f32,
+    m_per_px: f32,
+) -> PixelMask {
+    let (w, h) = (candidates.width(), candidates.height());
+    let side = side.normalize_or_zero();
+    if side == Vec2::ZERO || !width_px.is_finite() {
+        return candidates.clone();
+    }
+    let limit_px = width_px + 2.0 * STREET_BAND_SIDE_EXTENSION_M / m_per_px;
+    let max_gap_px = STREET_RUN_MAX_GAP_M / m_per_px;
+    let passable = |q: Vec2| {
+        super::mask::pixel_containing(q, w, h).map(|px| {
+            matches!(
+                labels.get(px.u as usize, px.v as usize),
+                Some(AerialClass::Paved | AerialClass::Car | AerialClass::Tree)
+            )
+        })
+    };
+    // Half-pixel steps from the pixel's centre until a gap longer than the
+    // tolerance or the image border; the border ends the run where it is,
+    // so a run cut by the border counts only what is seen.
+    let reach = |start: Vec2, dir: Vec2| {
+        let (mut last_paved, mut t) = (0.0f32, 0.0f32);
+        loop {
+            t += 0.5;
+            match passable(start + dir * t) {
+                None => return last_paved,
+                Some(true) => last_paved = t,
+                Some(false) if t - last_paved > max_gap_px => return last_paved,
+                Some(false) => {}
+            }
+            if t > limit_px {
+                return t;
+            }
+        }
+    };
+    // The fitted street is a degree or so off its sidewalk at times, and
+    // over 20 m a ray 3 deg off leaves a 1.5 m sidewalk: try directions
+    // within [`STREET_RUN_MAX_TILT_DEG`] of `side` and keep the longest run.
+    let dirs: Vec<Vec2> = (0..STREET_RUN_DIRECTIONS)
+        .map(|k| {
+            let f = k as f32 / (STREET_RUN_DIRECTIONS - 1) as f32;
+            Vec2::from_angle(((2.0 * f - 1.0) * STREET_RUN_MAX_TILT_DEG).to_radians()).rotate(side)
+        })
+        .collect();
+    PixelMask::from_fn(w, h, |u, v| {
+        if !candidates.get(u, v) {
+            return false;
+        }
+        let c = Vec2::new(u as f32 + 0.5, v as f32 + 0.5);
+        dirs.iter()
+            .all(|&d| reach(c, d) + reach(c, -d) + 1.0 <= limit_px)
+    })
 }
 
 /// The connected parts of `open` (4-connected, so a fence drawn one pixel
@@ -401,6 +549,60 @@ mod tests {
         assert!(opened.get(4, 10) && opened.get(2, 0) && opened.get(7, 19));
         assert!((12..30).all(|u| !opened.get(u, 19)), "the sliver survived");
         assert_eq!(open_mask(&m, 0.0), m);
+    }
+
+    #[test]
+    fn a_sidewalk_across_the_lot_is_dropped_and_the_driveway_kept() {
+        // 0.25 m/px, 120 x 80 px. A 10 m wide house (t in 40..80) faces +v;
+        // a 2.5 m driveway (columns 50..60) runs down to a sidewalk (rows
+        // 60..66) that crosses the whole view, a car parked on it and a
+        // 0.5 m gap the segmenter read as grass; a 7 m wide parking pad
+        // (columns 70..98, rows 40..52) joins the driveway.
+        let labels = LabelMap::from_fn(120, 80, |u, v| {
+            if (60..66).contains(&v) {
+                match u {
+                    20..=27 => AerialClass::Car,
+                    100..=101 => AerialClass::Grass,
+                    _ => AerialClass::Paved,
+                }
+            } else if (50..60).contains(&u) && (30..60).contains(&v)
+                || (70..98).contains(&u) && (40..52).contains(&v)
+            {
+                AerialClass::Paved
+            } else {
+                AerialClass::Grass
+            }
+        });
+        let candidates = PixelMask::from_labels(&labels, |c| c == AerialClass::Paved);
+        let kept = drop_street_runs(&candidates, &labels, Vec2::X, 40.0, 0.25);
+        assert!(
+            (60..66).all(|v| (0..120).all(|u| !kept.get(u, v))),
+            "the sidewalk stayed"
+        );
+        assert!(kept.get(55, 35) && kept.get(55, 59), "the driveway went");
+        assert!(kept.get(72, 45) && kept.get(96, 50), "the pad went");
+        // Seen only 10 m wide (the image border cuts it), the sidewalk piece
+        // is too short to tell from a walkway and stays.
+        let seen = LabelMap::from_fn(40, 80, |u, v| {
+            labels.get(u, v).unwrap_or(AerialClass::Grass)
+        });
+        let candidates = PixelMask::from_labels(&seen, |c| c == AerialClass::Paved);
+        let kept = drop_street_runs(&candidates, &seen, Vec2::X, 40.0, 0.25);
+        assert!(kept.get(10, 62) && kept.get(35, 63));
+    }
+
+    #[test]
+    fn a_roof_outline_is_pulled_to_the_ground_toward_the_nadir() {
+        // From 25 m, eaves 3 m up: a point drawn 50 px from the nadir is at
+        // 44 px on the ground (d h / (h - z) = 50 gives d = 44).
+        let g = RoofOnGround::new(Vec2::new(100.0, 100.0), 25.0, 3.0).unwrap();
+        assert!((g.shrink - 0.88).abs() < 1e-6);
+        let p = g.ground(Vec2::new(150.0, 100.0));
+        assert!((p - Vec2::new(144.0, 100.0)).length() < 1e-4, "{p:?}");
+        assert_eq!(g.ground(Vec2::new(100.0, 100.0)), Vec2::new(100.0, 100.0));
+        assert!(RoofOnGround::new(Vec2::ZERO, 3.0, 3.0).is_none());
+        assert!(RoofOnGround::new(Vec2::ZERO, f32::NAN, 3.0).is_none());
+        assert!(RoofOnGround::new(Vec2::ZERO, 25.0, -1.0).is_none());
     }
 
     #[test]

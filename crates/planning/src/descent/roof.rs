@@ -210,6 +210,9 @@ impl RoofTracker {
             Some(remembered) => FrontEstimate {
                 paved_segment: estimate.paved_segment,
                 snapped_to_roof_axis: estimate.snapped_to_roof_axis,
+                // The road this frame saw runs where it runs, whichever way
+                // the house is taken to face.
+                street_dir_px: estimate.street_dir_px,
                 ..remembered
             },
             None => estimate,
@@ -245,6 +248,7 @@ impl RoofTracker {
             paved_segment: None,
             street_offset_px: memory.street_offset_m.map(|o| o / m_per_px),
             snapped_to_roof_axis: false,
+            street_dir_px: None,
         })
     }
 
@@ -506,6 +510,7 @@ mod tests {
             paved_segment: None,
             street_offset_px: Some(12.0),
             snapped_to_roof_axis: false,
+            street_dir_px: None,
         }
     }
 

@@ -219,12 +219,19 @@ pub fn find_safe_spot(
         // from it on the ground), then well inside the region. On the paved
         // area, a strip 3-5 m wide whose edge is never far, the other way
         // round: there the likely miss is the lawn beside the driveway.
-        let inside = inside_m
-            .as_ref()
-            .is_none_or(|d| d.get(u, v).is_some_and(|d| d >= config.region_margin_m));
+        let inside_by = |m: f32| {
+            inside_m
+                .as_ref()
+                .is_none_or(|d| d.get(u, v).is_some_and(|d| d >= m))
+        };
+        let inside = inside_by(config.region_margin_m);
         let clear = c >= preferred_m;
         let margin = if region.kind == RegionKind::FrontPaved {
-            2 * u8::from(inside) + u8::from(clear)
+            // A walkway too narrow for the full margin: its middle, not its
+            // edge (tuning house 239 through the U-Net: a spot on a 1 m
+            // walkway's edge landed on the lawn).
+            let halfway = inside_by(0.5 * config.region_margin_m);
+            4 * u8::from(inside) + 2 * u8::from(halfway) + u8::from(clear)
         } else {
             2 * u8::from(clear) + u8::from(inside)
         };
