@@ -230,7 +230,8 @@ pub struct DescentConfig {
     /// Measure the house's width and facade lines on the roof outline
     /// pulled to the ground (its eaves at `obstacle_heights.roof_m`), not
     /// where the image draws it, wider by `h / (h - z)` (see
-    /// `region::RoofOnGround`).
+    /// `region::RoofOnGround`). Off: on the tuning houses it delivered
+    /// 503/540 against 506/540 without (docs/descent.md).
     pub roof_outline_on_ground: bool,
     /// For a front-door delivery, descend in the front yard when the front
     /// paved area has no safe spot (both lead to the front door).
