@@ -60,6 +60,26 @@ pub struct MissionConfig {
     /// neighbor's lawn that now looks nearer); the spot chosen is clear, so it
     /// is kept. Only a look that finds the spot *not* clear re-targets.
     pub spot_refinement_max_m: f32,
+    /// A look from straight above that finds the spot *not* clear, but whose
+    /// own safe spot lies at most this far from it (m; 0 = never), takes that
+    /// spot as confirmed and descends to it: it was seen clear from at most
+    /// this far off straight above, the standard of a confirmation. Without
+    /// this, a spot on the clearance contour drifts a pixel a look (the new
+    /// image, a pixel off, sees the old one a few centimetres short and its
+    /// own best a pixel farther out) until the looks run out: tuning houses
+    /// 219 and 241 through the U-Net held after three looks 0.1 m apart,
+    /// with 3.8 and 4.3 m of room by ground truth. Farther candidates are
+    /// re-targeted and looked at again, as before.
+    ///
+    /// Off by default (built, measured, not shipped; docs/descent.md, "a spot
+    /// confirmed a pixel off"): at 0.5 m it delivered 508/540 tuning
+    /// episodes against 506 with the same 12 wrong releases, but on the
+    /// held-out houses 334/360 against 332 with 11 wrong releases against
+    /// 10, over the rule's limit. The bound is per look, so re-targets that
+    /// each move the spot under 2 m can walk it metres before a look
+    /// confirms it: held-out house 133's driveway spot ended 2.6 m from
+    /// where it was chosen, on public land.
+    pub confirm_nearby_m: f32,
     /// A look from straight above the spot that finds it *not* clear
     /// re-targets to that image's safe spot only when that spot lies in the
     /// region as planned in the image the spot was chosen in (within
@@ -140,6 +160,7 @@ impl Default for MissionConfig {
             max_spot_refinements: 3,
             spot_refinement_m: 0.4,
             spot_refinement_max_m: 2.0,
+            confirm_nearby_m: 0.0,
             retarget_within_region: true,
             retarget_region_tolerance_m: 1.0,
             range_agreement_m: 1.5,
@@ -206,6 +227,12 @@ impl MissionConfig {
         {
             return Err(MissionError::InvalidConfig(format!(
                 "mission.descent_look_heights_m contains {h}: every height must be a positive number of metres"
+            )));
+        }
+        if !(self.confirm_nearby_m.is_finite() && self.confirm_nearby_m >= 0.0) {
+            return Err(MissionError::InvalidConfig(format!(
+                "mission.confirm_nearby_m = {}: must be a finite number of metres >= 0 (0 turns it off)",
+                self.confirm_nearby_m
             )));
         }
         for (name, v) in [
@@ -754,6 +781,19 @@ impl Mission {
             return Command::Position { p_world: goal, yaw };
         }
         match candidate {
+            Some((g, c))
+                if self.config.confirm_nearby_m > 0.0
+                    && (flat(g) - flat(spot)).length() <= self.config.confirm_nearby_m
+                    && self.in_spot_view_region(g) != Some(false) =>
+            {
+                // Seen clear from (almost) straight above: confirmed.
+                self.choose_spot(now, g, c);
+                self.spot_verified = true;
+                Command::Position {
+                    p_world: Vec3::new(g.x, g.y, self.cruise_z),
+                    yaw,
+                }
+            }
             Some((g, _))
                 if self.config.retarget_within_region
                     && self.in_spot_view_region(g) == Some(false) =>

@@ -464,3 +464,40 @@ fn a_spot_rejected_from_above_is_not_swapped_for_one_off_the_lot() {
         _ => assert!(r.success && r.lot == Some(LotRelation::Recipient), "{r:#?}"),
     }
 }
+
+/// A look from straight above that finds the spot a few centimetres short,
+/// with its own best spot a pixel away, confirms that one
+/// (`MissionConfig::confirm_nearby_m`). Tuning house 241, front paved area,
+/// through the shipped U-Net (an episode of `bench --suite tune --noiseless`,
+/// 2026-12-18): the spot sat on the 2.5 m contour between a parked car and
+/// the sidewalk, every look saw it 2.49 m clear and the best spot 0.09 m on,
+/// and after three looks the mission held, with 4.3 m of room there by ground
+/// truth. New weights can move the case: when the first assertion fails, find
+/// another among `bench`'s "could not be confirmed clear" holds. The rule is
+/// off by default (see the field's docs), so the test turns it on.
+#[test]
+fn a_spot_a_pixel_short_from_above_is_confirmed_at_the_next_pixel() {
+    let seed = 241;
+    let mut s = spec(
+        generate(seed, &GeneratorParams::default()),
+        seed,
+        DeliveryTarget::FrontPaved,
+        Vec2::ZERO,
+        24.78311,
+    );
+    s.seed = 1180995591084217141;
+    s.segmenter = SegmenterKind::Unet;
+    assert_eq!(s.mission.confirm_nearby_m, 0.0, "the default is off");
+    let strict = run_episode(&s).unwrap().result;
+    match &strict.mission_outcome {
+        Some(MissionOutcome::NoSafeSpot { detail }) => assert!(
+            detail.contains("could not be confirmed clear from straight above"),
+            "the case no longer drifts along the contour: {detail}"
+        ),
+        other => panic!("the case no longer holds without the rule: {other:?}"),
+    }
+    s.mission.confirm_nearby_m = 0.5;
+    let r = run_episode(&s).unwrap().result;
+    assert!(r.success && r.lot == Some(LotRelation::Recipient), "{r:#?}");
+    assert!(r.release_clearance_m.is_some_and(|c| c >= 2.5), "{r:#?}");
+}
