@@ -13,12 +13,15 @@
 //!   tuned on dev and a challenger (EVALUATION.md logs each use).
 //! * `tune`: the same layout on the tuning houses (`TUNE_60`, seeds
 //!   201..=260): where region-planning work is tuned from 2026-12-18 on.
+//! * `holdout`: the same layout on the second held-out houses
+//!   (`HOLDOUT_40`, seeds 261..=300), for planner changes that `fresh`
+//!   prompted and so cannot judge (EVALUATION.md logs each use).
 //! * `osm`: houses drawn from an OpenStreetMap extract, one start over the
 //!   house centre each, heights drawn in 20-30 m.
 
 use doorstep_core::rng::derive_seed;
 use doorstep_core::{DeliveryTarget, Vec2};
-use doorstep_sim::generate::{DEV_20, FRESH_40, PAPER_20, TUNE_60};
+use doorstep_sim::generate::{DEV_20, FRESH_40, HOLDOUT_40, PAPER_20, TUNE_60};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -51,6 +54,9 @@ pub enum Suite {
     /// work is tuned: sixty houses, so that a rule fits a kind of house
     /// rather than one house's failure.
     Tune,
+    /// The same layout on the second held-out houses (seeds 261..=300):
+    /// the judge of a change that a `fresh` episode prompted.
+    Holdout,
 }
 
 /// Where one episode of a suite starts, relative to the house.
@@ -102,12 +108,13 @@ pub fn episodes(
         Suite::Dev => DEV_20.collect(),
         Suite::Fresh => FRESH_40.collect(),
         Suite::Tune => TUNE_60.collect(),
+        Suite::Holdout => HOLDOUT_40.collect(),
         Suite::Empirical | Suite::Edge80 => PAPER_20.collect(),
     };
     for house in houses {
         let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(suite_seed ^ house, "suite-starts"));
         let starts: Vec<SuiteStart> = match suite {
-            Suite::Empirical | Suite::Dev | Suite::Fresh | Suite::Tune => (0..3)
+            Suite::Empirical | Suite::Dev | Suite::Fresh | Suite::Tune | Suite::Holdout => (0..3)
                 .map(|i| {
                     let (f, s) = if i == 0 {
                         (0.0, 0.0)
@@ -209,6 +216,13 @@ mod tests {
         assert_eq!(tune.len(), 60 * 3);
         assert!(tune.iter().all(|e| TUNE_60.contains(&e.house_seed)));
         assert!(tune.iter().all(|e| !FRESH_40.contains(&e.house_seed)));
+        let holdout = episodes(Suite::Holdout, &t, 0, &[]);
+        assert_eq!(holdout.len(), 40 * 3);
+        assert!(holdout.iter().all(|e| HOLDOUT_40.contains(&e.house_seed)));
+        assert!(holdout.iter().all(|e| !TUNE_60.contains(&e.house_seed)
+            && !FRESH_40.contains(&e.house_seed)
+            && !DEV_20.contains(&e.house_seed)
+            && !PAPER_20.contains(&e.house_seed)));
     }
 
     #[test]

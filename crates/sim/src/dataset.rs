@@ -11,7 +11,7 @@
 //! flag (stored for roof pixels only, the paper's failure case) says whether a
 //! ray toward the sun is blocked. The layout is [`doorstep_core::dataset`].
 
-use crate::generate::{DEV_20, FRESH_40, GeneratorParams, PAPER_20, TUNE_60, generate};
+use crate::generate::{DEV_20, FRESH_40, GeneratorParams, HOLDOUT_40, PAPER_20, TUNE_60, generate};
 use crate::geometry::Lighting;
 use crate::render::{CameraView, RenderOutput, Renderer};
 use doorstep_core::dataset::{
@@ -163,6 +163,16 @@ pub fn split_seeds(
             "{first}..{last} overlaps the tuning houses ({}..{}), on which the planner is \
              tuned; use seeds above {}",
             tune.first, tune.last, tune.last
+        )));
+    }
+    let holdout = SeedRange {
+        first: *HOLDOUT_40.start(),
+        last: *HOLDOUT_40.end(),
+    };
+    if all.overlaps(&holdout) {
+        return Err(DatasetError::Seeds(format!(
+            "{first}..{last} overlaps the second held-out houses ({}..{}); use seeds above {}",
+            holdout.first, holdout.last, holdout.last
         )));
     }
     let n = all.len();
@@ -463,10 +473,10 @@ mod tests {
 
     #[test]
     fn seed_splits_are_disjoint_cover_the_range_and_avoid_paper_20() {
-        let s = split_seeds(300, 399, 0.1, 0.1).unwrap();
+        let s = split_seeds(301, 400, 0.1, 0.1).unwrap();
         assert!(s.are_disjoint());
-        assert_eq!(s.train.first, 300);
-        assert_eq!(s.test.last, 399);
+        assert_eq!(s.train.first, 301);
+        assert_eq!(s.test.last, 400);
         assert_eq!(s.train.len() + s.val.len() + s.test.len(), 100);
         assert_eq!((s.val.len(), s.test.len()), (10, 10));
         assert!(split_seeds(15, 60, 0.1, 0.1).is_err());
@@ -480,7 +490,10 @@ mod tests {
         let e = split_seeds(161, 260, 0.1, 0.1).unwrap_err().to_string();
         assert!(e.contains("tuning houses (201..260)"), "{e}");
         assert!(split_seeds(161, 200, 0.1, 0.1).is_ok());
-        assert!(split_seeds(261, 360, 0.1, 0.1).is_ok());
+        // Nor the second held-out houses.
+        let e = split_seeds(300, 399, 0.1, 0.1).unwrap_err().to_string();
+        assert!(e.contains("second held-out houses (261..300)"), "{e}");
+        assert!(split_seeds(301, 400, 0.1, 0.1).is_ok());
     }
 
     #[test]

@@ -61,6 +61,14 @@ pub const FRESH_40: std::ops::RangeInclusive<u64> = 121..=160;
 /// `doorstep dataset aerial` refuses them.
 pub const TUNE_60: std::ops::RangeInclusive<u64> = 201..=260;
 
+/// The second held-out houses: seeds 261 to 300, default parameters, opened
+/// 2026-12-18 after [`FRESH_40`] had judged four challengers and one of its
+/// episodes had shown a flaw worth fixing (a planner change prompted by a
+/// `fresh` episode cannot be judged fairly on `fresh`). Used like
+/// `FRESH_40`: nothing is tuned on them, each use is logged in
+/// EVALUATION.md, and `doorstep dataset aerial` refuses them.
+pub const HOLDOUT_40: std::ops::RangeInclusive<u64> = 261..=300;
+
 /// The built-in default house: a rectangular house with its front door in
 /// plain sight and an open front lawn (see docs/paper-20.md).
 pub const DEFAULT_SEED: u64 = 11;
