@@ -78,7 +78,9 @@ pub struct MissionConfig {
     /// 10, over the rule's limit. The bound is per look, so re-targets that
     /// each move the spot under 2 m can walk it metres before a look
     /// confirms it: held-out house 133's driveway spot ended 2.6 m from
-    /// where it was chosen, on public land.
+    /// where it was chosen, on public land. So the spot confirmed must
+    /// also lie within this distance of where the safe-spot search first
+    /// put it (added after that run; on `tune` only, see docs/descent.md).
     pub confirm_nearby_m: f32,
     /// A look from straight above the spot that finds it *not* clear
     /// re-targets to that image's safe spot only when that spot lies in the
@@ -338,6 +340,10 @@ pub struct Mission {
     /// The perception the spot was chosen in (the safe-spot search), whose
     /// region bounds a re-target ([`MissionConfig::retarget_within_region`]).
     spot_view: Option<Snapshot>,
+    /// Where that search put the spot, before any look from above moved it:
+    /// a confirmation a pixel off ([`MissionConfig::confirm_nearby_m`]) must
+    /// lie near it too, so that a chain of re-targets cannot walk the spot.
+    spot_chosen_at: Option<Vec3>,
 }
 
 impl Mission {
@@ -389,6 +395,7 @@ impl Mission {
             pending_direction: Vec3::ZERO,
             last: None,
             spot_view: None,
+            spot_chosen_at: None,
         })
     }
 
@@ -516,6 +523,7 @@ impl Mission {
                             let g = spot.ground_world_est;
                             self.trace.snapshots.extend(self.last_snapshot("safe-spot"));
                             self.spot_view = self.last.clone();
+                            self.spot_chosen_at = Some(g);
                             self.choose_spot(now, g, spot.clearance_m);
                             self.enter(now, Phase::MoveToSpot);
                         }
@@ -784,6 +792,9 @@ impl Mission {
             Some((g, c))
                 if self.config.confirm_nearby_m > 0.0
                     && (flat(g) - flat(spot)).length() <= self.config.confirm_nearby_m
+                    && self.spot_chosen_at.is_none_or(|s0| {
+                        (flat(g) - flat(s0)).length() <= self.config.confirm_nearby_m
+                    })
                     && self.in_spot_view_region(g) != Some(false) =>
             {
                 // Seen clear from (almost) straight above: confirmed.
