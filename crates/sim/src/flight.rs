@@ -20,8 +20,9 @@ use crate::render::{CameraView, Renderer};
 use crate::vehicle::{Multirotor, VehicleConfig};
 use doorstep_core::rng::derive_seed;
 use doorstep_core::{
-    CameraFrame, Command, Intrinsics, LabelMap, Odometry, Pose, RangeReading, SensorError, Sensors,
-    StereoFrame, T_BODY_DOWNCAM, T_BODY_FRONTCAM, Vec3, Vehicle, VehicleError,
+    CameraFrame, Command, DepthImage, Intrinsics, LabelMap, Odometry, Pose, RangeReading,
+    SensorError, Sensors, StereoFrame, T_BODY_DOWNCAM, T_BODY_FRONTCAM, Vec3, Vehicle,
+    VehicleError,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -131,23 +132,57 @@ pub const MAX_WIND_DRIFT_M: f32 = 10.0;
 /// autonomy never holds this; the binary hands it to an oracle it builds.
 #[derive(Debug, Clone, Default)]
 pub struct GroundTruthFrames {
-    inner: Arc<Mutex<VecDeque<(u64, LabelMap)>>>,
+    inner: Arc<Mutex<VecDeque<(u64, FrameTruth)>>>,
+}
+
+/// What the simulator knows of one capture.
+#[derive(Debug, Clone)]
+enum FrameTruth {
+    /// A down image: its true labels.
+    Down(LabelMap),
+    /// A front stereo pair: the left view's truth.
+    Stereo(Arc<StereoTruth>),
+}
+
+/// The truth of a front stereo pair's left view, for the oracles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StereoTruth {
+    /// Object id per pixel, row-major ([`crate::render::NO_OBJECT`] for sky).
+    pub object: Vec<u32>,
+    /// Depth along the optical axis (m; `f32::INFINITY` for sky).
+    pub depth: DepthImage,
+    /// The left camera's true pose at capture.
+    pub t_world_left: doorstep_core::Transform,
+    /// The left camera's intrinsics.
+    pub intrinsics: Intrinsics,
 }
 
 impl GroundTruthFrames {
-    fn push(&self, id: u64, labels: LabelMap) {
+    fn push(&self, id: u64, truth: FrameTruth) {
         if let Ok(mut q) = self.inner.lock() {
-            q.push_back((id, labels));
+            q.push_back((id, truth));
             while q.len() > GROUND_TRUTH_FRAMES_KEPT {
                 q.pop_front();
             }
         }
     }
 
-    /// The true labels of capture `id`, if still kept.
+    /// The true labels of down capture `id`, if still kept.
     pub fn labels(&self, id: u64) -> Option<LabelMap> {
         let q = self.inner.lock().ok()?;
-        q.iter().find(|(i, _)| *i == id).map(|(_, l)| l.clone())
+        q.iter().find_map(|(i, t)| match t {
+            FrameTruth::Down(l) if *i == id => Some(l.clone()),
+            _ => None,
+        })
+    }
+
+    /// The truth of stereo capture `id`'s left view, if still kept.
+    pub fn stereo(&self, id: u64) -> Option<Arc<StereoTruth>> {
+        let q = self.inner.lock().ok()?;
+        q.iter().find_map(|(i, t)| match t {
+            FrameTruth::Stereo(s) if *i == id => Some(Arc::clone(s)),
+            _ => None,
+        })
     }
 }
 
@@ -410,7 +445,7 @@ impl Sensors for SimDrone {
         };
         let out = self.renderer.render(&view);
         let id = self.new_frame_id();
-        self.ground_truth.push(id, out.labels);
+        self.ground_truth.push(id, FrameTruth::Down(out.labels));
         Ok(CameraFrame {
             id,
             stamp_s: self.time_s,
@@ -461,6 +496,14 @@ impl Sensors for SimDrone {
             });
         };
         let id = self.new_frame_id();
+        let truth = StereoTruth {
+            object: left.object,
+            depth: left.depth,
+            t_world_left: t_left,
+            intrinsics: intr,
+        };
+        self.ground_truth
+            .push(id, FrameTruth::Stereo(Arc::new(truth)));
         Ok(StereoFrame {
             id,
             stamp_s: self.time_s,

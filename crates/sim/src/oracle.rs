@@ -11,6 +11,8 @@
 //! * tree read as grass and grass read as tree,
 //! * random flips to a random class at a rate.
 
+pub mod doors;
+
 use crate::flight::GroundTruthFrames;
 use doorstep_core::rng::{derive_seed, splitmix64};
 use doorstep_core::{AerialClass, CameraFrame, LabelMap};
