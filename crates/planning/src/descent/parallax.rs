@@ -41,6 +41,12 @@ pub struct ParallaxConfig {
     /// A standing part counts only with at least this many such pixels (the
     /// rest is texture noise).
     pub min_pixels: usize,
+    /// A height is judged at a pixel only where its mapping and the ground's
+    /// lie at least this far apart in the upper image, the push aside
+    /// (pixels). Near the nadir every height maps like the ground but for
+    /// the push term, so a push found a fraction of a pixel off would be
+    /// fitted by a height there; this keeps the sweep where heights differ.
+    pub min_separation_px: f32,
 }
 
 impl Default for ParallaxConfig {
@@ -53,6 +59,7 @@ impl Default for ParallaxConfig {
             max_error_ratio: 0.5,
             min_error_drop: 60.0,
             min_pixels: 40,
+            min_separation_px: 2.0,
         }
     }
 }
@@ -133,6 +140,20 @@ fn map_to_upper(pair: &DescentPair<'_>, u: f32, v: f32, z: f32, t: Vec2) -> Opti
     }
     let g = Vec2::new((u - k.cx) * h2 / k.fx, (v - k.cy) * h2 / k.fy) + t;
     Some((k.cx + k.fx * g.x / h1, k.cy + k.fy * g.y / h1))
+}
+
+/// How far apart height `z` and the ground map pixel `(u, v)` of the lower
+/// image into the upper one, the push aside (pixels): the part of the
+/// parallax a push error cannot imitate.
+fn separation_px(pair: &DescentPair<'_>, (u, v): (usize, usize), z: f32) -> f32 {
+    let (x, y) = (u as f32 + 0.5, v as f32 + 0.5);
+    match (
+        map_to_upper(pair, x, y, 0.0, Vec2::ZERO),
+        map_to_upper(pair, x, y, z, Vec2::ZERO),
+    ) {
+        (Some(a), Some(b)) => ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt(),
+        _ => 0.0,
+    }
 }
 
 /// Mean squared difference of the patch around `(u, v)` of the lower image
@@ -229,6 +250,18 @@ pub fn standing_clearance(
             }
         }
     }
+    // The push to a quarter of an upper pixel around the whole-pixel best.
+    let (coarse, quarter) = (push, upper_m_per_px / 4.0);
+    for j in -3..=3 {
+        for i in -3..=3 {
+            let d = coarse + Vec2::new(i as f32, j as f32) * quarter;
+            let e = ground_error(pair.odometry_shift_m + d);
+            if e < best {
+                best = e;
+                push = d;
+            }
+        }
+    }
     let t = pair.odometry_shift_m + push;
     // Per grid pixel: the height that matches best, where it stands up.
     let mut standing: std::collections::HashMap<(usize, usize), f32> = Default::default();
@@ -240,6 +273,7 @@ pub fn standing_clearance(
             .heights_m
             .iter()
             .filter(|z| **z < h2 - 0.5)
+            .filter(|&&z| separation_px(pair, (u, v), z) >= config.min_separation_px)
             .filter_map(|&z| patch_error(pair, &lower, &upper, (u, v), z, t, half).map(|e| (e, z)))
             .min_by(|a, b| a.0.total_cmp(&b.0));
         if let Some((e, z)) = up
@@ -363,6 +397,30 @@ mod tests {
         let c = standing_clearance(&pair(&upper, &lower, 6.0, 4.0), &ParallaxConfig::default())
             .expect("a usable pair");
         assert_eq!(c.nearest_m, None, "{c:?}");
+    }
+
+    #[test]
+    fn flat_ground_stands_nowhere_whatever_fraction_of_a_pixel_the_push_is() {
+        // Pushes a fraction of an upper pixel (6 m / 128 px) off the grid,
+        // up to the search's bound, in several directions.
+        let px = 6.0 / 128.0;
+        for (i, push) in [
+            Vec2::new(0.5, 0.5) * px,
+            Vec2::new(-2.5, 1.5) * px,
+            Vec2::new(3.4, -0.6) * px,
+            Vec2::new(0.3, 5.5) * px,
+            Vec2::new(-4.5, -3.5) * px,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let nothing = Vec2::splat(100.0);
+            let upper = render(6.0, Vec2::ZERO, nothing, nothing, 0.0);
+            let lower = render(4.0, push, nothing, nothing, 0.0);
+            let c = standing_clearance(&pair(&upper, &lower, 6.0, 4.0), &ParallaxConfig::default())
+                .expect("a usable pair");
+            assert_eq!(c.nearest_m, None, "push {i} {push:?}: {c:?}");
+        }
     }
 
     #[test]
