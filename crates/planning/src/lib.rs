@@ -4,6 +4,10 @@
 //! estimator of where to descend next to the recipient's house (Sec. IV), as
 //! pure functions of a segmented down image. It never sees ground truth: its
 //! inputs are a label map, the camera intrinsics, a range height and an
-//! odometry pose estimate.
+//! odometry pose estimate. And [`route`], the front-door stage's route round
+//! the house (Sec. V): the roof's offset outline from the aerial occupancy
+//! grid, A* on a 2D grid, replanning against the stereo voxel map, and the
+//! checks that a seen door is the recipient's front door.
 
 pub mod descent;
+pub mod route;
