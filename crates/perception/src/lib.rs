@@ -9,6 +9,9 @@
 //! reference the engine is tested against ([`segment`]).
 //! And the front camera's dense stereo ([`stereo`]): semi-global matching of
 //! the rectified pair into a disparity map and a point cloud for the voxel map.
+//! And doors ([`door`]): the [`door::DoorDetector`] trait, a door's point and
+//! outward normal from its box and the stereo depth (RANSAC plane), fused
+//! over frames into the drop point 1 m in front of it.
 //!
 //! It depends on `doorstep-core` and the NN stack only, never on the simulator:
 //! training reads a dataset directory (PNG images, label-index PNGs and a
@@ -17,6 +20,7 @@
 pub mod augment;
 pub mod calibrate;
 pub mod data;
+pub mod door;
 pub mod error;
 pub mod eval;
 pub mod image_ops;
