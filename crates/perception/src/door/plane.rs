@@ -274,16 +274,14 @@ fn symmetric_eigen(m: [[f64; 3]; 3]) -> ([f64; 3], DMat3) {
             let c = 1.0 / (t * t + 1.0).sqrt();
             let s = t * c;
             // a <- J^T a J with the rotation J in the (p, q) plane.
-            for k in 0..3 {
-                let (akp, akq) = (a[k][p], a[k][q]);
-                a[k][p] = c * akp - s * akq;
-                a[k][q] = s * akp + c * akq;
+            for row in &mut a {
+                let (akp, akq) = (row[p], row[q]);
+                row[p] = c * akp - s * akq;
+                row[q] = s * akp + c * akq;
             }
-            for k in 0..3 {
-                let (apk, aqk) = (a[p][k], a[q][k]);
-                a[p][k] = c * apk - s * aqk;
-                a[q][k] = s * apk + c * aqk;
-            }
+            let (row_p, row_q) = (a[p], a[q]);
+            a[p] = std::array::from_fn(|k| c * row_p[k] - s * row_q[k]);
+            a[q] = std::array::from_fn(|k| s * row_p[k] + c * row_q[k]);
             for row in &mut v {
                 let (vkp, vkq) = (row[p], row[q]);
                 row[p] = c * vkp - s * vkq;
@@ -309,9 +307,9 @@ mod tests {
         let m = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 1.0]];
         let (vals, vecs) = symmetric_eigen(m);
         let a = DMat3::from_cols_array_2d(&m);
-        for k in 0..3 {
+        for (k, &value) in vals.iter().enumerate() {
             let v = vecs.col(k);
-            assert!((a * v - v * vals[k]).length() < 1e-9, "{k}");
+            assert!((a * v - v * value).length() < 1e-9, "{k}");
             assert!((v.length() - 1.0).abs() < 1e-9);
         }
         assert!(((vals[0] + vals[1] + vals[2]) - 8.0).abs() < 1e-9);

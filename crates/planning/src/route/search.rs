@@ -219,6 +219,47 @@ mod tests {
         assert!(e.to_string().starts_with("path blocked"), "{e}");
     }
 
+    proptest::proptest! {
+        #[test]
+        fn any_obstacles_any_ends_a_clear_path_or_a_named_error(
+            blobs in proptest::collection::vec((0.0f32..12.0, 0.0f32..12.0, 0.0f32..1.5), 0..12),
+            a in (-1.0f32..13.0, -1.0f32..13.0),
+            b in (-1.0f32..13.0, -1.0f32..13.0),
+        ) {
+            let open = PlanningGrid::open(Vec2::ZERO, 60, 60, GridConfig::default()).unwrap();
+            let points = blobs.iter().flat_map(|&(x, y, r)| {
+                (0..16).map(move |k| {
+                    let t = k as f32 / 16.0 * std::f32::consts::TAU;
+                    Vec2::new(x, y) + Vec2::new(t.cos(), t.sin()) * r
+                })
+            });
+            let g = open.with_obstacles(points, 0.1);
+            let (a, b) = (Vec2::new(a.0, a.1), Vec2::new(b.0, b.1));
+            match find_path(&g, a, b, 1.0) {
+                Ok(path) => {
+                    proptest::prop_assert_eq!(path.first(), Some(&a));
+                    // Past the first point (the start may be snapped out of an
+                    // obstacle) every segment crosses free cells only.
+                    for w in path.windows(2).skip(1) {
+                        proptest::prop_assert!(g.segment_is_free(w[0], w[1]));
+                    }
+                    let end = path.last().copied().unwrap_or(a);
+                    proptest::prop_assert!(end == b || (end.distance(b) <= 1.0 + g.resolution_m()));
+                }
+                Err(e) => {
+                    let named = matches!(
+                        e,
+                        RouteError::OutsideGrid { .. }
+                            | RouteError::StartBlocked { .. }
+                            | RouteError::GoalBlocked { .. }
+                            | RouteError::PathBlocked { .. }
+                    );
+                    proptest::prop_assert!(named, "unexpected error: {}", e);
+                }
+            }
+        }
+    }
+
     #[test]
     fn octile_is_a_lower_bound_of_the_move_costs() {
         let (a, b) = (GridCell::new(0, 0), GridCell::new(3, 1));
