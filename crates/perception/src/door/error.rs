@@ -26,6 +26,21 @@ pub enum DoorError {
         /// Image height (px).
         height: usize,
     },
+    /// The depth image and the intrinsics describe images of different sizes.
+    #[error(
+        "the depth is {depth_width}x{depth_height} but the intrinsics are for \
+         {width}x{height}: compute the depth on the left image itself (or scale the intrinsics)"
+    )]
+    SizeMismatch {
+        /// Depth width (px).
+        depth_width: usize,
+        /// Depth height (px).
+        depth_height: usize,
+        /// Intrinsics width (px).
+        width: u32,
+        /// Intrinsics height (px).
+        height: u32,
+    },
     /// Too few stereo points in and around the box to fit a plane.
     #[error(
         "only {found} stereo points in and around the door box (need {min}): the door is too \

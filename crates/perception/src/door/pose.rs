@@ -155,6 +155,14 @@ pub fn door_region_points(
     config: &DoorPoseConfig,
 ) -> Result<Vec<Vec3>, DoorError> {
     let (w, h) = depth.size();
+    if (w, h) != (intrinsics.width as usize, intrinsics.height as usize) {
+        return Err(DoorError::SizeMismatch {
+            depth_width: w,
+            depth_height: h,
+            width: intrinsics.width,
+            height: intrinsics.height,
+        });
+    }
     let bad = || DoorError::BadBox {
         u_min: bbox.u_min,
         v_min: bbox.v_min,

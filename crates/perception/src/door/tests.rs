@@ -187,6 +187,11 @@ fn the_ground_sparse_depth_and_bad_boxes_are_refused_by_name() {
         estimate_door_pose(&inverted, &depth, &intrinsics(), &t, &config),
         Err(DoorError::BadBox { .. })
     ));
+    let half = Intrinsics::from_hfov(W as u32 / 2, H as u32 / 2, 90f32.to_radians());
+    assert!(matches!(
+        estimate_door_pose(&bbox, &depth, &half, &t, &config),
+        Err(DoorError::SizeMismatch { .. })
+    ));
     // Pure noise: no plane holds enough of it.
     let noise = scene.depth(&t, 0.0, 1.0, 2);
     let e = estimate_door_pose(&bbox, &noise, &intrinsics(), &t, &config).unwrap_err();
