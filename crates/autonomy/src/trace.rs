@@ -62,6 +62,20 @@ pub enum TraceEvent {
         /// Clearance where the spot is now (m).
         clearance_after_m: f32,
     },
+    /// A front stereo frame of the front-door stage.
+    DoorLook {
+        /// Time (s).
+        time_s: f64,
+        /// The drone's estimated yaw (rad).
+        yaw: f32,
+        /// Per door box: where the front door was fixed, or why the box
+        /// was not taken (no plane, not the recipient's, not the front).
+        doors: Vec<String>,
+        /// Garage doors seen.
+        garage_doors: usize,
+        /// Points mapped into the voxel map.
+        mapped_points: usize,
+    },
     /// The package was released.
     Released {
         /// Time (s).

@@ -2,12 +2,17 @@
 //! scores it. This is the only place the two meet (besides the benchmark).
 
 use anyhow::{Context, Result, bail};
+use doorstep_autonomy::mission::door::{DoorSenses, FrontDepth};
 use doorstep_autonomy::{Mission, MissionConfig, MissionOutcome, MissionTrace, Phase};
 use doorstep_core::{
     CameraFrame, Command, DeliveryTarget, LabelMap, Pose, T_BODY_DOWNCAM, Vec2, Vec3, Vehicle,
 };
+use doorstep_core::{DepthImage, StereoFrame};
+use doorstep_perception::door::{DoorDetection, DoorDetector, DoorKind, ImageBox};
 use doorstep_perception::{PerceptionError, Segmenter, UnetSegmenter};
+use doorstep_sim::flight::GroundTruthFrames;
 use doorstep_sim::flight::{FlightConfig, SimDrone, TrajectorySample};
+use doorstep_sim::oracle::doors::{DoorClass, DoorOracle, DoorOracleConfig};
 use doorstep_sim::oracle::{ConfusionModel, OracleSegmenter};
 use doorstep_sim::render::{CameraView, Renderer};
 use doorstep_sim::scoring::{
@@ -44,6 +49,84 @@ impl SegmenterKind {
             SegmenterKind::Oracle => "oracle",
             SegmenterKind::OracleNoisy => "oracle-noisy",
         }
+    }
+}
+
+/// Which door detector the front-door stage sees through.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum DoorDetectorKind {
+    /// The simulator's truth: the box of every door seen whole in the left
+    /// image, door or garage door (an oracle: reports say so).
+    Oracle,
+}
+
+impl DoorDetectorKind {
+    /// The name `--door-detector` takes.
+    pub fn cli_name(self) -> &'static str {
+        match self {
+            DoorDetectorKind::Oracle => "oracle",
+        }
+    }
+}
+
+/// Where the front-door stage's depth comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum DepthKind {
+    /// Semi-global matching of the front stereo pair.
+    #[default]
+    Stereo,
+    /// The renderer's true depth of the left view, for ablations (an
+    /// oracle: reports say so).
+    Oracle,
+}
+
+/// The simulator's door oracle, seen through the autonomy's `DoorDetector`.
+struct DoorOracleAdapter(DoorOracle);
+
+impl DoorDetector for DoorOracleAdapter {
+    fn detect(&mut self, frame: &StereoFrame) -> Result<Vec<DoorDetection>, PerceptionError> {
+        let boxes = self
+            .0
+            .detect(frame.id)
+            .map_err(|e| PerceptionError::BadFrame(e.to_string()))?;
+        Ok(boxes
+            .into_iter()
+            .map(|b| DoorDetection {
+                bbox: ImageBox {
+                    u_min: b.u_min as f32,
+                    v_min: b.v_min as f32,
+                    u_max: (b.u_max + 1) as f32,
+                    v_max: (b.v_max + 1) as f32,
+                },
+                kind: match b.class {
+                    DoorClass::Door => DoorKind::Door,
+                    DoorClass::GarageDoor => DoorKind::GarageDoor,
+                },
+                score: 1.0,
+            })
+            .collect())
+    }
+
+    fn name(&self) -> &str {
+        "oracle"
+    }
+}
+
+/// The renderer's depth of the left view, seen through `FrontDepth`.
+struct OracleDepth(GroundTruthFrames);
+
+impl FrontDepth for OracleDepth {
+    fn depth(&mut self, frame: &StereoFrame) -> Result<DepthImage, String> {
+        self.0
+            .stereo(frame.id)
+            .map(|t| t.depth.clone())
+            .ok_or_else(|| format!("no ground truth kept for stereo capture {}", frame.id))
+    }
+
+    fn name(&self) -> &str {
+        "oracle-depth"
     }
 }
 
@@ -102,6 +185,11 @@ pub struct EpisodeSpec {
     /// weights compiled into the binary (e.g. one `doorstep train segmenter`
     /// just wrote). `None`: the shipped weights.
     pub segmenter_model: Option<std::path::PathBuf>,
+    /// The front-door stage's door detector; `None`: none, and a front-door
+    /// mission fails after the descent, saying so.
+    pub door_detector: Option<DoorDetectorKind>,
+    /// The front-door stage's depth.
+    pub depth: DepthKind,
 }
 
 /// Loads the U-Net the autonomy flies: `dir`'s weights, or the shipped ones.
@@ -158,6 +246,10 @@ pub struct EpisodeResult {
     pub segmenter: String,
     /// Whether any oracle (ground truth) was used by the autonomy.
     pub oracle_used: bool,
+    /// The front-door stage's door detector and depth (`oracle+stereo`),
+    /// when it had them.
+    #[serde(default)]
+    pub door_perception: Option<String>,
     /// Scene name.
     pub scene: String,
     /// Episode seed.
@@ -299,6 +391,23 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
     };
     let mut mission = Mission::new(spec.target, spec.mission.clone(), segmenter)
         .context("mission configuration")?;
+    if let Some(DoorDetectorKind::Oracle) = spec.door_detector {
+        let geometry = renderer.geometry();
+        let oracle = DoorOracle::new(
+            drone.ground_truth(),
+            Arc::new(geometry.objects.clone()),
+            spec.scene.clone(),
+            DoorOracleConfig::default(),
+        );
+        let depth: Option<Box<dyn FrontDepth + Send>> = match spec.depth {
+            DepthKind::Stereo => None,
+            DepthKind::Oracle => Some(Box::new(OracleDepth(drone.ground_truth()))),
+        };
+        mission = mission.with_door_senses(DoorSenses {
+            detector: Box::new(DoorOracleAdapter(oracle)),
+            depth,
+        });
+    }
     let segmenter_name = mission.segmenter_name().to_string();
 
     let mut abort: Option<String> = None;
@@ -341,7 +450,10 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         target: spec.target,
         method: "doorstep".into(),
         segmenter: segmenter_name,
-        oracle_used: spec.segmenter.is_oracle(),
+        oracle_used: spec.segmenter.is_oracle()
+            || (spec.target == DeliveryTarget::FrontDoor
+                && (spec.door_detector.is_some() || spec.depth == DepthKind::Oracle)),
+        door_perception: mission.door_senses_name(),
         scene: spec.scene_label.clone(),
         seed: spec.seed,
         time_s: s.time_s,

@@ -47,6 +47,8 @@ fn deliver(start: (f32, f32), height: f32, yaw_deg: f32, wind: f32) -> Result<bo
         mission: MissionConfig::default(),
         segmenter: SegmenterKind::Oracle,
         segmenter_model: None,
+        door_detector: None,
+        depth: Default::default(),
     };
     match run_episode(&spec) {
         Ok(episode) => {

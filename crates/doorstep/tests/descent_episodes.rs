@@ -33,6 +33,8 @@ fn spec(
         mission: MissionConfig::default(),
         segmenter: SegmenterKind::Oracle,
         segmenter_model: None,
+        door_detector: None,
+        depth: Default::default(),
     }
 }
 

@@ -8,7 +8,10 @@
 //! versions (`{"max_transit_s": 90}`), so old `--mission-config` files
 //! still load.
 
+use doorstep_perception::door::{DoorPoseConfig, DoorTrackConfig};
+use doorstep_perception::stereo::SgmConfig;
 use doorstep_planning::descent::DescentConfig;
+use doorstep_planning::route::{DoorCheckConfig, GridConfig, ReplanConfig, RouteConfig};
 use serde::{Deserialize, Serialize};
 
 /// The mission could not be set up.
@@ -51,6 +54,124 @@ pub struct MissionConfig {
     pub descend: DescendConfig,
     /// The landing.
     pub land: LandConfig,
+    /// The front-door stage after the descent (search, follow, approach).
+    pub door: DoorConfig,
+}
+
+/// [`super::door`]: the front-door stage (paper Sec. V, "Door Search" and
+/// "Path Planning to Door").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DoorConfig {
+    /// Headings of the search, relative to the direction of the house from
+    /// the hover point (deg), in the order flown. The paper yaws +-45 deg;
+    /// with the front camera's 90 deg field of view, three views cover
+    /// 180 deg of the house side.
+    pub search_yaws_deg: Vec<f32>,
+    /// A heading counts as reached within this (deg).
+    pub yaw_tolerance_deg: f32,
+    /// While following the route or approaching, a stereo frame is mapped
+    /// and searched for doors, and the path replanned, this often (s): 2 Hz.
+    pub look_period_s: f64,
+    /// Observations of the door that agree before the approach starts.
+    pub min_observations: usize,
+    /// The voxel map's resolution (m).
+    pub voxel_resolution_m: f32,
+    /// Stereo points beyond this range are not mapped (m): disparity's
+    /// depth error grows with the square of range.
+    pub max_range_m: f32,
+    /// Every this many pixels of the left image is mapped (both axes).
+    pub cloud_stride_px: usize,
+    /// The drop point's distance in front of the door (m). Paper: 1 m.
+    pub drop_offset_m: f32,
+    /// The last leg to the drop point is flown at this height (m): under
+    /// a porch roof or the eaves, lower than the hover height.
+    pub final_height_m: f32,
+    /// The approach first flies to a point this much farther out along the
+    /// door's normal than the drop point (m), then straight in.
+    pub staging_extra_m: f32,
+    /// A door's fitted normal within this of the roof outline's at the
+    /// nearest wall takes the outline's (deg; 0: never).
+    pub wall_snap_deg: f32,
+    /// Semi-global matching of the front stereo pair.
+    pub stereo: SgmConfig,
+    /// The door's pose from its box and the depth.
+    pub pose: DoorPoseConfig,
+    /// Fusion of the door's observations.
+    pub track: DoorTrackConfig,
+    /// Whether a seen door is the recipient's front door.
+    pub check: DoorCheckConfig,
+    /// The planning grid from the aerial image.
+    pub grid: GridConfig,
+    /// The route round the house.
+    pub route: RouteConfig,
+    /// Replanning against the voxel map.
+    pub replan: ReplanConfig,
+}
+
+impl DoorConfig {
+    /// Checks what [`MissionConfig::validate`] does not (the counts, the
+    /// period and every sub-configuration); the message names the field.
+    pub fn validate(&self) -> Result<(), MissionError> {
+        let bad = |what: String| Err(MissionError::InvalidConfig(what));
+        if self.search_yaws_deg.is_empty()
+            || self
+                .search_yaws_deg
+                .iter()
+                .any(|y| !(y.is_finite() && y.abs() <= 180.0))
+        {
+            return bad(format!(
+                "mission.door.search_yaws_deg = {:?}: give at least one heading, each within +-180 deg",
+                self.search_yaws_deg
+            ));
+        }
+        if !(self.look_period_s.is_finite() && self.look_period_s > 0.0) {
+            return bad(format!(
+                "mission.door.look_period_s = {}: must be a positive number of seconds",
+                self.look_period_s
+            ));
+        }
+        if self.min_observations == 0 || self.cloud_stride_px == 0 {
+            return bad(format!(
+                "mission.door.min_observations = {}, cloud_stride_px = {}: both must be at least 1",
+                self.min_observations, self.cloud_stride_px
+            ));
+        }
+        let sub = |name: &str, r: Result<(), String>| {
+            r.map_err(|e| MissionError::InvalidConfig(format!("mission.door.{name}: {e}")))
+        };
+        sub("stereo", self.stereo.validate().map_err(|e| e.to_string()))?;
+        sub("pose", self.pose.validate().map_err(|e| e.to_string()))?;
+        sub("grid", self.grid.validate().map_err(|e| e.to_string()))?;
+        sub("route", self.route.validate().map_err(|e| e.to_string()))?;
+        sub("replan", self.replan.validate().map_err(|e| e.to_string()))?;
+        Ok(())
+    }
+}
+
+impl Default for DoorConfig {
+    fn default() -> Self {
+        Self {
+            search_yaws_deg: vec![0.0, -45.0, 45.0],
+            yaw_tolerance_deg: 3.0,
+            look_period_s: 0.5,
+            min_observations: 2,
+            voxel_resolution_m: 0.1,
+            max_range_m: 8.0,
+            cloud_stride_px: 2,
+            drop_offset_m: 1.0,
+            final_height_m: 1.5,
+            staging_extra_m: 1.0,
+            wall_snap_deg: 35.0,
+            stereo: SgmConfig::default(),
+            pose: DoorPoseConfig::default(),
+            track: DoorTrackConfig::default(),
+            check: DoorCheckConfig::default(),
+            grid: GridConfig::default(),
+            route: RouteConfig::default(),
+            replan: ReplanConfig::default(),
+        }
+    }
 }
 
 /// [`super::transit`]: flying toward the descent region at constant altitude.
@@ -193,6 +314,7 @@ impl Default for MissionConfig {
             confirm: ConfirmConfig::default(),
             descend: DescendConfig::default(),
             land: LandConfig::default(),
+            door: DoorConfig::default(),
         }
     }
 }
@@ -355,6 +477,12 @@ impl MissionConfig {
                 self.descend.paved_look_min_height_m,
             ),
             ("descend.guard_clearance_m", self.descend.guard_clearance_m),
+            ("door.yaw_tolerance_deg", self.door.yaw_tolerance_deg),
+            ("door.voxel_resolution_m", self.door.voxel_resolution_m),
+            ("door.max_range_m", self.door.max_range_m),
+            ("door.drop_offset_m", self.door.drop_offset_m),
+            ("door.final_height_m", self.door.final_height_m),
+            ("door.staging_extra_m", self.door.staging_extra_m),
         ];
         for (name, v) in metres {
             if !(v.is_finite() && v > 0.0) {
@@ -363,6 +491,7 @@ impl MissionConfig {
                 )));
             }
         }
+        self.door.validate()?;
         for (name, heights) in [
             (
                 "descent_look_heights_m",

@@ -51,6 +51,10 @@ pub struct MissionContext {
     pub spot_view: Option<Snapshot>,
     /// Second looks at a near miss taken so far.
     pub near_miss_looks: u32,
+    /// The door detector and depth of the front-door stage, when given.
+    pub door_senses: Option<super::door::DoorSenses>,
+    /// The front-door stage's maps and track, once it has begun.
+    pub door: Option<super::door::DoorStage>,
 }
 
 impl MissionContext {
@@ -83,6 +87,8 @@ impl MissionContext {
             spot: None,
             spot_refinements: 0,
             spot_view: None,
+            door_senses: None,
+            door: None,
             near_miss_looks: 0,
         })
     }
@@ -95,6 +101,52 @@ impl MissionContext {
     /// The segmenter, for a look that segments without planning.
     pub fn segmenter(&mut self) -> &mut (dyn Segmenter + Send) {
         self.segmenter.as_mut()
+    }
+
+    /// Builds the front-door stage's maps from the aerial view the spot was
+    /// chosen in, once; the message says what was missing.
+    pub fn ensure_door_stage(&mut self) -> Result<(), String> {
+        if self.door.is_some() {
+            return Ok(());
+        }
+        if self.door_senses.is_none() {
+            return Err(
+                "no door detector given for the front-door stage: fly with one \
+                        (`--door-detector oracle`)"
+                    .into(),
+            );
+        }
+        let Some(spot) = self.spot else {
+            return Err("the front-door stage began with no descent spot (internal)".into());
+        };
+        let Some(view) = self.spot_view.as_ref().or(self.last.as_ref()) else {
+            return Err("the front-door stage has no aerial view of the house to plan on".into());
+        };
+        let (w, h) = (view.labels.width(), view.labels.height());
+        let k = view.frame.intrinsics.scaled_to(w as u32, h as u32);
+        let t_world_cam = view.frame.t_world_cam_est();
+        let height_m = t_world_cam.translation.z - spot.ground.z;
+        let roof = view.plan.roof.to_mask(w, h);
+        let stage = super::door::DoorStage::new(
+            &view.labels,
+            &k,
+            height_m,
+            &t_world_cam,
+            &roof,
+            Some(view.plan.front.front_px),
+            spot.ground.z,
+            &self.config.door,
+        )?;
+        self.door = Some(stage);
+        Ok(())
+    }
+
+    /// One frame of the front-door stage (`DoorStage::look`); nothing when
+    /// the stage or its senses are missing.
+    pub fn door_look(&mut self, now: f64, sensors: &mut dyn Sensors) {
+        if let (Some(stage), Some(senses)) = (self.door.as_mut(), self.door_senses.as_mut()) {
+            stage.look(now, sensors, senses, &self.config.door, &mut self.trace);
+        }
     }
 
     /// Eq. 7's height for a frame taken `altitude_m` above the ground by the

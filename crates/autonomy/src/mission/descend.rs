@@ -118,12 +118,8 @@ impl PhaseBehaviour for Descend {
         }
         match ctx.target {
             DeliveryTarget::FrontDoor => Step::then(
-                Command::Hover,
-                Transition::Fail(
-                    "descended to the front paved area; the door search, footprint route \
-                     and approach (the front-door stage) are not built yet"
-                        .into(),
-                ),
+                command,
+                Transition::To(ActivePhase::DoorSearch(Default::default())),
             ),
             _ => Step::then(command, Transition::To(ActivePhase::Land(Land))),
         }

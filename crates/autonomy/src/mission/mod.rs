@@ -17,13 +17,14 @@
 //! any phase -> Hold (no safe spot: hover and report) | Failed (anything else)
 //! ```
 //!
-//! The front-door phases (search, follow, approach) will slot in after
-//! `Descend` (docs/ARCHITECTURE.md).
+//! For the front door, `Descend` hands over to the front-door stage
+//! ([`door`]): `DoorSearch -> (DoorFollow ->) DoorApproach -> Land`.
 
 mod arrive;
 pub mod config;
 pub mod context;
 mod descend;
+pub mod door;
 mod hold;
 mod land;
 mod move_to_spot;
@@ -65,6 +66,12 @@ pub enum Phase {
     MoveToSpot,
     /// Descending to the hover height.
     Descend,
+    /// Front door: yawing about the house's direction, looking for the door.
+    DoorSearch,
+    /// Front door: flying round the house along its footprint, looking.
+    DoorFollow,
+    /// Front door: flying to the drop point in front of the door.
+    DoorApproach,
     /// Landing.
     Land,
     /// Releasing the package.
@@ -183,6 +190,9 @@ pub(crate) enum ActivePhase {
     Reposition(reposition::Reposition),
     MoveToSpot(move_to_spot::MoveToSpot),
     Descend(descend::Descend),
+    DoorSearch(door::search::DoorSearch),
+    DoorFollow(door::follow::DoorFollow),
+    DoorApproach(door::approach::DoorApproach),
     Land(land::Land),
     Release(release::Release),
     Done(hold::Done),
@@ -201,6 +211,9 @@ impl ActivePhase {
             ActivePhase::Reposition(_) => Phase::Reposition,
             ActivePhase::MoveToSpot(_) => Phase::MoveToSpot,
             ActivePhase::Descend(_) => Phase::Descend,
+            ActivePhase::DoorSearch(_) => Phase::DoorSearch,
+            ActivePhase::DoorFollow(_) => Phase::DoorFollow,
+            ActivePhase::DoorApproach(_) => Phase::DoorApproach,
             ActivePhase::Land(_) => Phase::Land,
             ActivePhase::Release(_) => Phase::Release,
             ActivePhase::Done(_) => Phase::Done,
@@ -218,6 +231,9 @@ impl ActivePhase {
             ActivePhase::Reposition(p) => p,
             ActivePhase::MoveToSpot(p) => p,
             ActivePhase::Descend(p) => p,
+            ActivePhase::DoorSearch(p) => p,
+            ActivePhase::DoorFollow(p) => p,
+            ActivePhase::DoorApproach(p) => p,
             ActivePhase::Land(p) => p,
             ActivePhase::Release(p) => p,
             ActivePhase::Done(p) => p,
@@ -247,6 +263,18 @@ impl Mission {
             phase_since_s: 0.0,
             outcome: None,
         })
+    }
+
+    /// The front-door stage's door detector and depth source (without them
+    /// a front-door mission fails after the descent, saying so).
+    pub fn with_door_senses(mut self, senses: door::DoorSenses) -> Self {
+        self.ctx.door_senses = Some(senses);
+        self
+    }
+
+    /// The front-door stage's senses' name for reports (`oracle+stereo`).
+    pub fn door_senses_name(&self) -> Option<String> {
+        self.ctx.door_senses.as_ref().map(|s| s.name())
     }
 
     /// The current phase.

@@ -33,6 +33,15 @@ pub struct BenchArgs {
     /// --out` wrote) instead of the shipped ones; reports name it `unet:DIR`.
     #[arg(long, value_name = "DIR")]
     pub segmenter_model: Option<std::path::PathBuf>,
+    /// The front door's detector (`--target front-door` needs one): `oracle`
+    /// reads the simulator's truth (reports say so). The learned detector
+    /// is not built yet.
+    #[arg(long, value_enum)]
+    pub door_detector: Option<doorstep::episode::DoorDetectorKind>,
+    /// The front-door stage's depth: `stereo` (semi-global matching of the
+    /// front pair) or `oracle` (the renderer's true depth, for ablations).
+    #[arg(long, value_enum, default_value = "stereo")]
+    pub depth: doorstep::episode::DepthKind,
     /// No sensor noise, GPS error, drift or wind.
     #[arg(long)]
     pub noiseless: bool,
@@ -207,6 +216,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 mission: mission.clone(),
                 segmenter: args.segmenter,
                 segmenter_model: args.segmenter_model.clone(),
+                door_detector: args.door_detector,
+                depth: args.depth,
             };
             let r = run_episode(&spec).map(|e| (e.result, repro));
             bar.inc(1);

@@ -41,6 +41,15 @@ pub struct DeliverArgs {
     /// --out` wrote) instead of the shipped ones; reports name it `unet:DIR`.
     #[arg(long, value_name = "DIR")]
     pub segmenter_model: Option<std::path::PathBuf>,
+    /// The front door's detector (`--target front-door` needs one): `oracle`
+    /// reads the simulator's truth (reports say so). The learned detector
+    /// is not built yet.
+    #[arg(long, value_enum)]
+    pub door_detector: Option<doorstep::episode::DoorDetectorKind>,
+    /// The front-door stage's depth: `stereo` (semi-global matching of the
+    /// front pair) or `oracle` (the renderer's true depth, for ablations).
+    #[arg(long, value_enum, default_value = "stereo")]
+    pub depth: doorstep::episode::DepthKind,
     /// Start height above the ground (m), 5-60; the paper uses 20-30 m.
     #[arg(long, default_value_t = 25.0)]
     pub height: f32,
@@ -117,6 +126,8 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
         mission,
         segmenter: args.segmenter,
         segmenter_model: args.segmenter_model.clone(),
+        door_detector: args.door_detector,
+        depth: args.depth,
     };
     let episode = run_episode(&spec)?;
     let r = &episode.result;

@@ -1,0 +1,299 @@
+//! The front-door stage (paper Sec. V): after the descent to the hover
+//! height in front of the house, find the recipient's front door with the
+//! front stereo camera and land 1 m in front of it.
+//!
+//! ```text
+//! Descend -> DoorSearch -> DoorApproach -> Land -> Release
+//!                |   ^          ^
+//!                v   |          |
+//!             DoorFollow -------+    (door not found: Failed, the package kept)
+//! ```
+//!
+//! * [`search`]: yaw to each of `DoorConfig::search_yaws_deg` about the
+//!   house's direction (the paper's +-45 deg), one stereo frame each.
+//! * [`follow`]: no door yet: the route round the roof's footprint
+//!   (`doorstep_planning::route`), the side of the expected door first,
+//!   looking at the wall, a frame and a replan on the voxel map at 2 Hz.
+//! * [`approach`]: the door's fused pose gives the drop point; fly to a
+//!   staging point out along its normal, then in at the final height,
+//!   replanning on the voxel map, and land.
+//!
+//! Every frame ([`DoorStage::look`]) is mapped into the voxel map (the
+//! paper's OctoMap) and searched for doors; a door's pose comes from its box
+//! and the depth (`doorstep_perception::door`), and only a door on the
+//! chosen roof's footprint, facing the front, joins the track.
+
+pub mod approach;
+pub mod follow;
+pub mod search;
+
+use super::config::DoorConfig;
+use crate::trace::TraceEvent;
+use doorstep_core::{DepthImage, Sensors, StereoFrame, Transform, Vec2, Vec3};
+use doorstep_mapping::{AerialOccupancyGrid, VoxelMap, VoxelMapConfig};
+use doorstep_perception::door::{
+    DisparityDepth, DoorDetector, DoorKind, DoorObservation, DoorTrack, estimate_door_pose,
+};
+use doorstep_perception::stereo::match_stereo_rgb;
+use doorstep_planning::descent::PixelMask;
+use doorstep_planning::route::{
+    PlanningGrid, RoofFootprint, check_front_door, footprint_from_roof_mask,
+};
+
+/// Depth of the front camera's left view: stereo matching, or the
+/// simulator's truth for ablations (plugged in from outside; reports name it).
+pub trait FrontDepth {
+    /// Depth along the optical axis per pixel of the left view (m;
+    /// `f32::INFINITY` or 0 where unknown).
+    fn depth(&mut self, frame: &StereoFrame) -> Result<DepthImage, String>;
+
+    /// A short name for reports (`stereo`, `oracle`).
+    fn name(&self) -> &str;
+}
+
+/// Depth from semi-global matching of the pair (`doorstep_perception::stereo`).
+#[derive(Debug, Clone, Default)]
+pub struct StereoDepth;
+
+impl StereoDepth {
+    /// The depth image of `frame` by SGM with `config`.
+    pub fn depth_with(
+        frame: &StereoFrame,
+        config: &doorstep_perception::stereo::SgmConfig,
+    ) -> Result<DepthImage, String> {
+        let disparity =
+            match_stereo_rgb(&frame.left, &frame.right, config).map_err(|e| e.to_string())?;
+        let as_depth = DisparityDepth {
+            disparity: &disparity,
+            fx_baseline: frame.intrinsics.fx * frame.baseline_m,
+        };
+        let (w, h) = (disparity.width, disparity.height);
+        let mut data = Vec::with_capacity(w * h);
+        for v in 0..h {
+            for u in 0..w {
+                use doorstep_perception::door::PixelDepth;
+                data.push(as_depth.depth_m(u, v).unwrap_or(f32::INFINITY));
+            }
+        }
+        Ok(DepthImage {
+            width: w,
+            height: h,
+            data,
+        })
+    }
+}
+
+/// The door detector and the depth source the door stage sees through.
+pub struct DoorSenses {
+    /// Boxes of doors in the left image.
+    pub detector: Box<dyn DoorDetector + Send>,
+    /// Depth of the left image; `None`: stereo matching with the mission's
+    /// `DoorConfig::stereo`.
+    pub depth: Option<Box<dyn FrontDepth + Send>>,
+}
+
+impl DoorSenses {
+    /// The name of the detector and depth, for reports: `oracle+stereo`.
+    pub fn name(&self) -> String {
+        let depth = self.depth.as_ref().map_or("stereo", |d| d.name());
+        format!("{}+{depth}", self.detector.name())
+    }
+}
+
+/// What the door stage knows: its maps, the house it flies round, and the
+/// door seen so far.
+pub struct DoorStage {
+    /// The planning grid from the aerial image (obstacles inflated).
+    pub grid: PlanningGrid,
+    /// The chosen roof's outline and its offset.
+    pub footprint: RoofFootprint,
+    /// From the house toward the street (world x, y, unit), when known.
+    pub front: Option<Vec2>,
+    /// The ground's height in the estimated world frame (m).
+    pub ground_z: f32,
+    /// The 3D map from stereo.
+    pub voxels: VoxelMap,
+    /// The recipient's front door's observations.
+    pub track: DoorTrack,
+    /// Frames looked at.
+    pub frames: usize,
+}
+
+impl DoorStage {
+    /// The stage's maps from the aerial view the spot was chosen in: the
+    /// labels, the camera's height above the ground and its estimated pose,
+    /// the chosen roof's mask and the front direction in the image.
+    pub fn new(
+        labels: &doorstep_core::LabelMap,
+        intrinsics: &doorstep_core::Intrinsics,
+        height_m: f32,
+        t_world_cam: &Transform,
+        roof: &PixelMask,
+        front_px: Option<Vec2>,
+        ground_z: f32,
+        config: &DoorConfig,
+    ) -> Result<Self, String> {
+        let aerial = AerialOccupancyGrid::from_labels(labels, intrinsics, height_m, t_world_cam)
+            .map_err(|e| format!("the aerial occupancy grid: {e}"))?;
+        let grid = PlanningGrid::from_aerial(&aerial, config.grid)
+            .map_err(|e| format!("the planning grid: {e}"))?;
+        let footprint = footprint_from_roof_mask(&aerial, roof, &config.route)
+            .map_err(|e| format!("the roof's footprint: {e}"))?;
+        // The image's front direction in the world: the camera's axes u, v
+        // turned by its estimated pose.
+        let front = front_px.and_then(|f| {
+            let w = t_world_cam.transform_vector(Vec3::new(f.x, f.y, 0.0));
+            let w = Vec2::new(w.x, w.y);
+            (w.length() > 1e-6).then(|| w.normalize())
+        });
+        let voxels = VoxelMap::new(VoxelMapConfig {
+            resolution_m: config.voxel_resolution_m,
+            ..VoxelMapConfig::default()
+        })
+        .map_err(|e| format!("the voxel map: {e}"))?;
+        let track = DoorTrack::new(config.track).map_err(|e| format!("the door track: {e}"))?;
+        Ok(Self {
+            grid,
+            footprint,
+            front,
+            ground_z,
+            voxels,
+            track,
+            frames: 0,
+        })
+    }
+
+    /// The footprint's centroid (world x, y): where the house is.
+    pub fn house_center(&self) -> Vec2 {
+        let v = self.footprint.outline.vertices();
+        if v.is_empty() {
+            return Vec2::ZERO;
+        }
+        v.iter().copied().sum::<Vec2>() / v.len() as f32
+    }
+
+    /// The door's outward normal: the roof outline's outward normal at the
+    /// wall nearest the door when the fitted one is within
+    /// `DoorConfig::wall_snap_deg` of it, the fitted one otherwise. A door
+    /// lies in a wall and the aerial outline's edges run along the walls,
+    /// so the outline knows the wall's direction better than a few hundred
+    /// noisy stereo points on a door 3 m away: a 10 deg error in the normal
+    /// is 0.17 m at the drop point, and the error of one frame's fit is
+    /// often more.
+    fn wall_normal(&self, point: Vec3, fitted: Vec3, config: &DoorConfig) -> Vec3 {
+        let outline = &self.footprint.outline;
+        let n = fitted.truncate();
+        if outline.vertices().len() < 3 || n.length() < 1e-3 {
+            return fitted;
+        }
+        let (arc, _, _) = outline.project(point.truncate());
+        let wall = -outline.inward_normal_at(arc);
+        let cos = wall.dot(n.normalize());
+        if wall.length() > 0.5 && cos >= config.wall_snap_deg.to_radians().cos() {
+            wall.extend(0.0)
+        } else {
+            fitted
+        }
+    }
+
+    /// Whether the track holds enough agreeing observations to approach.
+    pub fn door_found(&self, config: &DoorConfig) -> bool {
+        self.track
+            .estimate()
+            .is_some_and(|e| e.agreeing >= config.min_observations)
+    }
+
+    /// One stereo frame: mapped into the voxel map, searched for doors, and
+    /// every door that is the recipient's front door added to the track. A
+    /// sensor or matcher failure is recorded and skipped: the next frame
+    /// may do.
+    pub fn look(
+        &mut self,
+        now: f64,
+        sensors: &mut dyn Sensors,
+        senses: &mut DoorSenses,
+        config: &DoorConfig,
+        trace: &mut crate::trace::MissionTrace,
+    ) {
+        let mut note = |reason: String| {
+            trace.events.push(TraceEvent::PerceptionFailed {
+                time_s: now,
+                reason,
+            })
+        };
+        let frame = match sensors.capture_front_stereo() {
+            Ok(f) => f,
+            Err(e) => return note(format!("front stereo camera: {e}")),
+        };
+        let depth = match senses.depth.as_mut() {
+            Some(d) => d.depth(&frame),
+            None => StereoDepth::depth_with(&frame, &config.stereo),
+        };
+        let depth = match depth {
+            Ok(d) => d,
+            Err(e) => return note(format!("front depth: {e}")),
+        };
+        self.frames += 1;
+        let t_world_left = frame.pose_est.to_transform().compose(&frame.t_body_left);
+        let k = frame.intrinsics;
+        let stride = config.cloud_stride_px.max(1);
+        let mut cloud = Vec::new();
+        for v in (0..depth.height).step_by(stride) {
+            for u in (0..depth.width).step_by(stride) {
+                let Some(z) = depth.get(u, v) else { continue };
+                if !(z.is_finite() && z > 0.0) {
+                    continue;
+                }
+                let p = k.back_project(u as f32 + 0.5, v as f32 + 0.5, z);
+                cloud.push(t_world_left.transform_point(p));
+            }
+        }
+        let origin = t_world_left.translation;
+        self.voxels
+            .insert_point_cloud(origin, &cloud, config.max_range_m);
+        let detections = match senses.detector.detect(&frame) {
+            Ok(d) => d,
+            Err(e) => return note(format!("door detector: {e}")),
+        };
+        let mut seen = Vec::new();
+        for det in detections.iter().filter(|d| d.kind == DoorKind::Door) {
+            let verdict = estimate_door_pose(&det.bbox, &depth, &k, &t_world_left, &config.pose)
+                .map_err(|e| e.to_string())
+                .and_then(|pose| {
+                    check_front_door(
+                        pose.point_world,
+                        pose.normal_world,
+                        &self.footprint,
+                        self.front,
+                        &config.check,
+                    )
+                    .map_err(|e| e.to_string())?;
+                    let normal_world =
+                        self.wall_normal(pose.point_world, pose.normal_world, config);
+                    self.track
+                        .observe(DoorObservation {
+                            stamp_s: now,
+                            point_world: pose.point_world,
+                            normal_world,
+                        })
+                        .map_err(|e| e.to_string())?;
+                    Ok(pose.point_world)
+                });
+            seen.push(match verdict {
+                Ok(p) => format!("front door at ({:.2}, {:.2}, {:.2})", p.x, p.y, p.z),
+                Err(e) => e,
+            });
+        }
+        let garages = detections
+            .iter()
+            .filter(|d| d.kind == DoorKind::GarageDoor)
+            .count();
+        trace.events.push(TraceEvent::DoorLook {
+            time_s: now,
+            yaw: frame.pose_est.yaw,
+            doors: seen,
+            garage_doors: garages,
+            mapped_points: cloud.len(),
+        });
+    }
+}
