@@ -15,7 +15,7 @@ pub mod mission;
 pub mod trace;
 
 pub use mission::{
-    ConfirmConfig, DescendConfig, LandConfig, Mission, MissionConfig, MissionError, MissionOutcome,
-    Phase, SafeSpotConfig, TransitConfig,
+    ConfirmConfig, DescendConfig, DoorConfig, LandConfig, Mission, MissionConfig, MissionError,
+    MissionOutcome, Phase, SafeSpotConfig, TransitConfig,
 };
 pub use trace::{MissionTrace, Snapshot, TraceEvent};

@@ -90,6 +90,9 @@ pub struct DoorConfig {
     /// The approach first flies to a point this much farther out along the
     /// door's normal than the drop point (m), then straight in.
     pub staging_extra_m: f32,
+    /// The stereo matcher's disparity error (px, one standard deviation),
+    /// which sets the door plane's inlier band at the door's range.
+    pub disparity_sigma_px: f32,
     /// A door's fitted normal within this of the roof outline's at the
     /// nearest wall takes the outline's (deg; 0: never).
     pub wall_snap_deg: f32,
@@ -163,6 +166,7 @@ impl Default for DoorConfig {
             final_height_m: 1.5,
             staging_extra_m: 1.0,
             wall_snap_deg: 35.0,
+            disparity_sigma_px: 0.3,
             stereo: SgmConfig::default(),
             pose: DoorPoseConfig::default(),
             track: DoorTrackConfig::default(),
@@ -483,6 +487,7 @@ impl MissionConfig {
             ("door.drop_offset_m", self.door.drop_offset_m),
             ("door.final_height_m", self.door.final_height_m),
             ("door.staging_extra_m", self.door.staging_extra_m),
+            ("door.disparity_sigma_px", self.door.disparity_sigma_px),
         ];
         for (name, v) in metres {
             if !(v.is_finite() && v > 0.0) {

@@ -37,8 +37,8 @@ mod testing;
 mod transit;
 
 pub use config::{
-    ConfirmConfig, DescendConfig, LandConfig, MissionConfig, MissionError, SafeSpotConfig,
-    TransitConfig,
+    ConfirmConfig, DescendConfig, DoorConfig, LandConfig, MissionConfig, MissionError,
+    SafeSpotConfig, TransitConfig,
 };
 pub use context::{MissionContext, Spot};
 

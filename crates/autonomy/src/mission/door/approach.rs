@@ -15,6 +15,10 @@ use doorstep_planning::route::{DRONE_RADIUS_M, Replan, find_path, replan_path, t
 /// than this (m).
 const REPLAN_ON_MOVE_M: f32 = 0.3;
 
+/// How much farther out than `DoorConfig::staging_extra_m` a staging point
+/// is looked for, in order (m).
+const STAGING_STEPS_M: [f32; 7] = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0];
+
 /// The DoorApproach phase.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct DoorApproach {
@@ -46,7 +50,15 @@ fn goals(ctx: &MissionContext, far: Option<&DoorTrack>, z: f32) -> Option<(Vec3,
     let n = est.normal_world.truncate();
     let n = (n.length() > 1e-3).then(|| n.normalize())?;
     let drop = est.drop_point(cfg.drop_offset_m, stage.ground_z).ok()?;
-    let staging = drop.truncate() + n * cfg.staging_extra_m;
+    // The nearest point out along the normal, from `staging_extra_m` on,
+    // that the planning grid has free: a porch roof or the eaves make the
+    // aerial image block the first metres in front of some doors, and the
+    // straight leg in is checked on the voxel map instead.
+    let staging = STAGING_STEPS_M
+        .iter()
+        .map(|k| drop.truncate() + n * (cfg.staging_extra_m + k))
+        .find(|p| stage.grid.is_free_at(*p))
+        .unwrap_or(drop.truncate() + n * cfg.staging_extra_m);
     Some((drop, staging.extend(z), n))
 }
 

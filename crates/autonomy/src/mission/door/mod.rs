@@ -83,6 +83,26 @@ impl StereoDepth {
     }
 }
 
+/// The median depth inside a box (m), `None` with no depth there.
+fn median_depth(depth: &DepthImage, bbox: &doorstep_perception::door::ImageBox) -> Option<f32> {
+    let (u0, v0) = (bbox.u_min.max(0.0) as usize, bbox.v_min.max(0.0) as usize);
+    let (u1, v1) = (
+        (bbox.u_max.max(0.0) as usize).min(depth.width),
+        (bbox.v_max.max(0.0) as usize).min(depth.height),
+    );
+    let mut zs: Vec<f32> = (v0..v1)
+        .flat_map(|v| (u0..u1).map(move |u| (u, v)))
+        .filter_map(|(u, v)| depth.get(u, v))
+        .filter(|z| z.is_finite() && *z > 0.0)
+        .collect();
+    if zs.is_empty() {
+        return None;
+    }
+    let mid = zs.len() / 2;
+    let (_, m, _) = zs.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    Some(*m)
+}
+
 /// The door detector and the depth source the door stage sees through.
 pub struct DoorSenses {
     /// Boxes of doors in the left image.
@@ -257,7 +277,16 @@ impl DoorStage {
         };
         let mut seen = Vec::new();
         for det in detections.iter().filter(|d| d.kind == DoorKind::Door) {
-            let verdict = estimate_door_pose(&det.bbox, &depth, &k, &t_world_left, &config.pose)
+            // The plane's inlier band follows stereo's depth error at the
+            // door's range (`sigma_z = z^2 sigma_d / (f B)`): 0.06 m is right
+            // at 2 m and ten times too tight at 6 m.
+            let mut pose_config = config.pose;
+            if let Some(z) = median_depth(&depth, &det.bbox) {
+                let sigma_z = z * z * config.disparity_sigma_px / (k.fx * frame.baseline_m);
+                pose_config.ransac.inlier_distance_m =
+                    pose_config.ransac.inlier_distance_m.max(2.0 * sigma_z);
+            }
+            let verdict = estimate_door_pose(&det.bbox, &depth, &k, &t_world_left, &pose_config)
                 .map_err(|e| e.to_string())
                 .and_then(|pose| {
                     check_front_door(

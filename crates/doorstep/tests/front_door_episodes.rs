@@ -1,0 +1,60 @@
+//! The front-door stage flown end to end (paper Sec. V): descend in front of
+//! the house, find the door with the front stereo camera, land 1 m in front
+//! of it. Development houses only (paper-20 is the test set).
+
+#![allow(clippy::unwrap_used)] // test helpers: a failed unwrap is a failed test
+
+use doorstep::episode::{DepthKind, DoorDetectorKind, EpisodeSpec, SegmenterKind, run_episode};
+use doorstep_autonomy::{MissionConfig, MissionOutcome, Phase};
+use doorstep_core::{DeliveryTarget, Vec2};
+use doorstep_sim::flight::FlightConfig;
+use doorstep_sim::generate::{GeneratorParams, generate};
+use std::sync::Arc;
+
+fn front_door(seed: u64, detector: Option<DoorDetectorKind>, depth: DepthKind) -> EpisodeSpec {
+    EpisodeSpec {
+        scene: Arc::new(generate(seed, &GeneratorParams::default())),
+        scene_label: format!("seed-{seed}"),
+        seed,
+        target: DeliveryTarget::FrontDoor,
+        start_offset_m: Vec2::ZERO,
+        start_height_m: 25.0,
+        start_yaw_rad: std::f32::consts::FRAC_PI_2,
+        flight: FlightConfig::noiseless(),
+        mission: MissionConfig::default(),
+        segmenter: SegmenterKind::Unet,
+        segmenter_model: None,
+        door_detector: detector,
+        depth,
+    }
+}
+
+#[test]
+fn the_door_is_found_and_the_package_lands_a_metre_in_front_of_it() {
+    // The oracle's depth isolates the stage's geometry from stereo's noise.
+    let spec = front_door(101, Some(DoorDetectorKind::Oracle), DepthKind::Oracle);
+    let r = run_episode(&spec).unwrap().result;
+    assert!(r.success, "{r:#?}");
+    assert!(!r.collision);
+    let err = r.drop_error_m.unwrap();
+    assert!(err < 0.5, "drop error {err} m");
+    assert!(r.oracle_used, "the oracle detector is reported");
+    assert_eq!(r.door_perception.as_deref(), Some("oracle+oracle-depth"));
+    let phases: Vec<Phase> = r.phase_times_s.iter().map(|(p, _)| *p).collect();
+    assert!(phases.contains(&Phase::DoorSearch), "{phases:?}");
+    assert!(phases.contains(&Phase::DoorApproach), "{phases:?}");
+}
+
+#[test]
+fn without_a_door_detector_the_mission_stops_after_the_descent_and_says_why() {
+    let spec = front_door(101, None, DepthKind::Stereo);
+    let r = run_episode(&spec).unwrap().result;
+    assert!(!r.success);
+    assert!(!r.collision);
+    match &r.mission_outcome {
+        Some(MissionOutcome::Failed { reason }) => {
+            assert!(reason.contains("--door-detector"), "{reason}")
+        }
+        other => panic!("{other:?}"),
+    }
+}
