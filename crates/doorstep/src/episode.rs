@@ -19,7 +19,7 @@ use doorstep_sim::scoring::{
     EPISODE_CAP_S, EpisodeRecord, EpisodeScore, LotRelation, best_room_in_region, required_region,
     score,
 };
-use doorstep_sim::world::{ObstacleKind, Region, Scene};
+use doorstep_sim::world::{Bush, ObstacleKind, Region, Scene};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -190,6 +190,10 @@ pub struct EpisodeSpec {
     pub door_detector: Option<DoorDetectorKind>,
     /// The front-door stage's depth.
     pub depth: DepthKind,
+    /// Put a tall shrub on the way to the front door once the drone is down
+    /// at the hover height, after every aerial image: something only the
+    /// front stereo camera can see.
+    pub obstacle_after_photo: bool,
 }
 
 /// Loads the U-Net the autonomy flies: `dir`'s weights, or the shipped ones.
@@ -293,6 +297,10 @@ pub struct EpisodeResult {
     /// clearance (2.5 m) the region has no valid spot and holding is right.
     #[serde(default)]
     pub target_room_m: Option<f32>,
+    /// Where the obstacle put down after the aerial photo stood, if one was
+    /// (`EpisodeSpec::obstacle_after_photo`).
+    #[serde(default)]
+    pub obstacle_after_photo: Option<Point3>,
 }
 
 /// An episode with everything needed for pictures.
@@ -307,6 +315,31 @@ pub struct Episode {
     pub trace: MissionTrace,
     /// The renderer (reuse it for pictures).
     pub renderer: Arc<Renderer>,
+}
+
+/// The shrub [`EpisodeSpec::obstacle_after_photo`] puts down: 2.6 m tall,
+/// 0.5 m in radius, so that at the hover height it is 0.42 m wide each side.
+const LATE_SHRUB: (f32, f32) = (0.5, 2.6);
+
+/// `scene` with a tall shrub halfway between the drone (true position,
+/// world x, y) and a point 2 m in front of the recipient's front door, where
+/// a straight flight to the door meets it; `None` when the drone is within
+/// 3 m of that point (no room to put it between them).
+fn with_obstacle_on_the_way(scene: &Scene, drone: Vec2) -> Option<(Scene, Bush)> {
+    let recipient = scene.recipient();
+    let door = scene.front_door(recipient)?;
+    let before_door = (door.center + door.outward_normal * 2.0).truncate();
+    if (before_door - drone).length() < 3.0 {
+        return None;
+    }
+    let shrub = Bush {
+        position: drone.lerp(before_door, 0.5),
+        radius_m: LATE_SHRUB.0,
+        height_m: LATE_SHRUB.1,
+    };
+    let mut world = scene.clone();
+    world.lots.get_mut(recipient as usize)?.bushes.push(shrub);
+    Some((world, shrub))
 }
 
 /// The farthest a GPS start may lie from the recipient's house centre (m).
@@ -392,10 +425,8 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
     let mut mission = Mission::new(spec.target, spec.mission.clone(), segmenter)
         .context("mission configuration")?;
     if let Some(DoorDetectorKind::Oracle) = spec.door_detector {
-        let geometry = renderer.geometry();
         let oracle = DoorOracle::new(
             drone.ground_truth(),
-            Arc::new(geometry.objects.clone()),
             spec.scene.clone(),
             DoorOracleConfig::default(),
         );
@@ -411,6 +442,7 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
     let segmenter_name = mission.segmenter_name().to_string();
 
     let mut abort: Option<String> = None;
+    let mut late_obstacle: Option<Vec3> = None;
     while drone.time_s() < EPISODE_CAP_S && drone.collision().is_none() {
         let now = drone.time_s();
         let cmd = mission.step(now, &mut drone);
@@ -432,6 +464,16 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         }
         if matches!(cmd, Command::Release) {
             break;
+        }
+        if spec.obstacle_after_photo
+            && late_obstacle.is_none()
+            && mission.phase() == Phase::DoorSearch
+        {
+            let p = drone.true_pose().position;
+            if let Some((world, shrub)) = with_obstacle_on_the_way(scene, p.truncate()) {
+                drone.set_renderer(Arc::new(Renderer::new(&world.build_geometry())));
+                late_obstacle = Some(shrub.position.extend(shrub.height_m));
+            }
         }
         drone.step();
     }
@@ -472,6 +514,7 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         mission_outcome: mission.outcome().cloned(),
         roof_lot: chosen_roof_lot(scene, &renderer, &trace, drone.trajectory(), &spec.flight),
         target_room_m: required_region(spec.target).and_then(|r| best_room_in_region(scene, r)),
+        obstacle_after_photo: late_obstacle.map(Point3::from),
     };
     Ok(Episode {
         result,

@@ -49,6 +49,7 @@ fn deliver(start: (f32, f32), height: f32, yaw_deg: f32, wind: f32) -> Result<bo
         segmenter_model: None,
         door_detector: None,
         depth: Default::default(),
+        obstacle_after_photo: false,
     };
     match run_episode(&spec) {
         Ok(episode) => {

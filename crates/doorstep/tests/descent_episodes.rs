@@ -35,6 +35,7 @@ fn spec(
         segmenter_model: None,
         door_detector: None,
         depth: Default::default(),
+        obstacle_after_photo: false,
     }
 }
 

@@ -26,6 +26,7 @@ fn front_door(seed: u64, detector: Option<DoorDetectorKind>, depth: DepthKind) -
         segmenter_model: None,
         door_detector: detector,
         depth,
+        obstacle_after_photo: false,
     }
 }
 
@@ -57,4 +58,29 @@ fn without_a_door_detector_the_mission_stops_after_the_descent_and_says_why() {
         }
         other => panic!("{other:?}"),
     }
+}
+
+#[test]
+fn a_shrub_put_down_after_the_aerial_photo_is_flown_around() {
+    // The shrub stands halfway between the hover point and the point 2 m
+    // in front of the door, where the straight flight to the door passes:
+    // only the front camera's voxel map shows it, and the replanning must
+    // take the drone round it.
+    let mut spec = front_door(101, Some(DoorDetectorKind::Oracle), DepthKind::Oracle);
+    spec.obstacle_after_photo = true;
+    let ep = run_episode(&spec).unwrap();
+    let r = &ep.result;
+    let shrub = r.obstacle_after_photo.expect("the shrub was put down");
+    assert!(!r.collision, "{r:#?}");
+    assert!(r.success, "{r:#?}");
+    // The drone passed it: some true position beyond it, toward the door.
+    let shrub_xy = Vec2::new(shrub.x, shrub.y);
+    let passed = ep.trajectory.iter().any(|s| {
+        let p = s.p_true.truncate();
+        (p - shrub_xy).length() < 3.0
+    });
+    assert!(
+        passed,
+        "the drone never came near the shrub: the test tests nothing"
+    );
 }

@@ -155,6 +155,8 @@ pub struct StereoTruth {
     pub t_world_left: doorstep_core::Transform,
     /// The left camera's intrinsics.
     pub intrinsics: Intrinsics,
+    /// The object table the ids index (the world at capture).
+    pub objects: Vec<ObjectInfo>,
 }
 
 impl GroundTruthFrames {
@@ -315,6 +317,13 @@ impl SimDrone {
     /// The trajectory so far, one sample per step.
     pub fn trajectory(&self) -> &[TrajectorySample] {
         &self.trajectory
+    }
+
+    /// Changes the world under the drone (an obstacle put down after the
+    /// aerial photo was taken): every sensor, collision and clearance from
+    /// now on sees `renderer`'s world.
+    pub fn set_renderer(&mut self, renderer: Arc<Renderer>) {
+        self.renderer = renderer;
     }
 
     /// The ground truth of recent captures (hand it to an oracle, never to the autonomy).
@@ -501,6 +510,7 @@ impl Sensors for SimDrone {
             depth: left.depth,
             t_world_left: t_left,
             intrinsics: intr,
+            objects: self.renderer.geometry().objects.clone(),
         };
         self.ground_truth
             .push(id, FrameTruth::Stereo(Arc::new(truth)));

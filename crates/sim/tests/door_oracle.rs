@@ -13,9 +13,7 @@ use std::sync::Arc;
 /// A drone hovering `distance` m out along a door's normal at 2 m, facing
 /// the door (or turned by `turn` rad), and its oracle.
 fn facing(scene: &Scene, door: &DoorInfo, distance: f32, turn: f32) -> (SimDrone, DoorOracle) {
-    let geometry = scene.build_geometry();
-    let objects = Arc::new(geometry.objects.clone());
-    let renderer = Arc::new(Renderer::new(&geometry));
+    let renderer = Arc::new(Renderer::new(&scene.build_geometry()));
     let p = door.center + door.outward_normal * distance;
     let yaw = (-door.outward_normal.y).atan2(-door.outward_normal.x) + turn;
     let drone = SimDrone::new(
@@ -26,7 +24,6 @@ fn facing(scene: &Scene, door: &DoorInfo, distance: f32, turn: f32) -> (SimDrone
     );
     let oracle = DoorOracle::new(
         drone.ground_truth(),
-        objects,
         Arc::new(scene.clone()),
         DoorOracleConfig::default(),
     );

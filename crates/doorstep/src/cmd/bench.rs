@@ -42,6 +42,10 @@ pub struct BenchArgs {
     /// front pair) or `oracle` (the renderer's true depth, for ablations).
     #[arg(long, value_enum, default_value = "stereo")]
     pub depth: doorstep::episode::DepthKind,
+    /// Put a tall shrub on the way to the front door once the drone is
+    /// down, after the aerial images (something only stereo can see).
+    #[arg(long)]
+    pub obstacle_after_photo: bool,
     /// No sensor noise, GPS error, drift or wind.
     #[arg(long)]
     pub noiseless: bool,
@@ -218,6 +222,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 segmenter_model: args.segmenter_model.clone(),
                 door_detector: args.door_detector,
                 depth: args.depth,
+                obstacle_after_photo: args.obstacle_after_photo,
             };
             let r = run_episode(&spec).map(|e| (e.result, repro));
             bar.inc(1);

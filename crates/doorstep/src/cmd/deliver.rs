@@ -50,6 +50,10 @@ pub struct DeliverArgs {
     /// front pair) or `oracle` (the renderer's true depth, for ablations).
     #[arg(long, value_enum, default_value = "stereo")]
     pub depth: doorstep::episode::DepthKind,
+    /// Put a tall shrub on the way to the front door once the drone is
+    /// down, after the aerial images (something only stereo can see).
+    #[arg(long)]
+    pub obstacle_after_photo: bool,
     /// Start height above the ground (m), 5-60; the paper uses 20-30 m.
     #[arg(long, default_value_t = 25.0)]
     pub height: f32,
@@ -128,6 +132,7 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
         segmenter_model: args.segmenter_model.clone(),
         door_detector: args.door_detector,
         depth: args.depth,
+        obstacle_after_photo: args.obstacle_after_photo,
     };
     let episode = run_episode(&spec)?;
     let r = &episode.result;

@@ -21,7 +21,7 @@
 
 use super::OracleError;
 use crate::flight::{GroundTruthFrames, StereoTruth};
-use crate::geometry::{LotId, ObjectInfo, ObjectKind};
+use crate::geometry::{LotId, ObjectKind};
 use crate::render::NO_OBJECT;
 use crate::world::{DoorInfo, DoorKind, Scene};
 use doorstep_core::{Intrinsics, Transform};
@@ -158,10 +158,10 @@ fn area(q: &[(f32, f32); 4]) -> f32 {
 /// find whole in the left image (see the module docs).
 pub fn true_door_boxes(
     truth: &StereoTruth,
-    objects: &[ObjectInfo],
     scene: &Scene,
     config: &DoorOracleConfig,
 ) -> Vec<TrueDoorBox> {
+    let objects = &truth.objects;
     let (intrinsics, t_world_left) = (&truth.intrinsics, &truth.t_world_left);
     let (w, h) = (truth.depth.width, truth.depth.height);
     if w == 0 || h == 0 || truth.object.len() != w * h {
@@ -274,23 +274,15 @@ pub fn true_door_boxes(
 #[derive(Debug, Clone)]
 pub struct DoorOracle {
     truth: GroundTruthFrames,
-    objects: Arc<Vec<ObjectInfo>>,
     scene: Arc<Scene>,
     config: DoorOracleConfig,
 }
 
 impl DoorOracle {
-    /// An oracle over the captures `truth` keeps, in `scene` (whose
-    /// rendered object table is `objects`).
-    pub fn new(
-        truth: GroundTruthFrames,
-        objects: Arc<Vec<ObjectInfo>>,
-        scene: Arc<Scene>,
-        config: DoorOracleConfig,
-    ) -> Self {
+    /// An oracle over the captures `truth` keeps, in `scene`.
+    pub fn new(truth: GroundTruthFrames, scene: Arc<Scene>, config: DoorOracleConfig) -> Self {
         Self {
             truth,
-            objects,
             scene,
             config,
         }
@@ -302,11 +294,6 @@ impl DoorOracle {
             .truth
             .stereo(frame_id)
             .ok_or(OracleError::UnknownFrame(frame_id))?;
-        Ok(true_door_boxes(
-            &truth,
-            &self.objects,
-            &self.scene,
-            &self.config,
-        ))
+        Ok(true_door_boxes(&truth, &self.scene, &self.config))
     }
 }
