@@ -28,18 +28,26 @@ pub const OUT_OF_VIEW_COST: u8 = CENSUS_BITS;
 /// (row-major). Panics never; an image shorter than `width * height` gives
 /// signatures of zeros for the missing pixels.
 pub fn census_9x7(gray: &[u8], width: usize, height: usize) -> Vec<u64> {
-    let mut out = vec![0u64; width * height];
+    let mut out = Vec::new();
+    census_9x7_into(gray, width, height, &mut out);
+    out
+}
+
+/// [`census_9x7`] into `out` (resized to `width * height`), reusing its
+/// allocation.
+pub fn census_9x7_into(gray: &[u8], width: usize, height: usize, out: &mut Vec<u64>) {
+    out.clear();
+    out.resize(width * height, 0);
     if gray.len() < width * height || width == 0 || height == 0 {
-        return out;
+        return;
     }
     let padded = pad_replicate(gray, width, height);
     Arch::new().dispatch(Census {
         padded: &padded,
         width,
         height,
-        out: &mut out,
+        out,
     });
-    out
 }
 
 /// The image with [`CENSUS_HALF_WIDTH`] columns and [`CENSUS_HALF_HEIGHT`]
@@ -73,22 +81,63 @@ impl WithSimd for Census<'_> {
     fn with_simd<S: Simd>(self, _simd: S) {
         let (hw, hh) = (CENSUS_HALF_WIDTH, CENSUS_HALF_HEIGHT);
         let (w, pw) = (self.width, self.width + 2 * CENSUS_HALF_WIDTH);
+        // The bits are gathered 8 window offsets at a time into byte planes
+        // (32 pixels a vector instead of 4 for a u64), then each pixel's
+        // bytes are shifted into place: offset `i` of the window (row-major,
+        // centre skipped) ends at bit `CENSUS_BITS - 1 - i`.
+        let mut planes = [const { Vec::new() }; PLANES];
+        for p in &mut planes {
+            *p = vec![0u8; w];
+        }
         for (y, sig) in self.out.chunks_exact_mut(w).enumerate().take(self.height) {
             let centre = &self.padded[(y + hh) * pw + hw..][..w];
+            for p in &mut planes {
+                p.fill(0);
+            }
+            let mut offset = 0;
             for dy in 0..=2 * hh {
                 for dx in 0..=2 * hw {
                     if dy == hh && dx == hw {
                         continue;
                     }
                     let n = &self.padded[(y + dy) * pw + dx..][..w];
-                    for ((s, &a), &c) in sig.iter_mut().zip(n).zip(centre) {
-                        *s = (*s << 1) | u64::from(a < c);
+                    let plane = &mut planes[offset / 8];
+                    for ((b, &a), &c) in plane.iter_mut().zip(n).zip(centre) {
+                        *b = (*b << 1) | u8::from(a < c);
                     }
+                    offset += 1;
                 }
+            }
+            let [p0, p1, p2, p3, p4, p5, p6, p7] = &planes;
+            let bytes = p0
+                .iter()
+                .zip(p1)
+                .zip(p2)
+                .zip(p3)
+                .zip(p4)
+                .zip(p5)
+                .zip(p6)
+                .zip(p7);
+            // Bits in the last plane, which sits at the bottom.
+            let last = u32::from(CENSUS_BITS) - 8 * (PLANES as u32 - 1);
+            for (s, (((((((&b0, &b1), &b2), &b3), &b4), &b5), &b6), &b7)) in
+                sig.iter_mut().zip(bytes)
+            {
+                *s = (u64::from(b0) << (last + 48))
+                    | (u64::from(b1) << (last + 40))
+                    | (u64::from(b2) << (last + 32))
+                    | (u64::from(b3) << (last + 24))
+                    | (u64::from(b4) << (last + 16))
+                    | (u64::from(b5) << (last + 8))
+                    | (u64::from(b6) << last)
+                    | u64::from(b7);
             }
         }
     }
 }
+
+/// Byte planes of a signature: 62 bits in 8 bytes, the last holding 6.
+const PLANES: usize = (CENSUS_BITS as usize).div_ceil(8);
 
 /// The matching cost of every left pixel at every disparity `0..num_disp`:
 /// `cost[(y * width + x) * num_disp + d]` is the Hamming distance between
@@ -101,18 +150,33 @@ pub fn cost_volume(
     height: usize,
     num_disp: usize,
 ) -> Vec<u8> {
-    let mut out = vec![OUT_OF_VIEW_COST; width * height * num_disp];
+    let mut out = Vec::new();
+    cost_volume_into(left, right, width, height, num_disp, &mut out);
+    out
+}
+
+/// [`cost_volume`] into `out` (resized to `width * height * num_disp`),
+/// reusing its allocation; every element is written.
+pub fn cost_volume_into(
+    left: &[u64],
+    right: &[u64],
+    width: usize,
+    height: usize,
+    num_disp: usize,
+    out: &mut Vec<u8>,
+) {
+    out.resize(width * height * num_disp, OUT_OF_VIEW_COST);
     if left.len() < width * height || right.len() < width * height || num_disp == 0 {
-        return out;
+        out.fill(OUT_OF_VIEW_COST);
+        return;
     }
     Arch::new().dispatch(Costs {
         left,
         right,
         width,
         num_disp,
-        out: &mut out,
+        out,
     });
-    out
 }
 
 struct Costs<'a> {
@@ -140,9 +204,11 @@ impl WithSimd for Costs<'_> {
             for (x, (&l, costs)) in lrow.iter().zip(out_row.chunks_exact_mut(nd)).enumerate() {
                 let n = nd.min(x + 1);
                 let run = &reversed[w - 1 - x..][..n];
-                for (c, &r) in costs.iter_mut().zip(run) {
+                let (seen, unseen) = costs.split_at_mut(n);
+                for (c, &r) in seen.iter_mut().zip(run) {
                     *c = (l ^ r).count_ones() as u8;
                 }
+                unseen.fill(OUT_OF_VIEW_COST);
             }
         }
     }

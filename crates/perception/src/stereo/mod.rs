@@ -49,6 +49,8 @@ pub mod colour;
 pub mod metrics;
 pub mod pfm;
 pub mod sgm;
+#[cfg(target_arch = "x86_64")]
+mod sgm_avx2;
 pub mod speckle;
 
 pub use cloud::{StereoCloud, disparity_to_points_cam, disparity_to_points_world};
@@ -270,37 +272,81 @@ pub fn to_gray(img: &RgbImage) -> GrayImage {
 }
 
 /// The disparity of the left view of a rectified grey pair; see the module
-/// documentation. Runs on the calling thread.
+/// documentation. Runs on the calling thread. Allocates its buffers anew on
+/// every call: a [`StereoMatcher`] keeps them from one pair to the next.
 pub fn match_stereo(
     left: &GrayImage,
     right: &GrayImage,
     config: &SgmConfig,
 ) -> Result<DisparityMap, StereoError> {
-    config.validate()?;
-    let (w, h) = left.dimensions();
-    if left.dimensions() != right.dimensions() || w < MIN_VIEW_SIDE || h < MIN_VIEW_SIDE {
-        return Err(StereoError::BadPair {
-            left_width: w,
-            left_height: h,
-            right_width: right.width(),
-            right_height: right.height(),
-            min: MIN_VIEW_SIDE,
-        });
+    StereoMatcher::new(config.clone())?.match_pair(left, right)
+}
+
+/// The matcher with its buffers (the census signatures, the cost volume and
+/// the first aggregation pass's sums, about `3 w h n` bytes for `n`
+/// disparities), kept from one pair to the next so that matching a stream
+/// of frames of one size allocates nothing after the first: a fresh 50 MB
+/// buffer costs a page fault every 4 kB.
+#[derive(Debug, Clone)]
+pub struct StereoMatcher {
+    config: SgmConfig,
+    census_left: Vec<u64>,
+    census_right: Vec<u64>,
+    cost: Vec<u8>,
+    partial: Vec<u16>,
+}
+
+impl StereoMatcher {
+    /// A matcher for `config` (validated here).
+    pub fn new(config: SgmConfig) -> Result<Self, StereoError> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            census_left: Vec::new(),
+            census_right: Vec::new(),
+            cost: Vec::new(),
+            partial: Vec::new(),
+        })
     }
-    let (w, h) = (w as usize, h as usize);
-    let cl = census::census_9x7(left.as_raw(), w, h);
-    let cr = census::census_9x7(right.as_raw(), w, h);
-    let cost = census::cost_volume(&cl, &cr, w, h, config.num_disparities);
-    let summed = sgm::aggregate(&cost, left.as_raw(), w, h, config);
-    let mut disparity = sgm::select(&summed, w, h, config);
-    if config.speckle_window > 0 {
-        speckle::filter_speckles(
-            &mut disparity,
-            config.speckle_window,
-            config.speckle_range_px,
-        );
+
+    /// The configuration it matches with.
+    pub fn config(&self) -> &SgmConfig {
+        &self.config
     }
-    Ok(disparity)
+
+    /// [`match_stereo`] with this matcher's buffers.
+    pub fn match_pair(
+        &mut self,
+        left: &GrayImage,
+        right: &GrayImage,
+    ) -> Result<DisparityMap, StereoError> {
+        let config = &self.config;
+        let (w, h) = left.dimensions();
+        if left.dimensions() != right.dimensions() || w < MIN_VIEW_SIDE || h < MIN_VIEW_SIDE {
+            return Err(StereoError::BadPair {
+                left_width: w,
+                left_height: h,
+                right_width: right.width(),
+                right_height: right.height(),
+                min: MIN_VIEW_SIDE,
+            });
+        }
+        let (w, h) = (w as usize, h as usize);
+        census::census_9x7_into(left.as_raw(), w, h, &mut self.census_left);
+        census::census_9x7_into(right.as_raw(), w, h, &mut self.census_right);
+        let (cl, cr) = (&self.census_left, &self.census_right);
+        census::cost_volume_into(cl, cr, w, h, config.num_disparities, &mut self.cost);
+        let mut disparity =
+            sgm::aggregate_and_select(&self.cost, left.as_raw(), w, h, config, &mut self.partial);
+        if config.speckle_window > 0 {
+            speckle::filter_speckles(
+                &mut disparity,
+                config.speckle_window,
+                config.speckle_range_px,
+            );
+        }
+        Ok(disparity)
+    }
 }
 
 /// [`match_stereo`] on an RGB pair (matched on its luma).

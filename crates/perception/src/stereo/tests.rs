@@ -229,47 +229,134 @@ fn the_aggregation_is_the_recurrence_summed_over_every_path() {
             paths,
             ..SgmConfig::default()
         };
-        let dirs: &[(i64, i64)] = match paths {
-            AggregationPaths::Four => &[(1, 0), (-1, 0), (0, 1), (0, -1)],
-            AggregationPaths::Eight => &[
-                (1, 0),
-                (-1, 0),
-                (0, 1),
-                (0, -1),
-                (1, 1),
-                (-1, 1),
-                (1, -1),
-                (-1, -1),
-            ],
-        };
-        let mut want = vec![0i64; w * h * nd];
-        for &dir in dirs {
-            let l = reference_path(&cost, &gray, w, h, nd, dir, &config);
-            for (a, b) in want.iter_mut().zip(&l) {
-                *a += b;
+        let want = reference_sum(&cost, &gray, w, h, &config);
+        let got = sgm::aggregate(&cost, &gray, w, h, &config);
+        assert_eq!(mismatches(&got, &want), 0, "{paths:?}");
+    }
+}
+
+/// The recurrence summed over the paths of `config`, from [`reference_path`].
+fn reference_sum(cost: &[u8], gray: &[u8], w: usize, h: usize, config: &SgmConfig) -> Vec<i64> {
+    let nd = config.num_disparities;
+    let dirs: &[(i64, i64)] = match config.paths {
+        AggregationPaths::Four => &[(1, 0), (-1, 0), (0, 1), (0, -1)],
+        AggregationPaths::Eight => &[
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (-1, 1),
+            (1, -1),
+            (-1, -1),
+        ],
+    };
+    let mut want = vec![0i64; w * h * nd];
+    for &dir in dirs {
+        let l = reference_path(cost, gray, w, h, nd, dir, config);
+        for (a, b) in want.iter_mut().zip(&l) {
+            *a += b;
+        }
+    }
+    want
+}
+
+fn mismatches(got: &[u16], want: &[i64]) -> usize {
+    got.iter()
+        .zip(want)
+        .filter(|(g, w)| i64::from(**g) != **w)
+        .count()
+}
+
+#[test]
+fn u8_and_u16_path_costs_give_the_recurrences_sums() {
+    // 32 disparities take the 32-lane u8 kernel (AVX2 where the CPU has
+    // it), 48 the 16-lane one; P2 = 193 is the largest for which census
+    // costs fit u8 paths (62 + 193 = 255), 194 the smallest that does not.
+    let (cost, gray, w, h, _) = small_volume();
+    for nd in [16, 32, 48] {
+        let cost: Vec<u8> = cost.iter().copied().cycle().take(w * h * nd).collect();
+        for (p2, paths) in [
+            (100, AggregationPaths::Eight),
+            (100, AggregationPaths::Four),
+            (193, AggregationPaths::Eight),
+            (194, AggregationPaths::Eight),
+        ] {
+            let config = SgmConfig {
+                num_disparities: nd,
+                p2,
+                paths,
+                ..SgmConfig::default()
+            };
+            let want = reference_sum(&cost, &gray, w, h, &config);
+            let max = census::CENSUS_BITS;
+            for (lanes, dispatch) in [
+                (sgm::Lanes::Auto, true),
+                (sgm::Lanes::Auto, false),
+                (sgm::Lanes::U16, true),
+                (sgm::Lanes::U16, false),
+            ] {
+                let got = sgm::aggregate_on(&cost, &gray, w, h, &config, max, lanes, dispatch);
+                assert_eq!(
+                    mismatches(&got, &want),
+                    0,
+                    "{nd} disparities, P2 {p2}, {paths:?}, {lanes:?}, dispatch {dispatch}"
+                );
             }
         }
-        let got = sgm::aggregate(&cost, &gray, w, h, &config);
-        let mismatches = got
-            .iter()
-            .zip(&want)
-            .filter(|(g, w)| i64::from(**g) != **w)
-            .count();
-        assert_eq!(mismatches, 0, "{paths:?}");
     }
 }
 
 #[test]
-fn the_dispatched_aggregation_equals_the_baseline_one() {
-    let (cost, gray, w, h, nd) = small_volume();
+fn the_fused_winner_search_equals_select_on_the_summed_volume() {
+    let (left, right, _) = two_planes(160, 80);
+    let (w, h) = (160, 80);
+    for nd in [16, 32, 64] {
+        for paths in [AggregationPaths::Four, AggregationPaths::Eight] {
+            let config = SgmConfig {
+                num_disparities: nd,
+                paths,
+                ..SgmConfig::default()
+            };
+            let cl = census::census_9x7(left.as_raw(), w, h);
+            let cr = census::census_9x7(right.as_raw(), w, h);
+            let cost = census::cost_volume(&cl, &cr, w, h, nd);
+            let sum = sgm::aggregate(&cost, left.as_raw(), w, h, &config);
+            let want = sgm::select(&sum, w, h, &config);
+            let got =
+                sgm::aggregate_and_select(&cost, left.as_raw(), w, h, &config, &mut Vec::new());
+            let bits = |d: &DisparityMap| d.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(&want), "{nd} disparities, {paths:?}");
+        }
+    }
+}
+
+#[test]
+fn a_reused_matcher_gives_what_a_fresh_one_does() {
+    let (left, right, _) = two_planes(160, 80);
+    let (small_left, small_right, _) = two_planes(96, 48);
     let config = SgmConfig {
-        num_disparities: nd,
+        num_disparities: 16,
         ..SgmConfig::default()
     };
-    assert_eq!(
-        sgm::aggregate(&cost, &gray, w, h, &config),
-        sgm::aggregate_on(&cost, &gray, w, h, &config, false)
-    );
+    let mut matcher = match StereoMatcher::new(config.clone()) {
+        Ok(m) => m,
+        Err(e) => panic!("{e}"),
+    };
+    let bits = |d: Result<DisparityMap, StereoError>| match d {
+        Ok(d) => d.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        Err(e) => panic!("{e}"),
+    };
+    for (l, r) in [
+        (&left, &right),
+        (&small_left, &small_right),
+        (&left, &right),
+    ] {
+        assert_eq!(
+            bits(matcher.match_pair(l, r)),
+            bits(match_stereo(l, r, &config))
+        );
+    }
 }
 
 #[test]
