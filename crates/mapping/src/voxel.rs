@@ -42,7 +42,7 @@
 //! assert!(!map.segment_collides(Vec3::new(0.0, 0.0, 1.0), Vec3::new(3.0, 0.0, 1.0), 0.3));
 //! ```
 
-use glam::{IVec3, Vec3};
+use glam::{DVec3, IVec3, Vec3};
 use rustc_hash::FxHashMap;
 
 /// OctoMap's default probability that a voxel holding an end point is occupied.
@@ -64,8 +64,8 @@ const BLOCK_SHIFT: i32 = 3;
 const BLOCK_SIDE: i32 = 1 << BLOCK_SHIFT;
 /// Voxels in one block.
 const BLOCK_VOXELS: usize = (BLOCK_SIDE * BLOCK_SIDE * BLOCK_SIDE) as usize;
-/// The stamp of a voxel no cloud has observed yet.
-const NEVER_OBSERVED: u32 = 0;
+/// The number of no cloud (the map's before its first).
+const NO_CLOUD: u32 = 0;
 /// Iterations of the ternary search for a segment's closest approach to a
 /// voxel: each keeps 2/3 of the interval, so 60 leave 3e-11 of the segment.
 const CLOSEST_APPROACH_ITERATIONS: usize = 60;
@@ -171,22 +171,68 @@ pub struct InsertStats {
     pub voxels_missed: usize,
 }
 
-/// 8x8x8 voxels: their log-odds and the number of the last cloud that
-/// updated each ([`NEVER_OBSERVED`] for none).
+/// Words of a bit set with one bit per voxel of a block.
+const BLOCK_WORDS: usize = BLOCK_VOXELS / 64;
+
+/// 8x8x8 voxels, x fastest: their log-odds, which of them were ever
+/// observed, and which the cloud `updated_cloud` has updated. A ray that
+/// crosses a voxel this cloud already updated (most of them, near the
+/// sensor) reads one bit of a 64-byte set that stays in cache rather than
+/// the voxel itself.
 #[derive(Debug, Clone)]
 struct Block {
     log_odds: [f32; BLOCK_VOXELS],
-    stamp: [u32; BLOCK_VOXELS],
+    observed: [u64; BLOCK_WORDS],
+    updated: [u64; BLOCK_WORDS],
+    updated_cloud: u32,
 }
 
 impl Block {
     fn new() -> Box<Self> {
         Box::new(Self {
             log_odds: [0.0; BLOCK_VOXELS],
-            stamp: [NEVER_OBSERVED; BLOCK_VOXELS],
+            observed: [0; BLOCK_WORDS],
+            updated: [0; BLOCK_WORDS],
+            updated_cloud: NO_CLOUD,
         })
     }
+
+    fn is_observed(&self, i: usize) -> bool {
+        self.observed
+            .get(i / 64)
+            .is_some_and(|w| w & (1 << (i % 64)) != 0)
+    }
+
+    /// Makes `cloud` the one whose updates `updated` holds.
+    #[inline(always)]
+    fn enter(&mut self, cloud: u32) {
+        if self.updated_cloud != cloud {
+            self.updated = [0; BLOCK_WORDS];
+            self.updated_cloud = cloud;
+        }
+    }
+
+    /// Marks voxel `i` observed and updated by the entered cloud; says
+    /// whether it was not yet (the update is then the caller's to do).
+    #[inline(always)]
+    fn first_update(&mut self, i: usize) -> bool {
+        let (w, bit) = (i / 64, 1u64 << (i % 64));
+        let (Some(updated), Some(observed)) = (self.updated.get_mut(w), self.observed.get_mut(w))
+        else {
+            return false;
+        };
+        if *updated & bit != 0 {
+            return false;
+        }
+        *updated |= bit;
+        *observed |= bit;
+        true
+    }
 }
+
+/// How far the voxel index inside a block moves for a step of one voxel
+/// along x, y and z.
+const LOCAL_STRIDE: [i32; 3] = [1, BLOCK_SIDE, BLOCK_SIDE * BLOCK_SIDE];
 
 /// The block holding a voxel and the voxel's index inside it.
 fn split_key(key: VoxelKey) -> (IVec3, usize) {
@@ -207,6 +253,11 @@ pub struct VoxelMap {
     log_threshold: f32,
     blocks: Vec<Box<Block>>,
     index: FxHashMap<IVec3, u32>,
+    /// A direct-mapped cache in front of `index`, by a hash of the block
+    /// key: neighbouring rays cross the same blocks, and a hit costs one
+    /// comparison instead of a hash-map probe. Blocks are never removed, so
+    /// an entry never goes stale.
+    recent: Vec<([i32; 3], u32)>,
     /// The number of the cloud being inserted (the stamp it leaves).
     cloud: u32,
 }
@@ -224,7 +275,8 @@ impl VoxelMap {
             log_threshold: logit(config.occupancy_threshold),
             blocks: Vec::new(),
             index: FxHashMap::default(),
-            cloud: NEVER_OBSERVED,
+            recent: vec![(NO_BLOCK, 0); RECENT_BLOCKS],
+            cloud: NO_CLOUD,
         })
     }
 
@@ -263,7 +315,7 @@ impl VoxelMap {
     pub fn log_odds_at(&self, key: VoxelKey) -> Option<f32> {
         let (b, i) = split_key(key);
         let block = self.blocks.get(*self.index.get(&b)? as usize)?;
-        (block.stamp[i] != NEVER_OBSERVED).then_some(block.log_odds[i])
+        block.is_observed(i).then(|| block.log_odds[i])
     }
 
     /// Occupied, free or unknown at the point `p`.
@@ -293,44 +345,29 @@ impl VoxelMap {
             let block = self.blocks.get(bi as usize);
             (0..BLOCK_VOXELS).filter_map(move |i| {
                 let block = block?;
-                if block.stamp[i] == NEVER_OBSERVED {
+                if !block.is_observed(i) {
                     return None;
                 }
+                let l = block.log_odds[i];
                 let i = i as i32;
                 let local = IVec3::new(
                     i & (BLOCK_SIDE - 1),
                     (i >> BLOCK_SHIFT) & (BLOCK_SIDE - 1),
                     i >> (2 * BLOCK_SHIFT),
                 );
-                let l = block.log_odds[i as usize];
                 Some(((b << BLOCK_SHIFT) + local, self.classify(l), l))
             })
         })
     }
 
-    /// The index of the block `b`, allocated if it does not exist.
-    fn block_index(&mut self, b: IVec3) -> usize {
-        if let Some(&i) = self.index.get(&b) {
-            return i as usize;
-        }
-        let i = self.blocks.len();
-        self.blocks.push(Block::new());
-        self.index.insert(b, i as u32);
-        i
-    }
-
-    /// Starts a new cloud: a stamp no voxel carries yet.
+    /// Starts a new cloud: a number no block's updates carry yet.
     fn next_cloud(&mut self) -> u32 {
         if self.cloud == u32::MAX {
-            // After 4 billion clouds: keep "observed" and start numbering anew.
+            // After 4 billion clouds: start numbering anew.
             for block in &mut self.blocks {
-                for s in &mut block.stamp {
-                    if *s != NEVER_OBSERVED {
-                        *s = 1;
-                    }
-                }
+                block.updated_cloud = NO_CLOUD;
             }
-            self.cloud = 1;
+            self.cloud = NO_CLOUD;
         }
         self.cloud += 1;
         self.cloud
@@ -377,16 +414,18 @@ impl VoxelMap {
                 continue;
             }
             let (b, i) = split_key(key_of(p, r));
-            let bi = self.block_index(b);
-            let block = &mut self.blocks[bi];
-            if block.stamp[i] != stamp {
-                block.stamp[i] = stamp;
+            let store = (&mut self.blocks, &mut self.index, &mut self.recent[..]);
+            let block = entered_block(store, b.to_array(), stamp);
+            if block.first_update(i) {
                 block.log_odds[i] = (block.log_odds[i] + log_hit).min(log_max);
                 stats.voxels_hit += 1;
             }
         }
-        let (log_miss, log_min) = (self.log_miss, self.log_min);
-        let mut cached: Option<(IVec3, usize)> = None;
+        let miss = FreeUpdate {
+            cloud: stamp,
+            log_miss: self.log_miss,
+            log_min: self.log_min,
+        };
         for p in points {
             if !p.is_finite() {
                 continue;
@@ -399,27 +438,81 @@ impl VoxelMap {
             } else {
                 p
             };
-            let mut missed = 0;
-            walk_ray(o, end, r, |key| {
-                let (b, i) = split_key(key);
-                let bi = match cached {
-                    Some((cb, ci)) if cb == b => ci,
-                    _ => {
-                        let ci = self.block_index(b);
-                        cached = Some((b, ci));
-                        ci
-                    }
-                };
-                let block = &mut self.blocks[bi];
-                if block.stamp[i] != stamp {
-                    block.stamp[i] = stamp;
-                    block.log_odds[i] = (block.log_odds[i] + log_miss).max(log_min);
-                    missed += 1;
-                }
-            });
-            stats.voxels_missed += missed;
+            stats.voxels_missed += self.clear_ray(o, end, r, miss);
         }
         stats
+    }
+
+    /// Walks the ray from `origin` to `end` as [`walk_ray`] does and updates
+    /// every voxel it crosses that this cloud has not yet updated as free;
+    /// returns how many it updated. The walk keeps the current block and the
+    /// voxel's index inside it, so the hash map is consulted once per block
+    /// the ray enters rather than once per voxel.
+    fn clear_ray(&mut self, origin: DVec3, end: DVec3, r: f64, miss: FreeUpdate) -> usize {
+        let Some(ray) = Dda::new(origin, end, r) else {
+            return 0;
+        };
+        // The walk of `Dda::advance`, unrolled by axis so that every
+        // coordinate lives in a register: indexing a small array by the
+        // axis keeps it on the stack, and comparing it whole right after
+        // one element was stored stalls the store-to-load forwarding.
+        let Dda {
+            key,
+            key_end,
+            step: [sx, sy, sz],
+            t_max: [mut tx, mut ty, mut tz],
+            t_delta: [dx, dy, dz],
+            length,
+        } = ray;
+        let [mut kx, mut ky, mut kz] = key;
+        let [ex, ey, ez] = key_end;
+        // Bit `a` set: the walk's key differs from the end's along axis `a`.
+        let mut differs = u32::from(kx != ex) | u32::from(ky != ey) << 1 | u32::from(kz != ez) << 2;
+        let mut block_key = key.map(|k| k >> BLOCK_SHIFT);
+        let [mut lx, mut ly, mut lz] = key.map(|k| k & (BLOCK_SIDE - 1));
+        let local_index = |x: i32, y: i32, z: i32| x + y * LOCAL_STRIDE[1] + z * LOCAL_STRIDE[2];
+        let mut index = local_index(lx, ly, lz);
+        let (blocks, by_key, recent) = (&mut self.blocks, &mut self.index, &mut self.recent[..]);
+        let mut block = entered_block((blocks, by_key, recent), block_key, miss.cloud);
+        let mut missed = 0;
+        macro_rules! step_along {
+            ($axis:expr, $k:ident, $e:ident, $s:ident, $t:ident, $d:ident, $l:ident) => {{
+                $k += $s;
+                $t += $d;
+                differs = (differs & !(1 << $axis)) | u32::from($k != $e) << $axis;
+                if differs == 0 {
+                    return missed;
+                }
+                // The distance travelled is the smallest `t` (none is NaN).
+                if tx > length && ty > length && tz > length {
+                    return missed;
+                }
+                $l += $s;
+                if (0..BLOCK_SIDE).contains(&$l) {
+                    index += $s * LOCAL_STRIDE[$axis];
+                } else {
+                    $l &= BLOCK_SIDE - 1;
+                    block_key[$axis] += $s;
+                    index = local_index(lx, ly, lz);
+                    block = entered_block((blocks, by_key, recent), block_key, miss.cloud);
+                }
+            }};
+        }
+        loop {
+            missed += usize::from(miss.apply(block, index as usize));
+            // OctoMap's choice of axis on ties, as in `Dda::advance`.
+            if tx < ty {
+                if tx < tz {
+                    step_along!(0, kx, ex, sx, tx, dx, lx)
+                } else {
+                    step_along!(2, kz, ez, sz, tz, dz, lz)
+                }
+            } else if ty < tz {
+                step_along!(1, ky, ey, sy, ty, dy, ly)
+            } else {
+                step_along!(2, kz, ez, sz, tz, dz, lz)
+            }
+        }
     }
 
     /// Whether a sphere of `radius_m` swept from `a` to `b` touches an
@@ -446,8 +539,8 @@ impl VoxelMap {
             if point_segment_distance(centre, a, b) > radius + block_half_diagonal {
                 return false;
             }
-            for (i, (&s, &l)) in block.stamp.iter().zip(&block.log_odds).enumerate() {
-                if s == NEVER_OBSERVED || l < self.log_threshold {
+            for (i, &l) in block.log_odds.iter().enumerate() {
+                if l < self.log_threshold || !block.is_observed(i) {
                     continue;
                 }
                 let i = i as i32;
@@ -498,62 +591,176 @@ impl VoxelMap {
 }
 
 /// The voxel holding `p` at resolution `r`.
-fn key_of(p: glam::DVec3, r: f64) -> VoxelKey {
+fn key_of(p: DVec3, r: f64) -> VoxelKey {
     let k = (p / r).floor();
     // Saturating casts: a point 2^31 voxels away lands on the map's edge.
     IVec3::new(k.x as i32, k.y as i32, k.z as i32)
 }
 
-/// Calls `visit` for every voxel the segment from `origin` to `end` crosses,
-/// in order, from the origin's voxel up to but not including the end's
-/// (nothing when both lie in one voxel): the 3D DDA of Amanatides and Woo,
-/// with OctoMap's `computeRayKeys` choice of axis on ties and its stop once
-/// the ray has run its length.
-fn walk_ray(origin: glam::DVec3, end: glam::DVec3, r: f64, mut visit: impl FnMut(VoxelKey)) {
-    let key_origin = key_of(origin, r);
-    let key_end = key_of(end, r);
-    if key_origin == key_end {
-        return;
-    }
-    let d = end - origin;
-    let length = d.length();
-    let dir = d / length;
-    let mut key = key_origin;
-    let mut step = [0i32; 3];
-    let mut t_max = [f64::MAX; 3];
-    let mut t_delta = [f64::MAX; 3];
-    for axis in 0..3 {
-        let c = dir[axis];
-        if c > 0.0 {
-            step[axis] = 1;
-        } else if c < 0.0 {
-            step[axis] = -1;
+/// The blocks of a map, found by key through the hash map and its cache.
+type BlockStore<'a> = (
+    &'a mut Vec<Box<Block>>,
+    &'a mut FxHashMap<IVec3, u32>,
+    &'a mut [([i32; 3], u32)],
+);
+
+/// Block `key` of the store, allocated if new and entered for `cloud`.
+#[inline(always)]
+fn entered_block<'a>(store: BlockStore<'a>, key: [i32; 3], cloud: u32) -> &'a mut Block {
+    let (blocks, by_key, recent) = store;
+    let slot = recent_slot(key);
+    let i = match recent.get(slot) {
+        Some(&(k, i)) if k == key => i as usize,
+        _ => {
+            let b = IVec3::from_array(key);
+            let i = match by_key.get(&b) {
+                Some(&i) => i as usize,
+                None => {
+                    by_key.insert(b, blocks.len() as u32);
+                    blocks.push(Block::new());
+                    blocks.len() - 1
+                }
+            };
+            if let Some(entry) = recent.get_mut(slot) {
+                *entry = (key, i as u32);
+            }
+            i
         }
-        if step[axis] != 0 {
-            let border = (f64::from(key[axis]) + 0.5 + 0.5 * f64::from(step[axis])) * r;
-            t_max[axis] = (border - origin[axis]) / c;
-            t_delta[axis] = r / c.abs();
+    };
+    let block = &mut blocks[i];
+    block.enter(cloud);
+    block
+}
+
+/// Entries of [`VoxelMap`]'s block cache (16 bytes each).
+const RECENT_BLOCKS: usize = 1 << 10;
+/// A key no block has (block keys are voxel keys shifted right by 3).
+const NO_BLOCK: [i32; 3] = [i32::MIN; 3];
+
+/// The cache slot of a block key: a multiplicative hash of its coordinates.
+#[inline(always)]
+fn recent_slot(key: [i32; 3]) -> usize {
+    let [x, y, z] = key.map(|k| k as u32);
+    let h = x.wrapping_mul(0x9E37_79B1) ^ y.wrapping_mul(0x85EB_CA77) ^ z.wrapping_mul(0xC2B2_AE3D);
+    (h >> (32 - RECENT_BLOCKS.trailing_zeros())) as usize
+}
+
+/// The free update of one cloud: a miss for every voxel it has not yet
+/// updated.
+#[derive(Debug, Clone, Copy)]
+struct FreeUpdate {
+    cloud: u32,
+    log_miss: f32,
+    log_min: f32,
+}
+
+impl FreeUpdate {
+    /// Updates voxel `i` of `block` (entered for this cloud) unless this
+    /// cloud already has; says whether it did.
+    #[inline(always)]
+    fn apply(self, block: &mut Block, i: usize) -> bool {
+        if !block.first_update(i) {
+            return false;
         }
+        if let Some(l) = block.log_odds.get_mut(i) {
+            // `max` without its NaN case: log-odds are finite.
+            let v = *l + self.log_miss;
+            *l = if v < self.log_min { self.log_min } else { v };
+        }
+        true
     }
-    visit(key);
-    loop {
-        let axis = if t_max[0] < t_max[1] {
-            if t_max[0] < t_max[2] { 0 } else { 2 }
-        } else if t_max[1] < t_max[2] {
+}
+
+/// The 3D DDA of Amanatides and Woo over the voxels a segment crosses, from
+/// the origin's voxel up to but not including the end's, with OctoMap's
+/// `computeRayKeys` choice of axis on ties and its stop once the ray has
+/// run its length.
+struct Dda {
+    /// The voxel the walk is in.
+    key: [i32; 3],
+    key_end: [i32; 3],
+    step: [i32; 3],
+    t_max: [f64; 3],
+    t_delta: [f64; 3],
+    length: f64,
+}
+
+impl Dda {
+    /// The walk at the origin's voxel; `None` when both ends lie in one
+    /// voxel (there is nothing to walk).
+    fn new(origin: DVec3, end: DVec3, r: f64) -> Option<Self> {
+        let key = key_of(origin, r);
+        let key_end = key_of(end, r);
+        if key == key_end {
+            return None;
+        }
+        let d = end - origin;
+        let length = d.length();
+        let dir = d / length;
+        let mut step = [0i32; 3];
+        let mut t_max = [f64::MAX; 3];
+        let mut t_delta = [f64::MAX; 3];
+        for axis in 0..3 {
+            let c = dir[axis];
+            if c > 0.0 {
+                step[axis] = 1;
+            } else if c < 0.0 {
+                step[axis] = -1;
+            }
+            if step[axis] != 0 {
+                let border = (f64::from(key[axis]) + 0.5 + 0.5 * f64::from(step[axis])) * r;
+                t_max[axis] = (border - origin[axis]) / c;
+                t_delta[axis] = r / c.abs();
+            }
+        }
+        Some(Self {
+            key: key.to_array(),
+            key_end: key_end.to_array(),
+            step,
+            t_max,
+            t_delta,
+            length,
+        })
+    }
+
+    /// Moves to the next voxel and returns the axis it stepped along;
+    /// `None` at the end of the walk.
+    #[cfg(test)]
+    fn advance(&mut self) -> Option<usize> {
+        let t = &self.t_max;
+        let axis = if t[0] < t[1] {
+            if t[0] < t[2] { 0 } else { 2 }
+        } else if t[1] < t[2] {
             1
         } else {
             2
         };
-        key[axis] += step[axis];
-        t_max[axis] += t_delta[axis];
-        if key == key_end {
-            return;
+        self.key[axis] += self.step[axis];
+        self.t_max[axis] += self.t_delta[axis];
+        if self.key == self.key_end {
+            return None;
         }
-        let travelled = t_max[0].min(t_max[1]).min(t_max[2]);
-        if travelled > length {
-            return;
+        // The distance travelled is the smallest `t_max` (none is NaN).
+        let t = &self.t_max;
+        if t[0] > self.length && t[1] > self.length && t[2] > self.length {
+            None
+        } else {
+            Some(axis)
         }
-        visit(key);
+    }
+}
+
+/// Calls `visit` for every voxel the segment from `origin` to `end` crosses,
+/// in order, from the origin's voxel up to but not including the end's
+/// (nothing when both lie in one voxel); see [`Dda`].
+#[cfg(test)]
+fn walk_ray(origin: DVec3, end: DVec3, r: f64, mut visit: impl FnMut(VoxelKey)) {
+    let Some(mut ray) = Dda::new(origin, end, r) else {
+        return;
+    };
+    visit(IVec3::from_array(ray.key));
+    while ray.advance().is_some() {
+        visit(IVec3::from_array(ray.key));
     }
 }
 
@@ -591,7 +798,6 @@ fn segment_box_distance(a: Vec3, b: Vec3, c: Vec3, half: Vec3) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::DVec3;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
     use std::collections::{HashMap, HashSet};
@@ -736,6 +942,80 @@ mod tests {
                 got.is_some_and(|g| (g - l).abs() < 1e-5),
                 "voxel {k}: {got:?} against {l}"
             );
+        }
+    }
+
+    /// The map's known voxels and the reference's hold the same voxels with
+    /// the same log-odds (each voxel gets its updates in the same order in
+    /// both, so the sums agree to the last bit).
+    fn same_as_reference(fast: &VoxelMap, slow: &HashMap<VoxelKey, f32>) -> Result<(), String> {
+        let fast_known: HashMap<_, _> = fast.known_voxels().map(|(k, _, l)| (k, l)).collect();
+        if fast_known.len() != slow.len() {
+            return Err(format!(
+                "{} voxels known against {}",
+                fast_known.len(),
+                slow.len()
+            ));
+        }
+        for (k, l) in slow {
+            let got = fast_known.get(k).copied();
+            if got.map(f32::to_bits) != Some(l.to_bits()) {
+                return Err(format!("voxel {k}: {got:?} against {l}"));
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn the_cloud_numbers_wrap_without_losing_updates() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut fast = map();
+        fast.cloud = u32::MAX - 2;
+        let mut slow = HashMap::new();
+        for cloud in 0..5 {
+            let origin = Vec3::new(0.1, 0.02 * cloud as f32, 0.2);
+            let points = random_cloud(&mut rng, 60);
+            fast.insert_point_cloud(origin, &points, 3.0);
+            reference_insert(&mut slow, origin, &points, 3.0, 0.1);
+            assert_eq!(same_as_reference(&fast, &slow), Ok(()), "cloud {cloud}");
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+
+        /// The optimised insertion (per-block walk, block cache, bit sets of
+        /// updated voxels) equals OctoMap's algorithm written with hash
+        /// sets, voxel for voxel, on random clouds: points on both sides of
+        /// block and voxel borders, in one voxel together, beyond the range.
+        #[test]
+        fn insertion_equals_the_reference_on_random_clouds(
+            seed in 0u64..u64::MAX,
+            origins in proptest::collection::vec(
+                (-2.0f32..2.0, -2.0f32..2.0, -1.0f32..1.5), 1..4),
+            n in 1usize..120,
+            span in 0.05f32..6.0,
+            max_range in 0.5f32..5.0,
+        ) {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let mut fast = map();
+            let mut slow = HashMap::new();
+            for &(x, y, z) in &origins {
+                let origin = Vec3::new(x, y, z);
+                let points: Vec<Vec3> = (0..n)
+                    .map(|_| {
+                        origin
+                            + Vec3::new(
+                                rng.random_range(-span..span),
+                                rng.random_range(-span..span),
+                                rng.random_range(-span..span),
+                            )
+                    })
+                    .collect();
+                fast.insert_point_cloud(origin, &points, max_range);
+                reference_insert(&mut slow, origin, &points, max_range, 0.1);
+            }
+            proptest::prop_assert_eq!(same_as_reference(&fast, &slow), Ok(()));
         }
     }
 
