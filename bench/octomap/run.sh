@@ -21,28 +21,43 @@ fi
 g++ -O2 -std=c++17 "$here/compare.cpp" -o "$out/compare" -loctomap -loctomath
 (cd "$root" && cargo build --release -p doorstep)
 doorstep="${CARGO_TARGET_DIR:-$root/target}/release/doorstep"
+# The two take turns for ROUNDS rounds (default 3), so that a change in the
+# machine's load hits both alike. Both are timed by the thread's CPU time
+# (OctoMap's harness with CLOCK_THREAD_CPUTIME_ID, doorstep from
+# /proc/thread-self/schedstat), the wall clock beside it.
+rounds="${ROUNDS:-3}"
 for source in truth stereo; do
-  "$doorstep" stereo --sim-seed "$seed" --max-disp 32 --out "$out/sim-$seed" \
-    --cloud-source "$source" --cloud-out "$out/cloud-$source.xyz" \
-    --voxels-out "$out/voxels-$source.txt" --voxel-res "$res" --max-range "$range" \
-    --repeat 5 --json > "$out/doorstep-$source.json"
-  "$out/compare" "$out/cloud-$source.xyz" "$out/voxels-$source.txt" "$res" "$range" 1 \
-    > "$out/octomap-$source.json"
-  python3 - "$source" "$out/doorstep-$source.json" "$out/octomap-$source.json" <<'PY'
-import json, sys
-source, ours, octo = sys.argv[1], json.load(open(sys.argv[2])), json.load(open(sys.argv[3]))
-m = ours["mapping"]
-print(f"{source} cloud: {octo['points']} points at {octo['resolution_m']} m, {octo['max_range_m']} m rays")
-print(f"  OctoMap insertPointCloud: {octo['octomap_insert_cpu_ms']:.1f} ms CPU "
-      f"({octo['octomap_insert_wall_ms']:.1f} ms wall), {octo['octomap_voxels']} voxels known, "
-      f"{octo['octomap_occupied']} occupied")
-print(f"  doorstep insert_point_cloud: {m['insert_ms']:.1f} ms (median of {len(m['insert_ms_all'])}), "
-      f"{octo['doorstep_voxels']} voxels known, {octo['doorstep_occupied']} occupied")
-print(f"  speed-up {octo['octomap_insert_cpu_ms'] / m['insert_ms']:.1f}x; agreement "
-      f"{100 * octo['agreement_known_union']:.3f} % of the {octo['known_union']} voxels either knows, "
-      f"{100 * octo['agreement_bbox']:.4f} % of the {octo['bbox_voxels']:.0f} in the bounding box")
-print(f"  disagreements: occupied/free {octo['octomap_occupied_doorstep_free']}, "
-      f"free/occupied {octo['octomap_free_doorstep_occupied']}, known only to OctoMap "
-      f"{octo['known_only_to_octomap']}, only to doorstep {octo['known_only_to_doorstep']}")
+  for r in $(seq 1 "$rounds"); do
+    "$doorstep" stereo --sim-seed "$seed" --max-disp 32 --out "$out/sim-$seed" \
+      --cloud-source "$source" --cloud-out "$out/cloud-$source.xyz" \
+      --voxels-out "$out/voxels-$source.txt" --voxel-res "$res" --max-range "$range" \
+      --repeat 5 --json > "$out/doorstep-$source-$r.json"
+    "$out/compare" "$out/cloud-$source.xyz" "$out/voxels-$source.txt" "$res" "$range" 1 \
+      > "$out/octomap-$source-$r.json"
+  done
+  python3 - "$source" "$out" "$rounds" <<'PY'
+import json, statistics, sys
+source, out, rounds = sys.argv[1], sys.argv[2], int(sys.argv[3])
+ours = [json.load(open(f"{out}/doorstep-{source}-{r}.json"))["mapping"] for r in range(1, rounds + 1)]
+octo = [json.load(open(f"{out}/octomap-{source}-{r}.json")) for r in range(1, rounds + 1)]
+med = statistics.median
+o, m = octo[-1], ours[-1]
+cpu = [x["insert_cpu_ms"] for x in ours]
+wall = [x["insert_ms"] for x in ours]
+octo_cpu = [x["octomap_insert_cpu_ms"] for x in octo]
+octo_wall = [x["octomap_insert_wall_ms"] for x in octo]
+print(f"{source} cloud: {o['points']} points at {o['resolution_m']} m, {o['max_range_m']} m rays, {rounds} rounds")
+print(f"  OctoMap insertPointCloud: {med(octo_cpu):.1f} ms CPU ({med(octo_wall):.1f} ms wall), "
+      f"{o['octomap_voxels']} voxels known, {o['octomap_occupied']} occupied")
+print(f"  doorstep insert_point_cloud: {med(cpu):.1f} ms CPU ({med(wall):.1f} ms wall; each round the "
+      f"median of {len(m['insert_ms_all'])}), {o['doorstep_voxels']} voxels known, {o['doorstep_occupied']} occupied")
+print("  speed-up by round, CPU (wall): " + ", ".join(
+    f"{a / b:.1f}x ({c / d:.1f}x)" for a, b, c, d in zip(octo_cpu, cpu, octo_wall, wall)))
+print(f"  speed-up of the medians {med(octo_cpu) / med(cpu):.1f}x CPU ({med(octo_wall) / med(wall):.1f}x wall); agreement "
+      f"{100 * o['agreement_known_union']:.4f} % of the {o['known_union']} voxels either knows, "
+      f"{100 * o['agreement_bbox']:.4f} % of the {o['bbox_voxels']:.0f} in the bounding box")
+print(f"  disagreements: occupied/free {o['octomap_occupied_doorstep_free']}, "
+      f"free/occupied {o['octomap_free_doorstep_occupied']}, known only to OctoMap "
+      f"{o['known_only_to_octomap']}, only to doorstep {o['known_only_to_doorstep']}")
 PY
 done

@@ -4,7 +4,12 @@ Scores both with Middlebury's measures over every pixel that has a true
 disparity (a missing disparity counts as bad, as in Middlebury's "all"):
 bad-1.0, bad-2.0, the density, and the mean absolute error and bad-2.0 over
 the pixels each method estimated. Times are the median of --repeat runs on
-one thread (cv2.setNumThreads(1); doorstep's matcher is single-threaded).
+one thread (cv2.setNumThreads(1); doorstep's matcher is single-threaded),
+wall clock for both. On the Middlebury pair the methods take turns for
+--rounds rounds (doorstep, then OpenCV's two modes, then again), so that a
+change in the machine's load hits all of them alike; the table gives the
+median over the rounds and each round's ratio of OpenCV's time to
+doorstep's.
 
 Pairs: the vendored Middlebury "Motorcycle" pair, and held-out simulator
 pairs rendered by `doorstep stereo --sim-seed N` (seeds no suite uses).
@@ -91,17 +96,33 @@ def doorstep(doorstep_bin, args, repeat):
     return json.loads(out.strip().splitlines()[-1])
 
 
-def compare(name, left_path, right_path, truth, num_disp, ours, repeat):
+MODES = [("OpenCV SGBM (5 paths)", cv2.STEREO_SGBM_MODE_SGBM),
+         ("OpenCV SGBM HH (8 paths)", cv2.STEREO_SGBM_MODE_HH)]
+
+
+def compare(name, left_path, right_path, truth, num_disp, run_ours, repeat, rounds=1):
+    """Runs doorstep (run_ours(), its JSON report) and OpenCV's modes in turn,
+    rounds times; scores the last run of each."""
     left = cv2.imread(str(left_path), cv2.IMREAD_COLOR)
     right = cv2.imread(str(right_path), cv2.IMREAD_COLOR)
+    ours_ms, cv_ms = [], {label: [] for label, _ in MODES}
+    disps = {}
+    for _ in range(rounds):
+        ours = run_ours()
+        ours_ms.append(ours["match_ms"])
+        for label, mode in MODES:
+            disps[label], ms = opencv_sgbm(left, right, num_disp, mode, repeat)
+            cv_ms[label].append(ms)
     rows = []
-    for label, mode in [("OpenCV SGBM (5 paths)", cv2.STEREO_SGBM_MODE_SGBM),
-                        ("OpenCV SGBM HH (8 paths)", cv2.STEREO_SGBM_MODE_HH)]:
-        disp, ms = opencv_sgbm(left, right, num_disp, mode, repeat)
-        rows.append({"method": label, "ms": ms, **score(disp, truth)})
-    rows.append({"method": "doorstep SGM (8 paths)", "ms": ours["match_ms"], **ours["score"]})
+    for label, _ in MODES:
+        rows.append({"method": label, "ms": float(np.median(cv_ms[label])),
+                     "ms_rounds": cv_ms[label],
+                     "ratio_to_doorstep_rounds": [c / o for c, o in zip(cv_ms[label], ours_ms)],
+                     **score(disps[label], truth)})
+    rows.append({"method": "doorstep SGM (8 paths)", "ms": float(np.median(ours_ms)),
+                 "ms_rounds": ours_ms, "cpu_ms": ours.get("match_cpu_ms"), **ours["score"]})
     return {"pair": name, "size": f"{left.shape[1]}x{left.shape[0]}", "num_disparities": num_disp,
-            "rows": rows}
+            "rounds": rounds, "rows": rows}
 
 
 def print_table(result):
@@ -112,6 +133,13 @@ def print_table(result):
         print(f"{r['method']:28} {100 * r['bad1_all']:7.2f}% {100 * r['bad2_all']:7.2f}% "
               f"{r['density']:8.3f} {r['mae_px']:7.3f} {100 * r['bad2_estimated']:8.2f}% "
               f"{r['ms']:8.1f}")
+    if result["rounds"] > 1:
+        print(f"{result['rounds']} rounds, ms each (OpenCV / doorstep time in brackets):")
+        ours = result["rows"][-1]["ms_rounds"]
+        print(f"  {'doorstep':26} " + " ".join(f"{v:7.1f}" for v in ours))
+        for r in result["rows"][:-1]:
+            print(f"  {r['method']:26} " + " ".join(
+                f"{v:7.1f} ({q:.2f}x)" for v, q in zip(r["ms_rounds"], r["ratio_to_doorstep_rounds"])))
 
 
 def main():
@@ -119,6 +147,8 @@ def main():
     ap.add_argument("--doorstep", required=True, help="the doorstep binary")
     ap.add_argument("--out", default=str(ROOT / "out/bench-stereo"))
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=5,
+                    help="turns each method takes on the Middlebury pair")
     ap.add_argument("--sim-seeds", default="5001-5010",
                     help="held-out simulator seeds, FIRST-LAST (empty for none)")
     ap.add_argument("--sim-max-disp", type=int, default=32)
@@ -129,12 +159,13 @@ def main():
     results = []
 
     truth = read_pfm(MIDDLEBURY / "disp0.pfm")
-    ours = doorstep(a.doorstep, ["--left", str(MIDDLEBURY / "left.png"),
-                                 "--right", str(MIDDLEBURY / "right.png"),
-                                 "--truth", str(MIDDLEBURY / "disp0.pfm"),
-                                 "--max-disp", "64", "--out", str(out / "middlebury")], a.repeat)
+    run_ours = lambda: doorstep(a.doorstep, ["--left", str(MIDDLEBURY / "left.png"),  # noqa: E731
+                                             "--right", str(MIDDLEBURY / "right.png"),
+                                             "--truth", str(MIDDLEBURY / "disp0.pfm"),
+                                             "--max-disp", "64", "--out",
+                                             str(out / "middlebury")], a.repeat)
     results.append(compare("Middlebury Motorcycle (quarter size)", MIDDLEBURY / "left.png",
-                           MIDDLEBURY / "right.png", truth, 64, ours, a.repeat))
+                           MIDDLEBURY / "right.png", truth, 64, run_ours, a.repeat, a.rounds))
     print_table(results[-1])
 
     if a.sim_seeds:
@@ -145,7 +176,7 @@ def main():
             ours = doorstep(a.doorstep, ["--sim-seed", str(seed), "--max-disp",
                                          str(a.sim_max_disp), "--out", str(d)], a.repeat)
             r = compare(f"simulator house {seed}", d / "left.png", d / "right.png",
-                        read_pfm(d / "truth.pfm"), a.sim_max_disp, ours, a.repeat)
+                        read_pfm(d / "truth.pfm"), a.sim_max_disp, lambda: ours, a.repeat)
             sims.append(r)
         results.extend(sims)
         print(f"\nheld-out simulator pairs {a.sim_seeds} (320x240, {a.sim_max_disp} disparities): "

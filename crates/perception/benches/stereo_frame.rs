@@ -13,7 +13,9 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use doorstep_core::{Intrinsics, Pose, StereoFrame, T_BODY_FRONTCAM, Vec3};
 use doorstep_mapping::{VoxelMap, VoxelMapConfig};
 use doorstep_perception::data::read_rgb;
-use doorstep_perception::stereo::{SgmConfig, disparity_to_points_world, match_stereo_rgb};
+use doorstep_perception::stereo::{
+    SgmConfig, StereoMatcher, disparity_to_points_world, match_stereo_rgb, to_gray,
+};
 use std::hint::black_box;
 use std::path::PathBuf;
 
@@ -53,7 +55,15 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("front_stereo_320x240");
     g.throughput(Throughput::Elements(320 * 240));
     g.sample_size(20);
-    g.bench_function("sgm", |b| {
+    // The flight keeps one matcher and its buffers from frame to frame.
+    let mut matcher = StereoMatcher::new(config.clone()).unwrap();
+    let mut match_frame = |f: &StereoFrame| {
+        matcher
+            .match_pair(&to_gray(black_box(&f.left)), &to_gray(black_box(&f.right)))
+            .unwrap()
+    };
+    g.bench_function("sgm", |b| b.iter(|| match_frame(&frame)));
+    g.bench_function("sgm_fresh_buffers", |b| {
         b.iter(|| match_stereo_rgb(black_box(&frame.left), black_box(&frame.right), &config))
     });
     g.bench_function("cloud_and_insert", |b| {
@@ -67,8 +77,7 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("sgm_cloud_and_insert", |b| {
         b.iter(|| {
-            let d =
-                match_stereo_rgb(black_box(&frame.left), black_box(&frame.right), &config).unwrap();
+            let d = match_frame(&frame);
             insert(&disparity_to_points_world(&d, &frame, MAX_RANGE_M))
         })
     });

@@ -6,8 +6,12 @@
 //! simulator (`--sim-seed N`): the front stereo pair of house `N` of the
 //! generator, seen from a hover at 2 m, `--distance` metres in front of its
 //! front door, with the renderer's true disparity `f B / z` (sky has none).
-//! The matching runs on one thread; `--repeat` times it several times and
-//! reports the median.
+//! The matching runs on one thread; `--repeat` times it several times with
+//! one [`StereoMatcher`] (its buffers are allocated by the first run and
+//! reused, as OpenCV's StereoSGBM object reuses its own) and reports the
+//! median of the wall-clock times, and of the thread's CPU times where the
+//! OS reports them (on a shared machine the CPU time leaves out the time the
+//! thread waited for a core).
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
@@ -16,8 +20,8 @@ use doorstep_mapping::{VoxelMap, VoxelMapConfig, VoxelState};
 use doorstep_perception::data::read_rgb;
 use doorstep_perception::plots::save_png;
 use doorstep_perception::stereo::{
-    DISPARITY_LANES, DisparityMap, SgmConfig, StereoCloud, colour, disparity_to_points_world,
-    match_stereo, pfm, score_disparity, to_gray,
+    DISPARITY_LANES, DisparityMap, SgmConfig, StereoCloud, StereoMatcher, colour,
+    disparity_to_points_world, pfm, score_disparity, to_gray,
 };
 use doorstep_sim::flight::FlightConfig;
 use doorstep_sim::generate::{GeneratorParams, generate};
@@ -131,19 +135,24 @@ pub fn run(a: &StereoArgs) -> Result<()> {
         ..SgmConfig::default()
     };
     // Grey conversion is part of the timed work, as OpenCV's is.
+    let mut matcher = StereoMatcher::new(config)?;
     let mut times_ms = Vec::with_capacity(a.repeat);
+    let mut cpu_ms = Vec::with_capacity(a.repeat);
     let mut disparity = None;
     for _ in 0..a.repeat {
-        let t0 = Instant::now();
-        let d = match_stereo(&to_gray(&pair.left), &to_gray(&pair.right), &config)?;
+        let (t0, c0) = (Instant::now(), thread_cpu_ns());
+        let d = matcher.match_pair(&to_gray(&pair.left), &to_gray(&pair.right))?;
         times_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        if let (Some(c0), Some(c1)) = (c0, thread_cpu_ns()) {
+            cpu_ms.push(c1.saturating_sub(c0) as f64 * 1e-6);
+        }
         disparity = Some(d);
     }
     let Some(disparity) = disparity else {
         bail!("no matching was run");
     };
-    times_ms.sort_by(f64::total_cmp);
-    let match_ms = times_ms[times_ms.len() / 2];
+    let match_ms = median(&mut times_ms);
+    let match_cpu_ms = (!cpu_ms.is_empty()).then(|| median(&mut cpu_ms));
 
     pfm::write_pfm(&a.out.join("disparity.pfm"), &disparity)?;
     let scale = pair
@@ -184,6 +193,8 @@ pub fn run(a: &StereoArgs) -> Result<()> {
             "threads": 1,
             "match_ms": match_ms,
             "match_ms_all": times_ms,
+            "match_cpu_ms": match_cpu_ms,
+            "match_cpu_ms_all": cpu_ms,
             "valid_pixels": valid,
             "valid_share": valid as f64 / total.max(1) as f64,
             "score": score,
@@ -300,6 +311,20 @@ fn simulated_pair(seed: u64, distance_m: f32, dir: &Path) -> Result<Pair> {
     })
 }
 
+/// The median of `v` (sorted in place); 0 for none.
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// The CPU time this thread has run (ns), from Linux's
+/// `/proc/thread-self/schedstat`; `None` elsewhere. OctoMap's harness times
+/// its insertion the same way (`CLOCK_THREAD_CPUTIME_ID`).
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
 /// Writes a cloud as text: `origin x y z`, then `x y z` a line.
 fn write_cloud(path: &Path, cloud: &StereoCloud) -> Result<()> {
     let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
@@ -322,18 +347,23 @@ fn insert_and_dump(cloud: &StereoCloud, a: &StereoArgs, path: &Path) -> Result<s
         ..VoxelMapConfig::default()
     };
     let mut times_ms = Vec::with_capacity(a.repeat);
+    let mut cpu_ms = Vec::with_capacity(a.repeat);
     let mut built = None;
     for _ in 0..a.repeat {
         let mut map = VoxelMap::new(config)?;
-        let t0 = Instant::now();
+        let (t0, c0) = (Instant::now(), thread_cpu_ns());
         let stats = map.insert_point_cloud(cloud.origin_world, &cloud.points_world, a.max_range);
         times_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        if let (Some(c0), Some(c1)) = (c0, thread_cpu_ns()) {
+            cpu_ms.push(c1.saturating_sub(c0) as f64 * 1e-6);
+        }
         built = Some((map, stats));
     }
     let Some((map, stats)) = built else {
         bail!("no insertion was run");
     };
-    times_ms.sort_by(f64::total_cmp);
+    let insert_ms = median(&mut times_ms);
+    let insert_cpu_ms = (!cpu_ms.is_empty()).then(|| median(&mut cpu_ms));
     let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut w = std::io::BufWriter::new(f);
     let (mut occupied, mut free) = (0usize, 0usize);
@@ -357,8 +387,10 @@ fn insert_and_dump(cloud: &StereoCloud, a: &StereoArgs, path: &Path) -> Result<s
         "points": stats.points,
         "resolution_m": a.voxel_res,
         "max_range_m": a.max_range,
-        "insert_ms": times_ms[times_ms.len() / 2],
+        "insert_ms": insert_ms,
         "insert_ms_all": times_ms,
+        "insert_cpu_ms": insert_cpu_ms,
+        "insert_cpu_ms_all": cpu_ms,
         "occupied_voxels": occupied,
         "free_voxels": free,
         "blocks": map.block_count(),

@@ -60,6 +60,7 @@ pub(crate) enum Lanes {
     /// `u8` where the costs and `P2` allow it, else `u16`.
     Auto,
     /// `u16` always (the tests' reference for the `u8` version).
+    #[cfg_attr(not(test), allow(dead_code))]
     U16,
 }
 
