@@ -49,8 +49,8 @@ octo_wall = [x["octomap_insert_wall_ms"] for x in octo]
 print(f"{source} cloud: {o['points']} points at {o['resolution_m']} m, {o['max_range_m']} m rays, {rounds} rounds")
 print(f"  OctoMap insertPointCloud: {med(octo_cpu):.1f} ms CPU ({med(octo_wall):.1f} ms wall), "
       f"{o['octomap_voxels']} voxels known, {o['octomap_occupied']} occupied")
-print(f"  doorstep insert_point_cloud: {med(cpu):.1f} ms CPU ({med(wall):.1f} ms wall; each round the "
-      f"median of {len(m['insert_ms_all'])}), {o['doorstep_voxels']} voxels known, {o['doorstep_occupied']} occupied")
+print(f"  doorstep insert_point_cloud: {med(cpu):.1f} ms CPU ({med(wall):.1f} ms wall; each round the mean CPU "
+      f"and the median wall time of {len(m['insert_ms_all'])}), {o['doorstep_voxels']} voxels known, {o['doorstep_occupied']} occupied")
 print("  speed-up by round, CPU (wall): " + ", ".join(
     f"{a / b:.1f}x ({c / d:.1f}x)" for a, b, c, d in zip(octo_cpu, cpu, octo_wall, wall)))
 print(f"  speed-up of the medians {med(octo_cpu) / med(cpu):.1f}x CPU ({med(octo_wall) / med(wall):.1f}x wall); agreement "

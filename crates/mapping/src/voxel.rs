@@ -251,6 +251,8 @@ pub struct VoxelMap {
     log_min: f32,
     log_max: f32,
     log_threshold: f32,
+    // Boxed so that a growing map moves pointers, not 2 kB blocks.
+    #[allow(clippy::vec_box)]
     blocks: Vec<Box<Block>>,
     index: FxHashMap<IVec3, u32>,
     /// A direct-mapped cache in front of `index`, by a hash of the block

@@ -7,8 +7,16 @@
 //! house 5001 of the generator from the hover 5 m before its front door
 //! (`tests/fixtures/sim-front-5001/`, written by `doorstep stereo --sim-seed
 //! 5001`).
+//!
+//! Each routine is measured twice: by the wall clock (`front_stereo_320x240`)
+//! and by the thread's CPU time (`front_stereo_320x240_cpu`, Linux's
+//! `/proc/thread-self/schedstat`, charged in scheduler ticks but summed over
+//! a whole sample of iterations). On a machine shared with other work the
+//! wall clock also counts the time the thread waited for a core; the CPU time
+//! is what the step costs on a core of its own.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use doorstep_core::{Intrinsics, Pose, StereoFrame, T_BODY_FRONTCAM, Vec3};
 use doorstep_mapping::{VoxelMap, VoxelMapConfig};
@@ -39,7 +47,52 @@ fn frame() -> StereoFrame {
     }
 }
 
-fn bench(c: &mut Criterion) {
+/// The CPU time of the calling thread (ns), 0 where the OS does not say.
+fn thread_cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
+}
+
+/// Criterion's measurement by the thread's CPU time, in nanoseconds
+/// (formatted as the wall clock's durations are).
+struct ThreadCpuTime;
+
+static WALL: WallTime = WallTime;
+
+impl Measurement for ThreadCpuTime {
+    type Intermediate = u64;
+    type Value = u64;
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, start: u64) -> u64 {
+        thread_cpu_ns().saturating_sub(start)
+    }
+    fn add(&self, a: &u64, b: &u64) -> u64 {
+        a + b
+    }
+    fn zero(&self) -> u64 {
+        0
+    }
+    fn to_f64(&self, v: &u64) -> f64 {
+        *v as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        WALL.formatter()
+    }
+}
+
+fn bench_wall(c: &mut Criterion) {
+    bench(c, "front_stereo_320x240");
+}
+
+fn bench_cpu(c: &mut Criterion<ThreadCpuTime>) {
+    bench(c, "front_stereo_320x240_cpu");
+}
+
+fn bench<M: Measurement>(c: &mut Criterion<M>, group: &str) {
     let frame = frame();
     let config = SgmConfig {
         num_disparities: NUM_DISPARITIES,
@@ -52,7 +105,7 @@ fn bench(c: &mut Criterion) {
         map.insert_point_cloud(cloud.origin_world, &cloud.points_world, MAX_RANGE_M);
         map
     };
-    let mut g = c.benchmark_group("front_stereo_320x240");
+    let mut g = c.benchmark_group(group);
     g.throughput(Throughput::Elements(320 * 240));
     g.sample_size(20);
     // The flight keeps one matcher and its buffers from frame to frame.
@@ -90,5 +143,10 @@ fn bench(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+criterion_group!(wall, bench_wall);
+criterion_group! {
+    name = cpu;
+    config = Criterion::default().with_measurement(ThreadCpuTime);
+    targets = bench_cpu
+}
+criterion_main!(wall, cpu);

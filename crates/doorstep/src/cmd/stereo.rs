@@ -9,9 +9,11 @@
 //! The matching runs on one thread; `--repeat` times it several times with
 //! one [`StereoMatcher`] (its buffers are allocated by the first run and
 //! reused, as OpenCV's StereoSGBM object reuses its own) and reports the
-//! median of the wall-clock times, and of the thread's CPU times where the
-//! OS reports them (on a shared machine the CPU time leaves out the time the
-//! thread waited for a core).
+//! median of the wall-clock times, and the thread's CPU time per run where
+//! the OS reports it (on a shared machine the CPU time leaves out the time
+//! the thread waited for a core). The CPU time is the mean over all runs:
+//! Linux charges it in scheduler ticks (4 ms on the project's VM), too
+//! coarse for one run.
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
@@ -137,22 +139,19 @@ pub fn run(a: &StereoArgs) -> Result<()> {
     // Grey conversion is part of the timed work, as OpenCV's is.
     let mut matcher = StereoMatcher::new(config)?;
     let mut times_ms = Vec::with_capacity(a.repeat);
-    let mut cpu_ms = Vec::with_capacity(a.repeat);
     let mut disparity = None;
+    let cpu_start = thread_cpu_ns();
     for _ in 0..a.repeat {
-        let (t0, c0) = (Instant::now(), thread_cpu_ns());
+        let t0 = Instant::now();
         let d = matcher.match_pair(&to_gray(&pair.left), &to_gray(&pair.right))?;
         times_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-        if let (Some(c0), Some(c1)) = (c0, thread_cpu_ns()) {
-            cpu_ms.push(c1.saturating_sub(c0) as f64 * 1e-6);
-        }
         disparity = Some(d);
     }
+    let match_cpu_ms = cpu_ms_per_run(cpu_start, a.repeat);
     let Some(disparity) = disparity else {
         bail!("no matching was run");
     };
     let match_ms = median(&mut times_ms);
-    let match_cpu_ms = (!cpu_ms.is_empty()).then(|| median(&mut cpu_ms));
 
     pfm::write_pfm(&a.out.join("disparity.pfm"), &disparity)?;
     let scale = pair
@@ -194,7 +193,6 @@ pub fn run(a: &StereoArgs) -> Result<()> {
             "match_ms": match_ms,
             "match_ms_all": times_ms,
             "match_cpu_ms": match_cpu_ms,
-            "match_cpu_ms_all": cpu_ms,
             "valid_pixels": valid,
             "valid_share": valid as f64 / total.max(1) as f64,
             "score": score,
@@ -325,6 +323,12 @@ fn thread_cpu_ns() -> Option<u64> {
     s.split_whitespace().next()?.parse().ok()
 }
 
+/// The thread's CPU time per run since `start` (ms) over `runs` runs.
+fn cpu_ms_per_run(start: Option<u64>, runs: usize) -> Option<f64> {
+    let (start, now) = (start?, thread_cpu_ns()?);
+    Some(now.saturating_sub(start) as f64 * 1e-6 / runs.max(1) as f64)
+}
+
 /// Writes a cloud as text: `origin x y z`, then `x y z` a line.
 fn write_cloud(path: &Path, cloud: &StereoCloud) -> Result<()> {
     let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
@@ -347,23 +351,24 @@ fn insert_and_dump(cloud: &StereoCloud, a: &StereoArgs, path: &Path) -> Result<s
         ..VoxelMapConfig::default()
     };
     let mut times_ms = Vec::with_capacity(a.repeat);
-    let mut cpu_ms = Vec::with_capacity(a.repeat);
+    let mut cpu_ns = Some(0u64);
     let mut built = None;
     for _ in 0..a.repeat {
         let mut map = VoxelMap::new(config)?;
         let (t0, c0) = (Instant::now(), thread_cpu_ns());
         let stats = map.insert_point_cloud(cloud.origin_world, &cloud.points_world, a.max_range);
         times_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-        if let (Some(c0), Some(c1)) = (c0, thread_cpu_ns()) {
-            cpu_ms.push(c1.saturating_sub(c0) as f64 * 1e-6);
-        }
+        cpu_ns = match (cpu_ns, c0, thread_cpu_ns()) {
+            (Some(sum), Some(c0), Some(c1)) => Some(sum + c1.saturating_sub(c0)),
+            _ => None,
+        };
         built = Some((map, stats));
     }
     let Some((map, stats)) = built else {
         bail!("no insertion was run");
     };
     let insert_ms = median(&mut times_ms);
-    let insert_cpu_ms = (!cpu_ms.is_empty()).then(|| median(&mut cpu_ms));
+    let insert_cpu_ms = cpu_ns.map(|ns| ns as f64 * 1e-6 / a.repeat as f64);
     let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut w = std::io::BufWriter::new(f);
     let (mut occupied, mut free) = (0usize, 0usize);
@@ -390,7 +395,6 @@ fn insert_and_dump(cloud: &StereoCloud, a: &StereoArgs, path: &Path) -> Result<s
         "insert_ms": insert_ms,
         "insert_ms_all": times_ms,
         "insert_cpu_ms": insert_cpu_ms,
-        "insert_cpu_ms_all": cpu_ms,
         "occupied_voxels": occupied,
         "free_voxels": free,
         "blocks": map.block_count(),

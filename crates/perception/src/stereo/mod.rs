@@ -264,11 +264,17 @@ pub const MIN_VIEW_SIDE: u32 = 9;
 
 /// Luma (ITU-R BT.601, integer) of an RGB image.
 pub fn to_gray(img: &RgbImage) -> GrayImage {
-    GrayImage::from_fn(img.width(), img.height(), |x, y| {
-        let [r, g, b] = img.get_pixel(x, y).0;
-        let l = (299 * u32::from(r) + 587 * u32::from(g) + 114 * u32::from(b) + 500) / 1000;
-        image::Luma([l.min(255) as u8])
-    })
+    let luma = img
+        .as_raw()
+        .chunks_exact(3)
+        .map(|p| {
+            let [r, g, b] = [p[0], p[1], p[2]].map(u32::from);
+            ((299 * r + 587 * g + 114 * b + 500) / 1000).min(255) as u8
+        })
+        .collect();
+    // The buffer holds exactly width * height pixels, so this never fails.
+    GrayImage::from_raw(img.width(), img.height(), luma)
+        .unwrap_or_else(|| GrayImage::new(img.width(), img.height()))
 }
 
 /// The disparity of the left view of a rectified grey pair; see the module

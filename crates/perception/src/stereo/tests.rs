@@ -360,6 +360,23 @@ fn a_reused_matcher_gives_what_a_fresh_one_does() {
 }
 
 #[test]
+fn luma_is_bt601_rounded_at_every_pixel() {
+    let img = image::RgbImage::from_fn(17, 5, |x, y| {
+        image::Rgb([
+            noise(x.into(), y.into(), 1),
+            noise(x.into(), y.into(), 2),
+            noise(x.into(), y.into(), 3),
+        ])
+    });
+    let gray = to_gray(&img);
+    for (x, y, p) in img.enumerate_pixels() {
+        let [r, g, b] = p.0.map(u32::from);
+        let want = ((299 * r + 587 * g + 114 * b + 500) / 1000) as u8;
+        assert_eq!(gray.get_pixel(x, y).0[0], want, "({x}, {y})");
+    }
+}
+
+#[test]
 fn bad_pairs_and_configs_are_refused() {
     let a = GrayImage::new(40, 30);
     let b = GrayImage::new(41, 30);
