@@ -5,7 +5,8 @@ disparity (a missing disparity counts as bad, as in Middlebury's "all"):
 bad-1.0, bad-2.0, the density, and the mean absolute error and bad-2.0 over
 the pixels each method estimated. Times are the median of --repeat runs on
 one thread (cv2.setNumThreads(1); doorstep's matcher is single-threaded),
-wall clock for both. On the Middlebury pair the methods take turns for
+wall clock for both, and the thread's CPU time beside it (OpenCV's by
+time.thread_time(), doorstep's from its report). On the Middlebury pair the methods take turns for
 --rounds rounds (doorstep, then OpenCV's two modes, then again), so that a
 change in the machine's load hits all of them alike; the table gives the
 median over the rounds and each round's ratio of OpenCV's time to
@@ -81,13 +82,15 @@ def opencv_sgbm(left, right, num_disp, mode, repeat):
     )
     times = []
     raw = None
+    c0 = time.thread_time()
     for _ in range(repeat):
         t0 = time.perf_counter()
         raw = sgbm.compute(left, right)
         times.append(1e3 * (time.perf_counter() - t0))
+    cpu_ms = 1e3 * (time.thread_time() - c0) / repeat
     disp = raw.astype(np.float32) / 16.0
     disp[raw < 0] = np.nan  # OpenCV marks invalid pixels with (minDisparity - 1) * 16
-    return disp, float(np.median(times))
+    return disp, float(np.median(times)), cpu_ms
 
 
 def doorstep(doorstep_bin, args, repeat):
@@ -106,21 +109,27 @@ def compare(name, left_path, right_path, truth, num_disp, run_ours, repeat, roun
     left = cv2.imread(str(left_path), cv2.IMREAD_COLOR)
     right = cv2.imread(str(right_path), cv2.IMREAD_COLOR)
     ours_ms, cv_ms = [], {label: [] for label, _ in MODES}
+    ours_cpu, cv_cpu = [], {label: [] for label, _ in MODES}
     disps = {}
     for _ in range(rounds):
         ours = run_ours()
         ours_ms.append(ours["match_ms"])
+        ours_cpu.append(ours.get("match_cpu_ms") or float("nan"))
         for label, mode in MODES:
-            disps[label], ms = opencv_sgbm(left, right, num_disp, mode, repeat)
+            disps[label], ms, cpu = opencv_sgbm(left, right, num_disp, mode, repeat)
             cv_ms[label].append(ms)
+            cv_cpu[label].append(cpu)
     rows = []
     for label, _ in MODES:
         rows.append({"method": label, "ms": float(np.median(cv_ms[label])),
                      "ms_rounds": cv_ms[label],
                      "ratio_to_doorstep_rounds": [c / o for c, o in zip(cv_ms[label], ours_ms)],
+                     "cpu_ms": float(np.median(cv_cpu[label])), "cpu_ms_rounds": cv_cpu[label],
+                     "cpu_ratio_to_doorstep_rounds": [c / o for c, o in zip(cv_cpu[label], ours_cpu)],
                      **score(disps[label], truth)})
     rows.append({"method": "doorstep SGM (8 paths)", "ms": float(np.median(ours_ms)),
-                 "ms_rounds": ours_ms, "cpu_ms": ours.get("match_cpu_ms"), **ours["score"]})
+                 "ms_rounds": ours_ms, "cpu_ms": float(np.median(ours_cpu)), "cpu_ms_rounds": ours_cpu,
+                 **ours["score"]})
     return {"pair": name, "size": f"{left.shape[1]}x{left.shape[0]}", "num_disparities": num_disp,
             "rounds": rounds, "rows": rows}
 
@@ -134,12 +143,15 @@ def print_table(result):
               f"{r['density']:8.3f} {r['mae_px']:7.3f} {100 * r['bad2_estimated']:8.2f}% "
               f"{r['ms']:8.1f}")
     if result["rounds"] > 1:
-        print(f"{result['rounds']} rounds, ms each (OpenCV / doorstep time in brackets):")
-        ours = result["rows"][-1]["ms_rounds"]
-        print(f"  {'doorstep':26} " + " ".join(f"{v:7.1f}" for v in ours))
-        for r in result["rows"][:-1]:
-            print(f"  {r['method']:26} " + " ".join(
-                f"{v:7.1f} ({q:.2f}x)" for v, q in zip(r["ms_rounds"], r["ratio_to_doorstep_rounds"])))
+        for kind, key, ratio in [("wall-clock", "ms_rounds", "ratio_to_doorstep_rounds"),
+                                 ("thread CPU", "cpu_ms_rounds", "cpu_ratio_to_doorstep_rounds")]:
+            print(f"{result['rounds']} rounds, {kind} ms each (OpenCV / doorstep time in brackets):")
+            ours = result["rows"][-1][key]
+            print(f"  {'doorstep':26} " + " ".join(f"{v:7.1f}" for v in ours))
+            for r in result["rows"][:-1]:
+                print(f"  {r['method']:26} " + " ".join(
+                    f"{v:7.1f} ({q:.2f}x)" for v, q in zip(r[key], r[ratio])))
+        print("median thread CPU ms: " + ", ".join(f"{r['method']} {r['cpu_ms']:.1f}" for r in result["rows"]))
 
 
 def main():

@@ -225,10 +225,20 @@ fn run_passes(
         #[cfg(target_arch = "x86_64")]
         if dispatch && let Some(simd) = pulp::x86::V3::try_new() {
             let kernel = super::sgm_avx2::Avx2U8(simd);
-            if diagonals {
-                Simd::vectorize(simd, Passes::<_, u8, _, 4>::new(job, kernel));
-            } else {
-                Simd::vectorize(simd, Passes::<_, u8, _, 2>::new(job, kernel));
+            // The front camera's 32 and Middlebury's 64 disparities get a
+            // build of their own, with every loop over `d` of fixed length.
+            macro_rules! go {
+                ($k:literal, $nd:literal) => {
+                    Simd::vectorize(simd, Passes::<_, u8, _, $k, $nd>::new(job, kernel))
+                };
+            }
+            match (diagonals, nd) {
+                (true, 32) => go!(4, 32),
+                (true, 64) => go!(4, 64),
+                (true, _) => go!(4, 0),
+                (false, 32) => go!(2, 32),
+                (false, 64) => go!(2, 64),
+                (false, _) => go!(2, 0),
             }
             return;
         }
@@ -251,7 +261,7 @@ fn run_portable<T: PathCost, F: RowSink, const N: usize>(
         job: Job<'_, F>,
         dispatch: bool,
     ) {
-        let op = Passes::<_, T, _, K>::new(job, Portable::<N>);
+        let op = Passes::<_, T, _, K, 0>::new(job, Portable::<N>);
         if dispatch {
             Arch::new().dispatch(op);
         } else {
@@ -359,15 +369,15 @@ impl<T: PathCost, const N: usize> Kernel<T> for Portable<N> {
     }
 }
 
-/// Both passes with path costs of type `T`, the kernel `Kn` and `K` paths a
-/// pass (2 or 4).
-struct Passes<'a, F, T, Kn, const K: usize> {
+/// Both passes with path costs of type `T`, the kernel `Kn`, `K` paths a
+/// pass (2 or 4) and `ND` disparities (0: the job's, known at run time only).
+struct Passes<'a, F, T, Kn, const K: usize, const ND: usize> {
     job: Job<'a, F>,
     kernel: Kn,
     _cost: std::marker::PhantomData<T>,
 }
 
-impl<'a, F, T, Kn, const K: usize> Passes<'a, F, T, Kn, K> {
+impl<'a, F, T, Kn, const K: usize, const ND: usize> Passes<'a, F, T, Kn, K, ND> {
     fn new(job: Job<'a, F>, kernel: Kn) -> Self {
         Self {
             job,
@@ -377,7 +387,9 @@ impl<'a, F, T, Kn, const K: usize> Passes<'a, F, T, Kn, K> {
     }
 }
 
-impl<F: RowSink, T: PathCost, Kn: Kernel<T>, const K: usize> WithSimd for Passes<'_, F, T, Kn, K> {
+impl<F: RowSink, T: PathCost, Kn: Kernel<T>, const K: usize, const ND: usize> WithSimd
+    for Passes<'_, F, T, Kn, K, ND>
+{
     type Output = ();
 
     #[inline(always)]
@@ -394,11 +406,11 @@ impl<F: RowSink, T: PathCost, Kn: Kernel<T>, const K: usize> WithSimd for Passes
         } = self.job;
         let kernel = self.kernel;
         let mut state = PassState::<T, K>::new(width, nd);
-        state.run::<_, F, false>(kernel, cost, gray, height, &pen, partial, None);
+        state.run::<_, F, false, ND>(kernel, cost, gray, height, &pen, partial, None);
         state.reset();
         let mut totals = vec![0u16; width * nd];
         let finish = Some((&partial[..], &mut sink));
-        state.run::<_, F, true>(kernel, cost, gray, height, &pen, &mut totals, finish);
+        state.run::<_, F, true, ND>(kernel, cost, gray, height, &pen, &mut totals, finish);
     }
 }
 
@@ -567,7 +579,7 @@ impl<T: PathCost, const K: usize> PassState<T, K> {
     /// (`finish.1`) when it is done.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn run<Kn: Kernel<T>, Sk: RowSink, const MIRROR: bool>(
+    fn run<Kn: Kernel<T>, Sk: RowSink, const MIRROR: bool, const ND: usize>(
         &mut self,
         kernel: Kn,
         cost: &[u8],
@@ -577,7 +589,9 @@ impl<T: PathCost, const K: usize> PassState<T, K> {
         out: &mut [u16],
         mut finish: Option<(&[u16], &mut Sk)>,
     ) {
-        let (w, nd) = (self.width, self.nd);
+        // A constant where the caller knows it (`ND > 0`), so that every
+        // slice of one pixel's disparities has a length known at compile time.
+        let (w, nd) = (self.width, if ND > 0 { ND } else { self.nd });
         let dp = nd + 2;
         let p1 = T::from_penalty(pen.p1);
         let p2_start = T::from_penalty(pen.p2);
