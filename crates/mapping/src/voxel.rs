@@ -12,8 +12,8 @@
 //! Why: the front-door stage maps the house from the stereo camera at several
 //! hertz on one core, beside everything else. OctoMap's `insertPointCloud`
 //! spends seconds of CPU on one 320x240 cloud at 0.1 m, mostly in its key sets
-//! and its tree descents; a flat block store with a per-voxel stamp does the
-//! same update in a fraction of it.
+//! and its tree descents; a flat block store with a bit per voxel for "this
+//! cloud has updated it" does the same update in a fraction of it.
 //!
 //! The update is OctoMap's: every voxel a ray crosses, from the sensor origin
 //! up to (not including) the voxel of its end point, is observed free; the
@@ -21,8 +21,9 @@
 //! range casts a free ray to that range and marks nothing occupied. Within one
 //! cloud each voxel is updated once, and occupied wins over free, as in
 //! OctoMap's `computeUpdate`: [`VoxelMap::insert_point_cloud`] first marks the
-//! end points, stamping each voxel with the cloud's number, and the rays then
-//! skip every voxel already stamped. A hit adds `logit(0.7)`, a miss
+//! end points, setting each voxel's bit in its block's set of voxels updated
+//! by this cloud, and the rays then skip every voxel whose bit is set. A hit
+//! adds `logit(0.7)`, a miss
 //! `logit(0.4)`, and the value is clamped to `[logit(0.12), logit(0.97)]`.
 //!
 //! ```

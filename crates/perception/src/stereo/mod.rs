@@ -21,8 +21,11 @@
 //! The aggregation, the census and the cost volume run inside
 //! [`pulp::Arch`]-style runtime dispatch: the same source is compiled once
 //! for the CPU's AVX2 and once for the baseline, and the AVX2 version is
-//! picked at run time where the CPU has it. All arithmetic is integer, so both
-//! give the same disparities bit for bit (a test holds them to it).
+//! picked at run time where the CPU has it; the aggregation's `u8` kernel is
+//! written in AVX2 intrinsics, with a portable kernel beside it. All
+//! arithmetic is integer, so every build gives the same disparities bit for
+//! bit (tests hold them to it). A [`StereoMatcher`] keeps its buffers from
+//! one pair to the next.
 //!
 //! Conventions: disparities follow Middlebury's, `x_right = x_left - d`, for
 //! the rectified pair of [`doorstep_core::StereoFrame`] (the right camera sits
