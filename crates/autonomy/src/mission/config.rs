@@ -77,6 +77,11 @@ pub struct DoorConfig {
     pub min_observations: usize,
     /// The voxel map's resolution (m).
     pub voxel_resolution_m: f32,
+    /// A voxel blocks the path from this probability of occupancy on:
+    /// 0.8 takes two frames' hits (OctoMap's sensor model: 0.7 after one,
+    /// 0.84 after two), so a stereo mismatch seen once blocks nothing, and
+    /// something real is seen in the next frame, half a second later.
+    pub voxel_occupied_prob: f32,
     /// Stereo points beyond this range are not mapped (m): disparity's
     /// depth error grows with the square of range.
     pub max_range_m: f32,
@@ -160,6 +165,7 @@ impl Default for DoorConfig {
             look_period_s: 0.5,
             min_observations: 2,
             voxel_resolution_m: 0.1,
+            voxel_occupied_prob: 0.8,
             max_range_m: 8.0,
             cloud_stride_px: 2,
             drop_offset_m: 1.0,

@@ -32,7 +32,8 @@ use crate::trace::TraceEvent;
 use doorstep_core::{DepthImage, Sensors, StereoFrame, Transform, Vec2, Vec3};
 use doorstep_mapping::{AerialOccupancyGrid, VoxelMap, VoxelMapConfig};
 use doorstep_perception::door::{
-    DisparityDepth, DoorDetector, DoorKind, DoorObservation, DoorTrack, estimate_door_pose,
+    DisparityDepth, DoorDetector, DoorError, DoorKind, DoorObservation, DoorTrack,
+    estimate_door_pose,
 };
 use doorstep_perception::stereo::match_stereo_rgb;
 use doorstep_planning::descent::PixelMask;
@@ -168,6 +169,7 @@ impl DoorStage {
         });
         let voxels = VoxelMap::new(VoxelMapConfig {
             resolution_m: config.voxel_resolution_m,
+            occupancy_threshold: config.voxel_occupied_prob,
             ..VoxelMapConfig::default()
         })
         .map_err(|e| format!("the voxel map: {e}"))?;
@@ -214,6 +216,30 @@ impl DoorStage {
         } else {
             fitted
         }
+    }
+
+    /// The door's point and normal when no plane fits its depth: the box
+    /// centre's ray at the box's median depth, and the outward normal of the
+    /// roof outline's nearest wall (facing the camera); `None` without depth
+    /// or an outline.
+    fn on_outline_wall(
+        &self,
+        bbox: &doorstep_perception::door::ImageBox,
+        depth: &DepthImage,
+        k: &doorstep_core::Intrinsics,
+        t_world_cam: &Transform,
+    ) -> Option<(Vec3, Vec3)> {
+        let z = median_depth(depth, bbox)?;
+        let c = bbox.center();
+        let point = t_world_cam.transform_point(k.back_project(c.x, c.y, z));
+        let outline = &self.footprint.outline;
+        if outline.vertices().len() < 3 || !point.is_finite() {
+            return None;
+        }
+        let (arc, _, _) = outline.project(point.truncate());
+        let wall = -outline.inward_normal_at(arc);
+        let to_camera = (t_world_cam.translation - point).truncate();
+        (wall.length() > 0.5 && wall.dot(to_camera) > 0.0).then(|| (point, wall.extend(0.0)))
     }
 
     /// Whether the track holds enough agreeing observations to approach.
@@ -286,28 +312,41 @@ impl DoorStage {
                 pose_config.ransac.inlier_distance_m =
                     pose_config.ransac.inlier_distance_m.max(2.0 * sigma_z);
             }
-            let verdict = estimate_door_pose(&det.bbox, &depth, &k, &t_world_left, &pose_config)
-                .map_err(|e| e.to_string())
-                .and_then(|pose| {
-                    check_front_door(
-                        pose.point_world,
-                        pose.normal_world,
-                        &self.footprint,
-                        self.front,
-                        &config.check,
-                    )
+            let fitted = estimate_door_pose(&det.bbox, &depth, &k, &t_world_left, &pose_config)
+                .map(|pose| (pose.point_world, pose.normal_world));
+            // No plane, or one along the line of sight (the matcher smears a
+            // textureless door along its rays): the door is where the box
+            // centre's ray reaches the box's median depth, in the wall the
+            // roof outline puts there.
+            let fitted = match fitted {
+                Err(DoorError::NoPlane { .. } | DoorError::RayMissesPlane { .. }) => self
+                    .on_outline_wall(&det.bbox, &depth, &k, &t_world_left)
+                    .ok_or_else(|| {
+                        "no plane fits the depth round the door box, and no wall of the roof \
+                         outline faces the camera behind it"
+                            .to_string()
+                    }),
+                other => other.map_err(|e| e.to_string()),
+            };
+            let verdict = fitted.and_then(|(point_world, fitted_normal)| {
+                check_front_door(
+                    point_world,
+                    fitted_normal,
+                    &self.footprint,
+                    self.front,
+                    &config.check,
+                )
+                .map_err(|e| e.to_string())?;
+                let normal_world = self.wall_normal(point_world, fitted_normal, config);
+                self.track
+                    .observe(DoorObservation {
+                        stamp_s: now,
+                        point_world,
+                        normal_world,
+                    })
                     .map_err(|e| e.to_string())?;
-                    let normal_world =
-                        self.wall_normal(pose.point_world, pose.normal_world, config);
-                    self.track
-                        .observe(DoorObservation {
-                            stamp_s: now,
-                            point_world: pose.point_world,
-                            normal_world,
-                        })
-                        .map_err(|e| e.to_string())?;
-                    Ok(pose.point_world)
-                });
+                Ok(point_world)
+            });
             seen.push(match verdict {
                 Ok(p) => format!("front door at ({:.2}, {:.2}, {:.2})", p.x, p.y, p.z),
                 Err(e) => e,
