@@ -122,21 +122,7 @@ impl MissionContext {
         let Some(view) = self.spot_view.as_ref().or(self.last.as_ref()) else {
             return Err("the front-door stage has no aerial view of the house to plan on".into());
         };
-        let (w, h) = (view.labels.width(), view.labels.height());
-        let k = view.frame.intrinsics.scaled_to(w as u32, h as u32);
-        let t_world_cam = view.frame.t_world_cam_est();
-        let height_m = t_world_cam.translation.z - spot.ground.z;
-        let roof = view.plan.roof.to_mask(w, h);
-        let stage = super::door::DoorStage::new(
-            &view.labels,
-            &k,
-            height_m,
-            &t_world_cam,
-            &roof,
-            Some(view.plan.front.front_px),
-            spot.ground.z,
-            &self.config.door,
-        )?;
+        let stage = super::door::DoorStage::new(view, spot.ground.z, &self.config.door)?;
         self.door = Some(stage);
         Ok(())
     }

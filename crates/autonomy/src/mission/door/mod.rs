@@ -28,7 +28,7 @@ pub mod follow;
 pub mod search;
 
 use super::config::DoorConfig;
-use crate::trace::TraceEvent;
+use crate::trace::{Snapshot, TraceEvent};
 use doorstep_core::{DepthImage, Sensors, StereoFrame, Transform, Vec2, Vec3};
 use doorstep_mapping::{AerialOccupancyGrid, VoxelMap, VoxelMapConfig};
 use doorstep_perception::door::{
@@ -36,7 +36,6 @@ use doorstep_perception::door::{
     estimate_door_pose,
 };
 use doorstep_perception::stereo::match_stereo_rgb;
-use doorstep_planning::descent::PixelMask;
 use doorstep_planning::route::{
     PlanningGrid, RoofFootprint, check_front_door, footprint_from_roof_mask,
 };
@@ -141,19 +140,17 @@ pub struct DoorStage {
 }
 
 impl DoorStage {
-    /// The stage's maps from the aerial view the spot was chosen in: the
-    /// labels, the camera's height above the ground and its estimated pose,
-    /// the chosen roof's mask and the front direction in the image.
-    pub fn new(
-        labels: &doorstep_core::LabelMap,
-        intrinsics: &doorstep_core::Intrinsics,
-        height_m: f32,
-        t_world_cam: &Transform,
-        roof: &PixelMask,
-        front_px: Option<Vec2>,
-        ground_z: f32,
-        config: &DoorConfig,
-    ) -> Result<Self, String> {
+    /// The stage's maps from the aerial view the spot was chosen in (its
+    /// labels, camera and plan: the chosen roof and the front), the ground
+    /// `ground_z` (estimated world z, m) below it.
+    pub fn new(view: &Snapshot, ground_z: f32, config: &DoorConfig) -> Result<Self, String> {
+        let labels = &view.labels;
+        let (w, h) = (labels.width(), labels.height());
+        let intrinsics = &view.frame.intrinsics.scaled_to(w as u32, h as u32);
+        let t_world_cam = &view.frame.t_world_cam_est();
+        let height_m = t_world_cam.translation.z - ground_z;
+        let roof = &view.plan.roof.to_mask(w, h);
+        let front_px = Some(view.plan.front.front_px);
         let aerial = AerialOccupancyGrid::from_labels(labels, intrinsics, height_m, t_world_cam)
             .map_err(|e| format!("the aerial occupancy grid: {e}"))?;
         let grid = PlanningGrid::from_aerial(&aerial, config.grid)
