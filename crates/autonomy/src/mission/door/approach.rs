@@ -19,6 +19,10 @@ const REPLAN_ON_MOVE_M: f32 = 0.3;
 /// is looked for, in order (m).
 const STAGING_STEPS_M: [f32; 7] = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0];
 
+/// With no free point out along the normal, the nearest free cell within
+/// this of the first staging point is the staging point (m).
+const STAGING_SEARCH_M: f32 = 2.5;
+
 /// The DoorApproach phase.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct DoorApproach {
@@ -58,6 +62,14 @@ fn goals(ctx: &MissionContext, far: Option<&DoorTrack>, z: f32) -> Option<(Vec3,
         .iter()
         .map(|k| drop.truncate() + n * (cfg.staging_extra_m + k))
         .find(|p| stage.grid.is_free_at(*p))
+        .or_else(|| {
+            // None free along the normal (the outline's eaves or a porch
+            // block it): the free cell nearest the first.
+            let first = drop.truncate() + n * cfg.staging_extra_m;
+            let cell = stage.grid.cell_of(first)?;
+            let free = stage.grid.nearest_free(cell, STAGING_SEARCH_M)?;
+            Some(stage.grid.cell_center(free))
+        })
         .unwrap_or(drop.truncate() + n * cfg.staging_extra_m);
     Some((drop, staging.extend(z), n))
 }

@@ -83,6 +83,10 @@ impl StereoDepth {
     }
 }
 
+/// A roof outline's edge this near a door (m) may be the door's wall: the
+/// eaves stand out from the wall by up to about a metre.
+const WALL_SEARCH_M: f32 = 1.5;
+
 /// The median depth inside a box (m), `None` with no depth there.
 fn median_depth(depth: &DepthImage, bbox: &doorstep_perception::door::ImageBox) -> Option<f32> {
     let (u0, v0) = (bbox.u_min.max(0.0) as usize, bbox.v_min.max(0.0) as usize);
@@ -200,19 +204,38 @@ impl DoorStage {
     /// is 0.17 m at the drop point, and the error of one frame's fit is
     /// often more.
     fn wall_normal(&self, point: Vec3, fitted: Vec3, config: &DoorConfig) -> Vec3 {
-        let outline = &self.footprint.outline;
         let n = fitted.truncate();
-        if outline.vertices().len() < 3 || n.length() < 1e-3 {
+        if n.length() < 1e-3 {
             return fitted;
         }
-        let (arc, _, _) = outline.project(point.truncate());
-        let wall = -outline.inward_normal_at(arc);
-        let cos = wall.dot(n.normalize());
-        if wall.length() > 0.5 && cos >= config.wall_snap_deg.to_radians().cos() {
-            wall.extend(0.0)
-        } else {
-            fitted
+        match self.outline_wall(point.truncate(), n.normalize()) {
+            Some(wall) if wall.dot(n.normalize()) >= config.wall_snap_deg.to_radians().cos() => {
+                wall.extend(0.0)
+            }
+            _ => fitted,
         }
+    }
+
+    /// The outward normal of the roof outline's edge near `p` (within
+    /// [`WALL_SEARCH_M`]) that faces most along `toward`: at a corner two
+    /// walls are near, and the nearest need not be the door's.
+    fn outline_wall(&self, p: Vec2, toward: Vec2) -> Option<Vec2> {
+        let v = self.footprint.outline.vertices();
+        (0..v.len())
+            .filter_map(|i| {
+                let (a, b) = (v[i], v[(i + 1) % v.len()]);
+                let ab = b - a;
+                let len = ab.length();
+                if len < 1e-3 {
+                    return None;
+                }
+                let t = ((p - a).dot(ab) / (len * len)).clamp(0.0, 1.0);
+                let d = (a + ab * t - p).length();
+                // Counter-clockwise: the inside is on the left of a -> b.
+                let outward = -(ab / len).perp();
+                (d <= WALL_SEARCH_M).then_some(outward)
+            })
+            .max_by(|x, y| x.dot(toward).total_cmp(&y.dot(toward)))
     }
 
     /// The door's point and normal when no plane fits its depth: the box
@@ -229,14 +252,14 @@ impl DoorStage {
         let z = median_depth(depth, bbox)?;
         let c = bbox.center();
         let point = t_world_cam.transform_point(k.back_project(c.x, c.y, z));
-        let outline = &self.footprint.outline;
-        if outline.vertices().len() < 3 || !point.is_finite() {
+        if !point.is_finite() {
             return None;
         }
-        let (arc, _, _) = outline.project(point.truncate());
-        let wall = -outline.inward_normal_at(arc);
-        let to_camera = (t_world_cam.translation - point).truncate();
-        (wall.length() > 0.5 && wall.dot(to_camera) > 0.0).then(|| (point, wall.extend(0.0)))
+        let to_camera = (t_world_cam.translation - point)
+            .truncate()
+            .normalize_or_zero();
+        let wall = self.outline_wall(point.truncate(), to_camera)?;
+        (wall.dot(to_camera) > 0.0).then(|| (point, wall.extend(0.0)))
     }
 
     /// Whether the track holds enough agreeing observations to approach.
