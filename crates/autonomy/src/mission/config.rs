@@ -287,12 +287,10 @@ pub struct DescendConfig {
     /// grows faster than the ground as the drone descends, so its parallax
     /// shows it without labels (`doorstep_planning::descent::parallax`), and
     /// the camera is truly above where the drone is, so it sees the push.
-    /// Fewer than two heights: no guard, the default. Off because its first
-    /// measurement lost (docs/mission.md): near the nadir the parallax of
-    /// every height is nearly zero, a push found a pixel off is fitted by a
-    /// height there, and it held 30 of 360 noisy held-out episodes over open
-    /// lawn. It stays for issue 27, whose reported collision it prevents, until
-    /// that flaw is fixed and it is measured again, or it is removed.
+    /// Fewer than two heights: no guard, the default until its judging run
+    /// on the held-out houses is flown (docs/mission.md): its first version
+    /// held open lawn near the nadir, where a push error looks like a
+    /// height, and the sweep now judges only where heights differ.
     pub guard_heights_m: Vec<f32>,
     /// A guard look that finds something standing nearer the drone's axis
     /// than this (m: the vehicle's 0.4 m radius, the push still to come and
