@@ -9,7 +9,7 @@ use super::super::land::Land;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_perception::door::DoorTrack;
-use doorstep_planning::route::{DRONE_RADIUS_M, Replan, find_path, replan_path, to_flight_height};
+use doorstep_planning::route::{DRONE_RADIUS_M, find_path, to_flight_height};
 
 /// The drop point moves the plan only when the fused door moves it more
 /// than this (m).
@@ -156,11 +156,9 @@ impl PhaseBehaviour for DoorApproach {
                 }
             }
         } else if looking && self.next < self.path.len() {
-            let mut remaining = vec![here];
-            remaining.extend_from_slice(&self.path[self.next..]);
-            match replan_path(&remaining, &stage.voxels, &stage.grid, &cfg.replan) {
-                Ok(Replan::Clear) => {}
-                Ok(Replan::Detoured { path, .. }) => {
+            match stage.replan_rest(here, &self.path, self.next, &cfg) {
+                Ok(None) => {}
+                Ok(Some(path)) => {
                     self.path = path;
                     self.next = 1.min(self.path.len());
                 }

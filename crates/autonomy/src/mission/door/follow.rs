@@ -6,9 +6,7 @@ use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::approach::DoorApproach;
 use doorstep_core::{Command, Vec2, Vec3};
-use doorstep_planning::route::{
-    Replan, footprint_route, plan_route_path, replan_path, to_flight_height,
-};
+use doorstep_planning::route::{footprint_route, plan_route_path, to_flight_height};
 
 /// The DoorFollow phase: the path round the house and where along it.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -70,11 +68,9 @@ impl PhaseBehaviour for DoorFollow {
                 );
             }
             if self.next < self.path.len() {
-                let mut remaining = vec![here];
-                remaining.extend_from_slice(&self.path[self.next..]);
-                match replan_path(&remaining, &stage.voxels, &stage.grid, &cfg.replan) {
-                    Ok(Replan::Clear) => {}
-                    Ok(Replan::Detoured { path, .. }) => {
+                match stage.replan_rest(here, &self.path, self.next, &cfg) {
+                    Ok(None) => {}
+                    Ok(Some(path)) => {
                         self.path = path;
                         self.next = 1.min(self.path.len());
                     }

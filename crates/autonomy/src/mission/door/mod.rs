@@ -37,7 +37,7 @@ use doorstep_perception::door::{
 };
 use doorstep_perception::stereo::match_stereo_rgb;
 use doorstep_planning::route::{
-    PlanningGrid, RoofFootprint, check_front_door, footprint_from_roof_mask,
+    PlanningGrid, Replan, RoofFootprint, check_front_door, footprint_from_roof_mask, replan_path,
 };
 
 /// Depth of the front camera's left view: stereo matching, or the
@@ -260,6 +260,26 @@ impl DoorStage {
             .normalize_or_zero();
         let wall = self.outline_wall(point.truncate(), to_camera)?;
         (wall.dot(to_camera) > 0.0).then(|| (point, wall.extend(0.0)))
+    }
+
+    /// The rest of a path (`path[next..]`, flown from `here`) checked on the
+    /// voxel map: `Ok(None)` when it is clear, `Ok(Some(path))` with the
+    /// detours round what the map shows (the drone's position first), or the
+    /// "path blocked" error's words.
+    pub fn replan_rest(
+        &self,
+        here: Vec3,
+        path: &[Vec3],
+        next: usize,
+        config: &DoorConfig,
+    ) -> Result<Option<Vec<Vec3>>, String> {
+        let mut remaining = vec![here];
+        remaining.extend_from_slice(path.get(next..).unwrap_or(&[]));
+        match replan_path(&remaining, &self.voxels, &self.grid, &config.replan) {
+            Ok(Replan::Clear) => Ok(None),
+            Ok(Replan::Detoured { path, .. }) => Ok(Some(path)),
+            Err(e) => Err(e.to_string()),
+        }
     }
 
     /// Whether the track holds enough agreeing observations to approach.
