@@ -8,6 +8,10 @@ use super::approach::DoorApproach;
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{footprint_route, plan_route_path, to_flight_height};
 
+/// How far the camera turns from the way ahead toward the house (rad):
+/// 30 deg keeps the way ahead 15 deg inside the 90 deg view.
+const LOOK_TOWARD_HOUSE_RAD: f32 = 30.0 * std::f32::consts::PI / 180.0;
+
 /// The DoorFollow phase: the path round the house and where along it.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct DoorFollow {
@@ -95,9 +99,19 @@ impl PhaseBehaviour for DoorFollow {
             );
             return Step::then(Command::Hover, Transition::Fail(reason));
         };
-        // Look at the house while flying round it.
+        // Look ahead, turned toward the house: the way ahead stays inside
+        // the camera's 90 deg view (a neighbour's wall across a narrow side
+        // yard is mapped before the drone reaches it; the aerial grid is off
+        // by the wind's unseen push), and the house's walls fill the rest.
         let to_house: Vec2 = stage.house_center() - here.truncate();
-        let yaw = to_house.y.atan2(to_house.x);
+        let ahead: Vec2 = goal.truncate() - here.truncate();
+        let yaw = if ahead.length() > 0.2 && to_house.length() > 1e-3 {
+            let travel = ahead.y.atan2(ahead.x);
+            let side = ahead.perp_dot(to_house).signum();
+            travel + side * LOOK_TOWARD_HOUSE_RAD
+        } else {
+            to_house.y.atan2(to_house.x)
+        };
         if tick.arrived(ctx, goal) {
             self.next += 1;
         }
