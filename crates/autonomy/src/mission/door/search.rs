@@ -74,6 +74,84 @@ impl PhaseBehaviour for DoorSearch {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mission::context::Spot;
+    use crate::mission::door::DoorSenses;
+    use crate::mission::testing::{FakeSensors, context};
+    use crate::trace::TraceEvent;
+    use doorstep_core::{DeliveryTarget, StereoFrame};
+    use doorstep_perception::PerceptionError;
+    use doorstep_perception::door::{DoorDetection, DoorDetector};
+
+    /// A detector that never sees a door.
+    struct NoDoors;
+
+    impl DoorDetector for NoDoors {
+        fn detect(&mut self, _: &StereoFrame) -> Result<Vec<DoorDetection>, PerceptionError> {
+            Ok(Vec::new())
+        }
+
+        fn name(&self) -> &str {
+            "none"
+        }
+    }
+
+    #[test]
+    fn it_looks_at_each_heading_about_the_house_then_follows_the_route() {
+        // The hand-made house seen from 25 m over its driveway, the drone
+        // then down at 2 m there.
+        let mut ctx = context(DeliveryTarget::FrontDoor);
+        let spot = Vec3::new(3.5, 9.0, 0.0);
+        let mut high = FakeSensors::at(Vec3::new(3.5, 9.0, 25.0));
+        assert!(ctx.perceive(0.0, &mut high, false).is_some());
+        ctx.spot_view = ctx.last.clone();
+        ctx.spot = Some(Spot {
+            ground: spot,
+            verified: true,
+        });
+        ctx.door_senses = Some(DoorSenses {
+            detector: Box::new(NoDoors),
+            depth: None,
+        });
+        let mut search = DoorSearch::default();
+        let mut low = FakeSensors::at(Vec3::new(3.5, 9.0, 2.0));
+        let mut headings = Vec::new();
+        let mut next = Transition::Stay;
+        for k in 0..20 {
+            let step = search.on_active(&mut ctx, &mut low.tick(100.0 + k as f64));
+            if let Command::Position { yaw, .. } = step.command {
+                // The vehicle turns at once in this test.
+                low.pose.yaw = yaw;
+                if headings.last().is_none_or(|h: &f32| (h - yaw).abs() > 1e-4) {
+                    headings.push(yaw);
+                }
+            }
+            if step.next != Transition::Stay {
+                next = step.next;
+                break;
+            }
+        }
+        assert!(
+            matches!(next, Transition::To(ActivePhase::DoorFollow(_))),
+            "{next:?}"
+        );
+        // The house's centre (the origin) from the drone at (3.5, 9): then
+        // 45 deg either side of it, within the footprint's raster error.
+        let base = (-9.0f32).atan2(-3.5).to_degrees();
+        let deg: Vec<f32> = headings.iter().map(|h| h.to_degrees()).collect();
+        assert_eq!(deg.len(), 3, "{deg:?}");
+        for (got, want) in deg.iter().zip([base, base - 45.0, base + 45.0]) {
+            let off = yaw_error(got.to_radians(), want.to_radians()).to_degrees();
+            assert!(off.abs() < 2.0, "{deg:?} against {base} +- 45");
+        }
+        // Each look was tried (the fake has no stereo camera) and said so.
+        let failed = ctx
+            .trace
+            .events
+            .iter()
+            .filter(|e| matches!(e, TraceEvent::PerceptionFailed { reason, .. } if reason.contains("front stereo")))
+            .count();
+        assert_eq!(failed, 3);
+    }
 
     #[test]
     fn yaw_errors_wrap_the_short_way_round() {
