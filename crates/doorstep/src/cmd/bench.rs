@@ -69,7 +69,8 @@ pub struct BenchArgs {
     /// paper's defaults), e.g. to compare a planner setting across a suite.
     #[arg(long)]
     pub mission_config: Option<PathBuf>,
-    /// Output folder (results.jsonl, results.csv, summary.json).
+    /// Output folder (results.jsonl, results.csv, summary.json; while the
+    /// run is going, partial.jsonl holds the episodes finished so far).
     #[arg(long, default_value = "out/bench")]
     pub out: PathBuf,
 }
@@ -185,6 +186,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let started = std::time::Instant::now();
+    // Each finished episode is appended to partial.jsonl at once, so a run
+    // stopped before its end keeps what it flew (in the order the episodes
+    // finished); the complete, ordered results.jsonl replaces it at the end.
+    let partial_path = args.out.join("partial.jsonl");
+    let partial = std::sync::Mutex::new(
+        std::fs::File::create(&partial_path)
+            .with_context(|| format!("could not create {}", partial_path.display()))?,
+    );
     let results: Vec<Result<(EpisodeResult, String)>> = eps
         .par_iter()
         .map(|ep| {
@@ -225,6 +234,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 obstacle_after_photo: args.obstacle_after_photo,
             };
             let r = run_episode(&spec).map(|e| (e.result, repro));
+            if let (Ok((result, _)), Ok(mut f)) = (&r, partial.lock())
+                && let Ok(line) = serde_json::to_string(result)
+            {
+                // A failed write loses only the partial copy.
+                let _ = writeln!(f, "{line}").and_then(|_| f.flush());
+            }
             bar.inc(1);
             r
         })
@@ -243,6 +258,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     for r in &results {
         writeln!(f, "{}", serde_json::to_string(r)?)?;
     }
+    drop(partial);
+    // The complete results are written: the partial copy is no longer needed.
+    let _ = std::fs::remove_file(&partial_path);
     let csv = args.out.join("results.csv");
     let mut c = std::fs::File::create(&csv)
         .with_context(|| format!("could not create {}", csv.display()))?;
