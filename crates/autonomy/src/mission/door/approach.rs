@@ -155,18 +155,12 @@ impl PhaseBehaviour for DoorApproach {
                     return Step::then(Command::Hover, Transition::Fail(reason));
                 }
             }
-        } else if looking && self.next < self.path.len() {
-            match stage.replan_rest(here, &self.path, self.next, &cfg) {
-                Ok(None) => {}
-                Ok(Some(path)) => {
-                    self.path = path;
-                    self.next = 1.min(self.path.len());
-                }
-                Err(e) => {
-                    let reason = format!("path blocked on the way to the door: {e}");
-                    return Step::then(Command::Hover, Transition::Fail(reason));
-                }
-            }
+        } else if looking
+            && self.next < self.path.len()
+            && let Err(e) = stage.replan_rest(here, &mut self.path, &mut self.next, &cfg)
+        {
+            let reason = format!("path blocked on the way to the door: {e}");
+            return Step::then(Command::Hover, Transition::Fail(reason));
         }
         match self.path.get(self.next) {
             Some(&goal) => {

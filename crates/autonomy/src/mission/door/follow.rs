@@ -71,18 +71,11 @@ impl PhaseBehaviour for DoorFollow {
                     Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
                 );
             }
-            if self.next < self.path.len() {
-                match stage.replan_rest(here, &self.path, self.next, &cfg) {
-                    Ok(None) => {}
-                    Ok(Some(path)) => {
-                        self.path = path;
-                        self.next = 1.min(self.path.len());
-                    }
-                    Err(e) => {
-                        let reason = format!("path blocked on the route round the house: {e}");
-                        return Step::then(Command::Hover, Transition::Fail(reason));
-                    }
-                }
+            if self.next < self.path.len()
+                && let Err(e) = stage.replan_rest(here, &mut self.path, &mut self.next, &cfg)
+            {
+                let reason = format!("path blocked on the route round the house: {e}");
+                return Step::then(Command::Hover, Transition::Fail(reason));
             }
         }
         let Some(stage) = ctx.door.as_ref() else {

@@ -31,11 +31,12 @@ use super::config::DoorConfig;
 use crate::trace::{Snapshot, TraceEvent};
 use doorstep_core::{DepthImage, Sensors, StereoFrame, Transform, Vec2, Vec3};
 use doorstep_mapping::{AerialOccupancyGrid, VoxelMap, VoxelMapConfig};
+use doorstep_perception::door::PixelDepth;
 use doorstep_perception::door::{
     DisparityDepth, DoorDetector, DoorError, DoorKind, DoorObservation, DoorTrack,
     estimate_door_pose,
 };
-use doorstep_perception::stereo::match_stereo_rgb;
+use doorstep_perception::stereo::{SgmConfig, StereoMatcher, to_gray};
 use doorstep_planning::route::{
     PlanningGrid, Replan, RoofFootprint, check_front_door, footprint_from_roof_mask, replan_path,
 };
@@ -51,35 +52,45 @@ pub trait FrontDepth {
     fn name(&self) -> &str;
 }
 
-/// Depth from semi-global matching of the pair (`doorstep_perception::stereo`).
-#[derive(Debug, Clone, Default)]
-pub struct StereoDepth;
+/// Depth from semi-global matching of the pair (`doorstep_perception::stereo`),
+/// with one matcher whose buffers serve every frame of the flight.
+#[derive(Debug, Clone)]
+pub struct StereoDepth {
+    matcher: StereoMatcher,
+}
 
 impl StereoDepth {
-    /// The depth image of `frame` by SGM with `config`.
-    pub fn depth_with(
-        frame: &StereoFrame,
-        config: &doorstep_perception::stereo::SgmConfig,
-    ) -> Result<DepthImage, String> {
-        let disparity =
-            match_stereo_rgb(&frame.left, &frame.right, config).map_err(|e| e.to_string())?;
+    /// A matcher with `config`; the message says what is wrong with it.
+    pub fn new(config: &SgmConfig) -> Result<Self, String> {
+        let matcher = StereoMatcher::new(config.clone()).map_err(|e| e.to_string())?;
+        Ok(Self { matcher })
+    }
+}
+
+impl FrontDepth for StereoDepth {
+    fn depth(&mut self, frame: &StereoFrame) -> Result<DepthImage, String> {
+        let disparity = self
+            .matcher
+            .match_pair(&to_gray(&frame.left), &to_gray(&frame.right))
+            .map_err(|e| e.to_string())?;
         let as_depth = DisparityDepth {
             disparity: &disparity,
             fx_baseline: frame.intrinsics.fx * frame.baseline_m,
         };
         let (w, h) = (disparity.width, disparity.height);
-        let mut data = Vec::with_capacity(w * h);
-        for v in 0..h {
-            for u in 0..w {
-                use doorstep_perception::door::PixelDepth;
-                data.push(as_depth.depth_m(u, v).unwrap_or(f32::INFINITY));
-            }
-        }
+        let data = (0..h)
+            .flat_map(|v| (0..w).map(move |u| (u, v)))
+            .map(|(u, v)| as_depth.depth_m(u, v).unwrap_or(f32::INFINITY))
+            .collect();
         Ok(DepthImage {
             width: w,
             height: h,
             data,
         })
+    }
+
+    fn name(&self) -> &str {
+        "stereo"
     }
 }
 
@@ -141,6 +152,8 @@ pub struct DoorStage {
     pub track: DoorTrack,
     /// Frames looked at.
     pub frames: usize,
+    /// The stereo matcher, when the senses bring no depth of their own.
+    stereo: StereoDepth,
 }
 
 impl DoorStage {
@@ -183,6 +196,7 @@ impl DoorStage {
             voxels,
             track,
             frames: 0,
+            stereo: StereoDepth::new(&config.stereo)?,
         })
     }
 
@@ -262,24 +276,28 @@ impl DoorStage {
         (wall.dot(to_camera) > 0.0).then(|| (point, wall.extend(0.0)))
     }
 
-    /// The rest of a path (`path[next..]`, flown from `here`) checked on the
-    /// voxel map: `Ok(None)` when it is clear, `Ok(Some(path))` with the
-    /// detours round what the map shows (the drone's position first), or the
-    /// "path blocked" error's words.
+    /// The rest of a path (`path[*next..]`, flown from `here`) checked on
+    /// the voxel map; with a detour round what the map shows, `path` becomes
+    /// the detoured path from the drone and `next` its first point ahead.
+    /// The error is "path blocked"'s words.
     pub fn replan_rest(
         &self,
         here: Vec3,
-        path: &[Vec3],
-        next: usize,
+        path: &mut Vec<Vec3>,
+        next: &mut usize,
         config: &DoorConfig,
-    ) -> Result<Option<Vec<Vec3>>, String> {
+    ) -> Result<(), String> {
         let mut remaining = vec![here];
-        remaining.extend_from_slice(path.get(next..).unwrap_or(&[]));
+        remaining.extend_from_slice(path.get(*next..).unwrap_or(&[]));
         match replan_path(&remaining, &self.voxels, &self.grid, &config.replan) {
-            Ok(Replan::Clear) => Ok(None),
-            Ok(Replan::Detoured { path, .. }) => Ok(Some(path)),
-            Err(e) => Err(e.to_string()),
+            Ok(Replan::Clear) => {}
+            Ok(Replan::Detoured { path: detoured, .. }) => {
+                *path = detoured;
+                *next = 1.min(path.len());
+            }
+            Err(e) => return Err(e.to_string()),
         }
+        Ok(())
     }
 
     /// Whether the track holds enough agreeing observations to approach.
@@ -313,7 +331,7 @@ impl DoorStage {
         };
         let depth = match senses.depth.as_mut() {
             Some(d) => d.depth(&frame),
-            None => StereoDepth::depth_with(&frame, &config.stereo),
+            None => self.stereo.depth(&frame),
         };
         let depth = match depth {
             Ok(d) => d,
