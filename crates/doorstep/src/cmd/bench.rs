@@ -33,19 +33,9 @@ pub struct BenchArgs {
     /// --out` wrote) instead of the shipped ones; reports name it `unet:DIR`.
     #[arg(long, value_name = "DIR")]
     pub segmenter_model: Option<std::path::PathBuf>,
-    /// The front door's detector (`--target front-door` needs one): `oracle`
-    /// reads the simulator's truth (reports say so). The learned detector
-    /// is not built yet.
-    #[arg(long, value_enum)]
-    pub door_detector: Option<doorstep::episode::DoorDetectorKind>,
-    /// The front-door stage's depth: `stereo` (semi-global matching of the
-    /// front pair) or `oracle` (the renderer's true depth, for ablations).
-    #[arg(long, value_enum, default_value = "stereo")]
-    pub depth: doorstep::episode::DepthKind,
-    /// Put a tall shrub on the way to the front door once the drone is
-    /// down, after the aerial images (something only stereo can see).
-    #[arg(long)]
-    pub obstacle_after_photo: bool,
+    /// The front-door stage.
+    #[command(flatten)]
+    pub door: super::DoorArgs,
     /// No sensor noise, GPS error, drift or wind.
     #[arg(long)]
     pub noiseless: bool,
@@ -93,7 +83,7 @@ fn reproduce_command(
     // the rerun starts exactly where the episode did (with three decimals a
     // fragile episode could come out differently).
     format!(
-        "doorstep deliver {scene} --target {target} --start={},{} --height {} --episode-seed {episode_seed} --segmenter {}{}{}{}",
+        "doorstep deliver {scene} --target {target} --start={},{} --height {} --episode-seed {episode_seed} --segmenter {}{}{}{}{}",
         offset.x,
         offset.y,
         height_m,
@@ -106,7 +96,8 @@ fn reproduce_command(
         args.mission_config
             .as_ref()
             .map(|p| format!(" --mission-config {}", p.display()))
-            .unwrap_or_default()
+            .unwrap_or_default(),
+        args.door.cli_flags()
     )
 }
 
@@ -229,9 +220,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 mission: mission.clone(),
                 segmenter: args.segmenter,
                 segmenter_model: args.segmenter_model.clone(),
-                door_detector: args.door_detector,
-                depth: args.depth,
-                obstacle_after_photo: args.obstacle_after_photo,
+                door_detector: args.door.door_detector,
+                depth: args.door.depth,
+                obstacle_after_photo: args.door.obstacle_after_photo,
             };
             let r = run_episode(&spec).map(|e| (e.result, repro));
             if let (Ok((result, _)), Ok(mut f)) = (&r, partial.lock())

@@ -41,19 +41,9 @@ pub struct DeliverArgs {
     /// --out` wrote) instead of the shipped ones; reports name it `unet:DIR`.
     #[arg(long, value_name = "DIR")]
     pub segmenter_model: Option<std::path::PathBuf>,
-    /// The front door's detector (`--target front-door` needs one): `oracle`
-    /// reads the simulator's truth (reports say so). The learned detector
-    /// is not built yet.
-    #[arg(long, value_enum)]
-    pub door_detector: Option<doorstep::episode::DoorDetectorKind>,
-    /// The front-door stage's depth: `stereo` (semi-global matching of the
-    /// front pair) or `oracle` (the renderer's true depth, for ablations).
-    #[arg(long, value_enum, default_value = "stereo")]
-    pub depth: doorstep::episode::DepthKind,
-    /// Put a tall shrub on the way to the front door once the drone is
-    /// down, after the aerial images (something only stereo can see).
-    #[arg(long)]
-    pub obstacle_after_photo: bool,
+    /// The front-door stage.
+    #[command(flatten)]
+    pub door: super::DoorArgs,
     /// Start height above the ground (m), 5-60; the paper uses 20-30 m.
     #[arg(long, default_value_t = 25.0)]
     pub height: f32,
@@ -130,9 +120,9 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
         mission,
         segmenter: args.segmenter,
         segmenter_model: args.segmenter_model.clone(),
-        door_detector: args.door_detector,
-        depth: args.depth,
-        obstacle_after_photo: args.obstacle_after_photo,
+        door_detector: args.door.door_detector,
+        depth: args.door.depth,
+        obstacle_after_photo: args.door.obstacle_after_photo,
     };
     let episode = run_episode(&spec)?;
     let r = &episode.result;
