@@ -174,8 +174,9 @@ impl PhaseBehaviour for DoorApproach {
             {
                 // At the staging point, 2 m from the door: the door is fixed
                 // again from here. Stereo's depth error grows with the square
-                // of range (a tenth of a pixel of disparity is 0.1 m at 4 m
-                // with this baseline), so the close looks replace the far ones.
+                // of range (`z^2 dd / (f B)`: a tenth of a pixel is 0.08 m at
+                // 4 m and 0.02 m at 2 m with the 160 px focal length and 0.12 m
+                // baseline), so the close looks replace the far ones.
                 if self.close_looks.is_none() {
                     if let Some(stage) = ctx.door.as_mut() {
                         self.far_track = DoorTrack::new(cfg.track)
