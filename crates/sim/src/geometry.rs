@@ -50,7 +50,7 @@ pub enum MaterialKind {
     Siding,
     /// Brick wall.
     Brick,
-    /// Painted wood (front doors, trim, fences).
+    /// Painted wood (porch posts, trim, fences).
     PaintedWood,
     /// Sectional garage door panels.
     GarageDoor,
@@ -58,6 +58,10 @@ pub enum MaterialKind {
     Window,
     /// Weathered wood (fences, decks).
     Wood,
+    /// A house door leaf (front and back doors): casing, stiles and rails,
+    /// panels, in some styles glass, and the handle
+    /// (`render::door_leaf`).
+    EntryDoor,
 }
 
 /// A material: a family plus its colour and a per-object variation seed.

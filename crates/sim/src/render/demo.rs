@@ -341,7 +341,7 @@ fn build_lot(b: &mut Builder, lot: u32, x0: f32, side: f32) {
     );
     let fd = b.object(ObjectKind::FrontDoor, Some(lot));
     let door_alb = b.jitter([0.3, 0.05, 0.04], 0.3);
-    let s = b.surface(MaterialKind::PaintedWood, door_alb, AerialClass::Other, fd);
+    let s = b.surface(MaterialKind::EntryDoor, door_alb, AerialClass::Other, fd);
     b.prim(
         Shape::Cuboid {
             center: l(door_x, fy, 1.0),

@@ -23,6 +23,7 @@
 //! range finder and the collision checks.
 
 pub mod demo;
+pub mod door_leaf;
 pub mod ground;
 pub mod noise;
 pub mod primitive;

@@ -16,6 +16,7 @@
 //! plus a hemispherical sky term, a Blinn-Phong highlight for glossy
 //! materials, exposure, a soft shoulder tone curve and sRGB encoding.
 
+use super::door_leaf::{DoorFace, DoorLayout, Rect, bevel_tilt, door_face};
 use super::noise::{
     fast_floor, fast_round, fbm2_filtered, fbm3_filtered, hash2, hash3, mix32, octave_weight, unit,
     value2, value3,
@@ -37,6 +38,33 @@ const OBJECT_HUE_JITTER: f32 = 0.05;
 
 /// Size of a leaf clump in tree canopies and bushes (m).
 const CLUMP_M: f32 = 1.1;
+
+/// Exposure of a course of lap siding (m).
+const SIDING_COURSE_M: f32 = 0.2;
+/// Shortest siding board; each course draws its length up to
+/// [`SIDING_BOARD_SPREAD_M`] longer (m).
+const SIDING_BOARD_MIN_M: f32 = 2.4;
+/// Spread of siding board lengths (m).
+const SIDING_BOARD_SPREAD_M: f32 = 1.3;
+/// Width of a butt joint between two boards of a course, its shadow
+/// included (m).
+const SIDING_BUTT_M: f32 = 0.006;
+
+/// A door's trim colour when its casing is not painted like the leaf.
+const DOOR_TRIM: [f32; 3] = [0.80, 0.79, 0.75];
+/// Door hardware: brass, satin nickel, black.
+const DOOR_METALS: [[f32; 3]; 3] = [[0.50, 0.36, 0.12], [0.45, 0.45, 0.43], [0.03, 0.03, 0.03]];
+/// Glass of a door's lite (dark: the hall behind it is unlit).
+const DOOR_GLASS: [f32; 3] = [0.02, 0.028, 0.035];
+
+/// Height of a garage door section (m).
+const GARAGE_SECTION_M: f32 = 0.53;
+/// Width of a garage door's embossed panel, its margin included (m).
+const GARAGE_PANEL_M: f32 = 0.6;
+/// Margin between a garage panel's emboss and its section's seams (m).
+const GARAGE_EMBOSS_INSET_M: f32 = 0.07;
+/// Width of a garage panel emboss's bevel (m).
+const GARAGE_EMBOSS_BEVEL_M: f32 = 0.025;
 
 /// Approximate 3D Worley noise over a jittered lattice (the 8 lattice cells
 /// nearest to `p`): distances to the nearest and second-nearest feature
@@ -172,6 +200,32 @@ fn face_coords(sp: &ShadePoint) -> (Vec2, Vec2) {
             (Vec2::new(sp.p.truncate().dot(h), sp.p.z), Vec2::splat(1e3))
         }
     }
+}
+
+/// For a point on a cuboid's broad face (the one across its thinnest
+/// axis, box y: a door leaf, a wall slab), the world direction of the face
+/// coordinate `x` of [`face_coords`].
+fn broad_face_tangent(sp: &ShadePoint) -> Option<Vec3> {
+    let TexFrame::Box { q, half } = sp.frame else {
+        return None;
+    };
+    let a = (q / half.max(Vec3::splat(1e-6))).abs();
+    if a.y < a.x || a.y < a.z {
+        return None;
+    }
+    // The face's normal is +-box y; box x is box y turned -90 deg about z.
+    let s = if q.y >= 0.0 { 1.0 } else { -1.0 };
+    Some(Vec3::new(s * sp.n.y, -s * sp.n.x, 0.0))
+}
+
+/// The shading normal tilted by `tilt` (face coordinates: along `tangent`,
+/// up), kept facing the viewer.
+fn tilted_normal(sp: &ShadePoint, tangent: Vec3, tilt: Vec2) -> Vec3 {
+    if tilt == Vec2::ZERO {
+        return sp.n;
+    }
+    let n = (sp.n + tangent * tilt.x + Vec3::Z * tilt.y).normalize_or(sp.n);
+    if n.dot(sp.to_eye) > 0.05 { n } else { sp.n }
 }
 
 /// Ground-plane texture coordinates: the patch frame if any, else world xy.
@@ -380,15 +434,31 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
             out.shininess = 200.0;
         }
         MaterialKind::Siding => {
-            let lap = line_coverage(sp.p.z, 0.2, 0.025, fp);
-            let grain = fbm2_filtered(
-                face_coords(sp).0 * Vec2::new(0.5, 5.0),
-                2,
-                fp * 5.0,
-                seed ^ 121,
-            );
-            out.albedo = base * (1.0 - 0.4 * lap) * (0.92 + 0.16 * grain);
-            out.occlusion = 1.0 - 0.3 * lap;
+            let (f, _) = face_coords(sp);
+            let z = sp.p.z;
+            let lap = line_coverage(z, SIDING_COURSE_M, 0.025, fp);
+            // Each course is a run of boards of its own length, started at
+            // its own offset, so the butt joints stagger from course to course.
+            let course = fast_floor(z / SIDING_COURSE_M) as i32;
+            let hc = hash2(course, 17, seed ^ 122);
+            let board_m = SIDING_BOARD_MIN_M + SIDING_BOARD_SPREAD_M * unit(hc);
+            let u = f.x + board_m * unit(mix32(hc));
+            let board = fast_floor(u / board_m) as i32;
+            let butt = line_coverage(u, board_m, SIDING_BUTT_M, fp);
+            let tint = unit(hash2(course, board, seed ^ 123)) - 0.5;
+            let tint_w = octave_weight(SIDING_COURSE_M, fp);
+            // Grain runs along the board and changes along it (figure, knots,
+            // the paint's brush marks); weathering is blotchy over the wall.
+            let gp = Vec2::new(u * 3.0 + 17.0 * board as f32, z * 20.0);
+            let grain = fbm2_filtered(gp, 3, fp * 20.0, seed ^ 121);
+            let weather = fbm2_filtered(Vec2::new(f.x, z) * 1.7, 3, fp * 1.7, seed ^ 124);
+            out.albedo = base
+                * (1.0 + 0.08 * tint * tint_w)
+                * (0.9 + 0.2 * grain)
+                * (0.93 + 0.14 * weather)
+                * (1.0 - 0.4 * lap)
+                * (1.0 - 0.45 * butt);
+            out.occlusion = 1.0 - 0.3 * lap - 0.2 * butt;
         }
         MaterialKind::Brick => {
             let (f, _) = face_coords(sp);
@@ -412,11 +482,36 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
         MaterialKind::GarageDoor => {
             let (f, half) = face_coords(sp);
             let z_from_bottom = f.y + half.y;
-            let sections = line_coverage(z_from_bottom, 0.53, 0.02, fp);
-            let columns = line_coverage(f.x + half.x, 0.6, 0.015, fp);
+            let x_from_edge = f.x + half.x;
+            let sections = line_coverage(z_from_bottom, GARAGE_SECTION_M, 0.02, fp);
+            let columns = line_coverage(x_from_edge, GARAGE_PANEL_M, 0.015, fp);
             let shade = fbm2_filtered(f * 0.8, 2, fp * 0.8, seed ^ 151);
-            out.albedo =
-                base * (1.0 - 0.5 * sections) * (1.0 - 0.25 * columns) * (0.93 + 0.14 * shade);
+            // Steel sections carry an embossed wood grain, long along them.
+            let grain = fbm2_filtered(Vec2::new(f.x * 2.0, f.y * 25.0), 3, fp * 25.0, seed ^ 152);
+            out.albedo = base
+                * (1.0 - 0.5 * sections)
+                * (1.0 - 0.25 * columns)
+                * (0.93 + 0.14 * shade)
+                * (0.96 + 0.08 * grain);
+            out.occlusion = 1.0 - 0.3 * sections;
+            // Each panel of a section is a raised emboss inset from the seams.
+            if let Some(tangent) = broad_face_tangent(sp) {
+                let cell = Vec2::new(
+                    x_from_edge - fast_floor(x_from_edge / GARAGE_PANEL_M) * GARAGE_PANEL_M,
+                    z_from_bottom - fast_floor(z_from_bottom / GARAGE_SECTION_M) * GARAGE_SECTION_M,
+                );
+                let emboss = Rect {
+                    x0: 0.0,
+                    x1: GARAGE_PANEL_M,
+                    z0: 0.0,
+                    z1: GARAGE_SECTION_M,
+                }
+                .shrink(GARAGE_EMBOSS_INSET_M);
+                // Cell coordinates wrap; from far away the emboss is a blur.
+                let w = octave_weight(2.0 * GARAGE_EMBOSS_INSET_M, fp);
+                let tilt = -bevel_tilt(cell, &emboss, GARAGE_EMBOSS_BEVEL_M, fp) * w;
+                out.normal = tilted_normal(sp, tangent, tilt);
+            }
         }
         MaterialKind::Window => {
             let (f, half) = face_coords(sp);
@@ -437,6 +532,40 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
                 out.albedo = glass.lerp(base.max(Vec3::splat(0.55)), muntin);
                 out.specular = 1.2 * (1.0 - muntin);
                 out.shininess = 200.0;
+            }
+        }
+        MaterialKind::EntryDoor => {
+            let (f, half) = face_coords(sp);
+            let tangent = broad_face_tangent(sp);
+            let layout = DoorLayout::from_seed(seed);
+            let face = match tangent {
+                Some(_) => door_face(f, half, fp, &layout),
+                None => DoorFace::default(),
+            };
+            // Paint over wood: faint grain up the stiles, some weathering.
+            let grain = fbm2_filtered(f * Vec2::new(20.0, 1.5), 2, fp * 20.0, seed ^ 141);
+            let weather = fbm2_filtered(f * 5.0, 3, fp * 5.0, seed ^ 142);
+            let paint = base * (0.96 + 0.08 * grain) * (0.95 + 0.1 * weather);
+            let trim = if layout.casing_like_leaf {
+                paint
+            } else {
+                Vec3::from_array(DOOR_TRIM) * object_tint(seed ^ 143) * (0.95 + 0.1 * weather)
+            };
+            let metal =
+                Vec3::from_array(DOOR_METALS[usize::from(layout.finish) % DOOR_METALS.len()]);
+            let wood = paint.lerp(trim, face.casing) * (1.0 - 0.6 * face.groove);
+            out.albedo = wood
+                .lerp(Vec3::from_array(DOOR_GLASS), face.glass)
+                .lerp(metal, face.metal);
+            out.specular = 0.1 + 1.1 * face.glass + 0.7 * face.metal;
+            out.shininess = if face.glass >= face.metal {
+                lerp(12.0, 200.0, face.glass)
+            } else {
+                lerp(12.0, 40.0, face.metal)
+            };
+            out.occlusion = 1.0 - 0.3 * face.groove;
+            if let Some(t) = tangent {
+                out.normal = tilted_normal(sp, t, face.tilt);
             }
         }
         MaterialKind::Wood => {

@@ -256,16 +256,16 @@ pub(super) fn build_house(b: &mut Builder, house: &House, id: LotId, rng: &mut C
         let Some(w) = wall_at(house, d.position) else {
             continue;
         };
-        let (kind, mk, col) = match d.kind {
-            DoorKind::Front => (ObjectKind::FrontDoor, MaterialKind::PaintedWood, door_base),
-            DoorKind::Back => (ObjectKind::BackDoor, MaterialKind::PaintedWood, door_base),
-            DoorKind::Garage => (
-                ObjectKind::GarageDoor,
-                MaterialKind::GarageDoor,
-                GARAGE_DOOR,
-            ),
+        let (kind, mk) = match d.kind {
+            DoorKind::Front => (ObjectKind::FrontDoor, MaterialKind::EntryDoor),
+            DoorKind::Back => (ObjectKind::BackDoor, MaterialKind::EntryDoor),
+            DoorKind::Garage => (ObjectKind::GarageDoor, MaterialKind::GarageDoor),
         };
         let o = b.object(kind, lid);
+        let col = match d.kind {
+            DoorKind::Garage => GARAGE_DOOR,
+            DoorKind::Front | DoorKind::Back => door_color(door_base, wall_col, o),
+        };
         let s = b.surface(mk, d.color.unwrap_or(col), AerialClass::Other, o, 0);
         let face = d.position - w.normal * d.recess_m;
         opening(b, face, w.along, w.normal, d.width_m, 0.0, d.height_m, s);
@@ -286,6 +286,26 @@ pub(super) fn build_house(b: &mut Builder, house: &House, id: LotId, rng: &mut C
             win.sill_m + win.height_m,
             s,
         );
+    }
+}
+
+/// A house door's colour: the house's drawn palette colour, or one of the
+/// less common colours, or the wall's own a shade darker (doors painted to
+/// match the house are common, and a detector must find them too). The
+/// choice hashes the door's object id, so the generator's random stream, and
+/// every house built after this one, stays as it was.
+fn door_color(drawn: [f32; 3], wall: [f32; 3], object: ObjectId) -> [f32; 3] {
+    let h = splitmix64(u64::from(object) ^ DOOR_COLOR_SALT);
+    let u = (h & 0xffff) as f32 / 65536.0;
+    let v = ((h >> 16) & 0xffff) as f32 / 65536.0;
+    if u < DOOR_LIKE_WALL_SHARE {
+        let k = 0.78 + 0.14 * v;
+        wall.map(|c| (c * k).clamp(0.0, 1.0))
+    } else if u < DOOR_LIKE_WALL_SHARE + DOOR_OTHER_SHARE {
+        let i = ((h >> 32) as usize) % DOOR_OTHER_COLORS.len();
+        DOOR_OTHER_COLORS[i]
+    } else {
+        drawn
     }
 }
 

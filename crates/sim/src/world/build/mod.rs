@@ -85,6 +85,23 @@ const DOOR_COLORS: [[f32; 3]; 6] = [
     [0.85, 0.85, 0.82],
     [0.30, 0.18, 0.09],
 ];
+/// Door colours less common than [`DOOR_COLORS`]: stained oak, teal,
+/// mustard, grey, sage, slate blue, off-white.
+const DOOR_OTHER_COLORS: [[f32; 3]; 7] = [
+    [0.36, 0.22, 0.11],
+    [0.08, 0.25, 0.27],
+    [0.62, 0.45, 0.12],
+    [0.32, 0.33, 0.34],
+    [0.35, 0.42, 0.33],
+    [0.16, 0.22, 0.36],
+    [0.88, 0.87, 0.84],
+];
+/// Share of house doors painted like their wall, a shade darker.
+const DOOR_LIKE_WALL_SHARE: f32 = 0.25;
+/// Share of house doors in one of [`DOOR_OTHER_COLORS`].
+const DOOR_OTHER_SHARE: f32 = 0.3;
+/// Salt of the door colour hash.
+const DOOR_COLOR_SALT: u64 = 0x0d00_c010_0000_0001;
 const CAR_COLORS: [[f32; 3]; 8] = [
     [0.85, 0.85, 0.85],
     [0.03, 0.03, 0.03],
