@@ -271,10 +271,8 @@ fn divisions(style: DoorStyle, w: f32, h: f32) -> Divisions {
             d.lite = Some((lite, 1, 1));
         }
     }
-    if let Some((r, _, _)) = d.lite {
-        if r.x1 <= r.x0 || r.z1 <= r.z0 {
-            d.lite = None;
-        }
+    if d.lite.is_some_and(|(r, _, _)| r.x1 <= r.x0 || r.z1 <= r.z0) {
+        d.lite = None;
     }
     d
 }
