@@ -202,6 +202,22 @@ fn face_coords(sp: &ShadePoint) -> (Vec2, Vec2) {
     }
 }
 
+/// Pixel footprint (m) up to which walls show their close-up detail (butt
+/// joints, grain along the board, garage panel emboss): the front camera
+/// within a few metres of a house.
+const NEAR_DETAIL_FULL_M: f32 = 0.045;
+/// Pixel footprint (m) from which walls look as they did before that detail
+/// existed: the down camera from 15 m up and higher (7.8 cm pixels at 20 m),
+/// whose images the shipped segmenter was trained on.
+const NEAR_DETAIL_NONE_M: f32 = 0.06;
+
+/// How much of the close-up wall detail a pixel of footprint `fp` (m)
+/// shows: 1 up close, 0 from the air, smooth between.
+fn near_detail(fp: f32) -> f32 {
+    let t = ((NEAR_DETAIL_NONE_M - fp) / (NEAR_DETAIL_NONE_M - NEAR_DETAIL_FULL_M)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
 /// For a point on a cuboid's broad face (the one across its thinnest
 /// axis, box y: a door leaf, a wall slab), the world direction of the face
 /// coordinate `x` of [`face_coords`].
@@ -437,28 +453,47 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
             let (f, _) = face_coords(sp);
             let z = sp.p.z;
             let lap = line_coverage(z, SIDING_COURSE_M, 0.025, fp);
-            // Each course is a run of boards of its own length, started at
-            // its own offset, so the butt joints stagger from course to course.
-            let course = fast_floor(z / SIDING_COURSE_M) as i32;
-            let hc = hash2(course, 17, seed ^ 122);
-            let board_m = SIDING_BOARD_MIN_M + SIDING_BOARD_SPREAD_M * unit(hc);
-            let u = f.x + board_m * unit(mix32(hc));
-            let board = fast_floor(u / board_m) as i32;
-            let butt = line_coverage(u, board_m, SIDING_BUTT_M, fp);
-            let tint = unit(hash2(course, board, seed ^ 123)) - 0.5;
-            let tint_w = octave_weight(SIDING_COURSE_M, fp);
-            // Grain runs along the board and changes along it (figure, knots,
-            // the paint's brush marks); weathering is blotchy over the wall.
-            let gp = Vec2::new(u * 3.0 + 17.0 * board as f32, z * 20.0);
-            let grain = fbm2_filtered(gp, 3, fp * 20.0, seed ^ 121);
-            let weather = fbm2_filtered(Vec2::new(f.x, z) * 1.7, 3, fp * 1.7, seed ^ 124);
-            out.albedo = base
-                * (1.0 + 0.08 * tint * tint_w)
-                * (0.9 + 0.2 * grain)
-                * (0.93 + 0.14 * weather)
-                * (1.0 - 0.4 * lap)
-                * (1.0 - 0.45 * butt);
-            out.occlusion = 1.0 - 0.3 * lap - 0.2 * butt;
+            // The aerial camera sees the wall as it always has (the segmenter
+            // was trained on it); the front camera, close, sees the boards.
+            let near = near_detail(fp);
+            let aerial = if near < 1.0 {
+                let grain = fbm2_filtered(f * Vec2::new(0.5, 5.0), 2, fp * 5.0, seed ^ 121);
+                (
+                    base * (1.0 - 0.4 * lap) * (0.92 + 0.16 * grain),
+                    1.0 - 0.3 * lap,
+                )
+            } else {
+                (Vec3::ZERO, 1.0)
+            };
+            let close = if near > 0.0 {
+                // Each course is a run of boards of its own length, started at
+                // its own offset, so the butt joints stagger from course to course.
+                let course = fast_floor(z / SIDING_COURSE_M) as i32;
+                let hc = hash2(course, 17, seed ^ 122);
+                let board_m = SIDING_BOARD_MIN_M + SIDING_BOARD_SPREAD_M * unit(hc);
+                let u = f.x + board_m * unit(mix32(hc));
+                let board = fast_floor(u / board_m) as i32;
+                let butt = line_coverage(u, board_m, SIDING_BUTT_M, fp);
+                let tint = unit(hash2(course, board, seed ^ 123)) - 0.5;
+                let tint_w = octave_weight(SIDING_COURSE_M, fp);
+                // Grain runs along the board and changes along it (figure,
+                // knots, the paint's brush marks); weathering is blotchy.
+                let gp = Vec2::new(u * 3.0 + 17.0 * board as f32, z * 20.0);
+                let grain = fbm2_filtered(gp, 3, fp * 20.0, seed ^ 121);
+                let weather = fbm2_filtered(Vec2::new(f.x, z) * 1.7, 3, fp * 1.7, seed ^ 124);
+                (
+                    base * (1.0 + 0.08 * tint * tint_w)
+                        * (0.9 + 0.2 * grain)
+                        * (0.93 + 0.14 * weather)
+                        * (1.0 - 0.4 * lap)
+                        * (1.0 - 0.45 * butt),
+                    1.0 - 0.3 * lap - 0.2 * butt,
+                )
+            } else {
+                (Vec3::ZERO, 1.0)
+            };
+            out.albedo = aerial.0.lerp(close.0, near);
+            out.occlusion = lerp(aerial.1, close.1, near);
         }
         MaterialKind::Brick => {
             let (f, _) = face_coords(sp);
@@ -488,12 +523,14 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
             let shade = fbm2_filtered(f * 0.8, 2, fp * 0.8, seed ^ 151);
             // Steel sections carry an embossed wood grain, long along them.
             let grain = fbm2_filtered(Vec2::new(f.x * 2.0, f.y * 25.0), 3, fp * 25.0, seed ^ 152);
+            // As with siding, the emboss and grain are for the close camera.
+            let near = near_detail(fp);
             out.albedo = base
                 * (1.0 - 0.5 * sections)
                 * (1.0 - 0.25 * columns)
                 * (0.93 + 0.14 * shade)
-                * (0.96 + 0.08 * grain);
-            out.occlusion = 1.0 - 0.3 * sections;
+                * (1.0 + near * (0.08 * grain - 0.04));
+            out.occlusion = 1.0 - 0.3 * sections * near;
             // Each panel of a section is a raised emboss inset from the seams.
             if let Some(tangent) = broad_face_tangent(sp) {
                 let cell = Vec2::new(
@@ -508,7 +545,7 @@ pub fn look(sp: &ShadePoint) -> SurfaceLook {
                 }
                 .shrink(GARAGE_EMBOSS_INSET_M);
                 // Cell coordinates wrap; from far away the emboss is a blur.
-                let w = octave_weight(2.0 * GARAGE_EMBOSS_INSET_M, fp);
+                let w = octave_weight(2.0 * GARAGE_EMBOSS_INSET_M, fp) * near;
                 let tilt = -bevel_tilt(cell, &emboss, GARAGE_EMBOSS_BEVEL_M, fp) * w;
                 out.normal = tilted_normal(sp, tangent, tilt);
             }
