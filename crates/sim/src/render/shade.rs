@@ -831,16 +831,16 @@ mod tests {
 
     #[test]
     fn siding_varies_along_a_course_and_has_butt_joints() {
-        // Along a course (the stereo pair's epipolar line, from 2 m: 1.25 cm
-        // pixels) the siding's brightness changes: grain and butt joints.
+        // Along a course (the stereo pair's epipolar line, seen from a metre:
+        // 5 mm pixels) the siding's brightness changes: grain and butt joints.
         let z = 1.1;
-        let v: Vec<f32> = (0..800)
+        let v: Vec<f32> = (0..1600)
             .map(|i| {
                 look(&wall_point(
                     MaterialKind::Siding,
-                    -4.0 + i as f32 * 0.01,
+                    -4.0 + i as f32 * 0.005,
                     z,
-                    0.0125,
+                    0.005,
                 ))
                 .albedo
                 .y
@@ -852,7 +852,8 @@ mod tests {
         // A joint is far darker than the board beside it.
         let min = v.iter().copied().fold(f32::INFINITY, f32::min);
         assert!(min < 0.75 * mean, "min {min} mean {mean}");
-        // From the air (8 cm pixels) the joints fade to a faint average.
+        // From the air (8 cm pixels) the wall is smooth along the course: no
+        // joints, the look the shipped segmenter was trained on.
         let far: Vec<f32> = (0..100)
             .map(|i| {
                 look(&wall_point(
@@ -865,8 +866,9 @@ mod tests {
                 .y
             })
             .collect();
-        let fmin = far.iter().copied().fold(f32::INFINITY, f32::min);
-        assert!(fmin > 0.8 * mean, "min {fmin} mean {mean}");
+        for w in far.windows(2) {
+            assert!((w[1] - w[0]).abs() < 0.03 * mean, "{w:?}");
+        }
     }
 
     #[test]
