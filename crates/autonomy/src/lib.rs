@@ -18,4 +18,4 @@ pub use mission::{
     ConfirmConfig, DescendConfig, DoorConfig, LandConfig, Mission, MissionConfig, MissionError,
     MissionOutcome, Phase, SafeSpotConfig, TransitConfig,
 };
-pub use trace::{MissionTrace, Snapshot, TraceEvent};
+pub use trace::{DoorShot, MissionTrace, Snapshot, TraceEvent};

@@ -1,7 +1,8 @@
 //! What the mission saw and decided, in order, for reports and pictures.
 
 use crate::mission::Phase;
-use doorstep_core::{CameraFrame, LabelMap, Vec3};
+use doorstep_core::{CameraFrame, DepthImage, Intrinsics, LabelMap, RgbImage, Transform, Vec3};
+use doorstep_perception::door::ImageBox;
 use doorstep_planning::descent::{DescentPlan, DescentSummary};
 use serde::{Deserialize, Serialize};
 
@@ -76,6 +77,17 @@ pub enum TraceEvent {
         /// Points mapped into the voxel map.
         mapped_points: usize,
     },
+    /// The front-door stage planned or replanned the path it flies.
+    DoorPath {
+        /// Time (s).
+        time_s: f64,
+        /// What for: `route` (round the house), `detour` (round what the
+        /// voxel map shows), `approach` (to the door's staging point) or
+        /// `final` (the straight leg in).
+        purpose: String,
+        /// The path's points (estimated world frame, m).
+        points: Vec<Vec3>,
+    },
     /// The package was released.
     Released {
         /// Time (s).
@@ -105,6 +117,29 @@ pub struct Snapshot {
     pub plan: DescentPlan,
 }
 
+/// One front stereo frame of the front-door stage, kept for pictures.
+#[derive(Debug, Clone)]
+pub struct DoorShot {
+    /// Time (s).
+    pub time_s: f64,
+    /// The left image.
+    pub image: RgbImage,
+    /// Its depth (stereo or the ablation's truth).
+    pub depth: DepthImage,
+    /// The left camera's intrinsics.
+    pub intrinsics: Intrinsics,
+    /// The left camera's estimated pose.
+    pub t_world_left: Transform,
+    /// Every door box (garage doors left out) and whether it joined the
+    /// track as the recipient's front door.
+    pub boxes: Vec<(ImageBox, bool)>,
+    /// The door point and outward normal (world) this frame fixed, if any.
+    pub fix: Option<(Vec3, Vec3)>,
+}
+
+/// How many door-fixing frames [`MissionTrace::keep_door_shot`] keeps.
+const DOOR_FIX_SHOTS: usize = 3;
+
 /// The whole trace of one mission.
 #[derive(Debug, Clone, Default)]
 pub struct MissionTrace {
@@ -112,9 +147,25 @@ pub struct MissionTrace {
     pub events: Vec<TraceEvent>,
     /// Key images (arrival, safe spot), for pictures.
     pub snapshots: Vec<Snapshot>,
+    /// Front-door frames for pictures: the stage's first, and the first
+    /// few that fixed the door ([`MissionTrace::keep_door_shot`]).
+    pub door_shots: Vec<DoorShot>,
+    /// The stage's latest front frame.
+    pub last_door_shot: Option<DoorShot>,
 }
 
 impl MissionTrace {
+    /// Keeps a front-door frame for pictures: the first of the stage and
+    /// the first [`DOOR_FIX_SHOTS`] that fixed the door are kept, and the
+    /// latest always, so a long flight keeps a bounded few images.
+    pub fn keep_door_shot(&mut self, shot: DoorShot) {
+        let fixes = self.door_shots.iter().filter(|s| s.fix.is_some()).count();
+        if self.door_shots.is_empty() || (shot.fix.is_some() && fixes < DOOR_FIX_SHOTS) {
+            self.door_shots.push(shot.clone());
+        }
+        self.last_door_shot = Some(shot);
+    }
+
     /// Seconds spent in each phase, in the order first entered, given the end time.
     pub fn phase_durations(&self, end_s: f64) -> Vec<(Phase, f64)> {
         let mut out: Vec<(Phase, f64)> = Vec::new();

@@ -315,6 +315,8 @@ pub struct Episode {
     pub trace: MissionTrace,
     /// The renderer (reuse it for pictures).
     pub renderer: Arc<Renderer>,
+    /// The front-door stage's maps and door track, when it began.
+    pub door_stage: Option<doorstep_autonomy::mission::door::DoorStage>,
 }
 
 /// The shrub [`EpisodeSpec::obstacle_after_photo`] puts down: 2.6 m tall,
@@ -522,6 +524,7 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         trajectory: drone.trajectory().to_vec(),
         trace,
         renderer,
+        door_stage: mission.take_door_stage(),
     })
 }
 

@@ -4,6 +4,7 @@
 //! the result schema shared by `deliver` and `bench`, and the pictures a person
 //! wants to look at. The command-line front end is `src/main.rs`.
 
+pub mod door_pictures;
 pub mod draw;
 pub mod episode;
 pub mod pictures;

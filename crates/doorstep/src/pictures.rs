@@ -337,6 +337,7 @@ pub fn episode_pictures(
     } else {
         out.push(("trajectory.png".into(), map));
     }
+    out.extend(crate::door_pictures::door_pictures(scene, episode));
     out
 }
 

@@ -89,12 +89,9 @@ pub struct DoorConfig {
     pub cloud_stride_px: usize,
     /// The drop point's distance in front of the door (m). Paper: 1 m.
     pub drop_offset_m: f32,
-    /// The last leg to the drop point is flown at this height (m): under
+    /// The approach to the drop point is flown at this height (m): under
     /// a porch roof or the eaves, lower than the hover height.
     pub final_height_m: f32,
-    /// The approach first flies to a point this much farther out along the
-    /// door's normal than the drop point (m), then straight in.
-    pub staging_extra_m: f32,
     /// The stereo matcher's disparity error (px, one standard deviation),
     /// which sets the door plane's inlier band at the door's range.
     pub disparity_sigma_px: f32,
@@ -170,7 +167,6 @@ impl Default for DoorConfig {
             cloud_stride_px: 2,
             drop_offset_m: 1.0,
             final_height_m: 1.5,
-            staging_extra_m: 1.0,
             wall_snap_deg: 35.0,
             disparity_sigma_px: 0.3,
             stereo: SgmConfig::default(),
@@ -490,7 +486,6 @@ impl MissionConfig {
             ("door.max_range_m", self.door.max_range_m),
             ("door.drop_offset_m", self.door.drop_offset_m),
             ("door.final_height_m", self.door.final_height_m),
-            ("door.staging_extra_m", self.door.staging_extra_m),
             ("door.disparity_sigma_px", self.door.disparity_sigma_px),
         ];
         for (name, v) in metres {

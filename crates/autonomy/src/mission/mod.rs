@@ -277,6 +277,12 @@ impl Mission {
         self.ctx.door_senses.as_ref().map(|s| s.name())
     }
 
+    /// The front-door stage's maps and door track, once it has begun,
+    /// taken out of the mission when it is over (for pictures and reports).
+    pub fn take_door_stage(&mut self) -> Option<door::DoorStage> {
+        self.ctx.door.take()
+    }
+
     /// The current phase.
     pub fn phase(&self) -> Phase {
         self.phase.kind()

@@ -42,6 +42,7 @@
 
 pub mod components;
 pub mod config;
+pub mod door_prior;
 pub mod edt;
 pub mod error;
 pub mod fences;
@@ -66,6 +67,7 @@ pub use components::{
     Components, Connectivity, PixelBox, Segment, class_segments, connected_components,
 };
 pub use config::{DescentConfig, ObstacleHeights, PAPER_CLEARANCE_M};
+pub use door_prior::DoorPrior;
 pub use edt::{DistanceField, PixelSpacing};
 pub use error::{DescentError, NoSafeSpot};
 pub use look::{

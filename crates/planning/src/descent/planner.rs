@@ -2,6 +2,7 @@
 
 use super::components::{Segment, class_segments, split_at_necks};
 use super::config::DescentConfig;
+use super::door_prior::{DoorPrior, door_prior};
 use super::edt::{DistanceField, distance_transform};
 use super::error::{DescentError, NoSafeSpot};
 use super::mask::PixelMask;
@@ -64,6 +65,9 @@ pub struct DescentPlan {
     pub motion: Option<Motion>,
     /// The safe spot, or why there is none.
     pub safe_spot: Result<SafeSpot, NoSafeSpot>,
+    /// Front door only: where the walkway meets the roof
+    /// ([`super::door_prior`]); the spot is the safe one nearest it.
+    pub door_prior: Option<DoorPrior>,
     /// The clearance map (m), when [`DescentConfig::keep_clearance_map`] is set.
     pub clearance_map: Option<DistanceField>,
 }
@@ -93,6 +97,7 @@ impl DescentPlan {
             motion: self.motion,
             safe_spot: self.safe_spot.as_ref().ok().copied(),
             no_safe_spot: self.safe_spot.as_ref().err().cloned(),
+            door_prior: self.door_prior,
         }
     }
 }
@@ -124,6 +129,9 @@ pub struct DescentSummary {
     pub over_region: bool,
     /// Where to fly.
     pub motion: Option<Motion>,
+    /// Front door only: where the walkway meets the roof.
+    #[serde(default)]
+    pub door_prior: Option<DoorPrior>,
     /// The safe spot, if any.
     pub safe_spot: Option<SafeSpot>,
     /// Why there is no safe spot, if none.
@@ -321,6 +329,7 @@ impl DescentPlanner {
             }
         }
         let mut chosen: Option<(DescentRegion, Result<SafeSpot, NoSafeSpot>)> = None;
+        let mut door: Option<DoorPrior> = None;
         for (kind, widened) in attempts {
             let region = if widened {
                 descent_region_widened(
@@ -333,6 +342,11 @@ impl DescentPlanner {
             } else {
                 descent_region(kind, &house, cfg)
             };
+            let mut region = region;
+            if target == DeliveryTarget::FrontDoor && kind == RegionKind::FrontPaved {
+                door = door_prior(&region.mask, &roof_distance_m, &front, m_per_px_mean);
+                region.toward_px = door.map(|d| d.contact_px);
+            }
             let spot = match find_safe_spot(
                 &region,
                 &clearance,
@@ -392,6 +406,7 @@ impl DescentPlanner {
             over_region,
             motion,
             safe_spot,
+            door_prior: door,
             clearance_map: cfg.keep_clearance_map.then_some(clearance),
         })
     }

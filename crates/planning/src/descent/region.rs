@@ -110,6 +110,10 @@ pub struct DescentRegion {
     pub centroid_px: Option<Vec2>,
     /// Number of pixels.
     pub area_px: usize,
+    /// The spot is the safe pixel nearest this one (the door prior,
+    /// `super::door_prior`), not the one nearest the roof; `None`: nearest
+    /// the roof and the house's axis.
+    pub toward_px: Option<Vec2>,
 }
 
 /// What [`descent_region`] needs to know about the house.
@@ -306,6 +310,7 @@ pub fn descent_region_widened(
         }
     }
     DescentRegion {
+        toward_px: None,
         kind,
         centroid_px: clean.centroid(),
         area_px: clean.count(),

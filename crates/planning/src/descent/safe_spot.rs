@@ -227,7 +227,11 @@ pub fn find_safe_spot(
         };
         let inside = inside_by(config.region_margin_m);
         let clear = c >= preferred_m;
-        let margin = if region.kind == RegionKind::FrontPaved {
+        let margin = if region.toward_px.is_some() {
+            // A spot to hover at in front of the door, not to land on: the
+            // region's edge does not matter, the wind margin does.
+            u8::from(clear)
+        } else if region.kind == RegionKind::FrontPaved {
             // A walkway too narrow for the full margin: its middle, not its
             // edge: a spot on a 1 m walkway's edge lands on the lawn beside
             // it (see docs/descent.md, 'a walkway's middle').
@@ -237,10 +241,20 @@ pub fn find_safe_spot(
             2 * u8::from(clear) + u8::from(inside)
         };
         let d_roof = roof_distance_m.get(u, v).unwrap_or(f32::INFINITY);
-        let cost = d_roof
-            + axis.map_or(0.0, |a| {
-                config.spot_lateral_weight * a.lateral_m(p.center())
-            });
+        let cost = match region.toward_px {
+            // Nearest the door prior (m on the ground).
+            Some(t) => {
+                let d = p.center() - t;
+                let s = ground_spacing(&camera.intrinsics, camera.height_m);
+                (d.x * s.along_u as f32).hypot(d.y * s.along_v as f32)
+            }
+            None => {
+                d_roof
+                    + axis.map_or(0.0, |a| {
+                        config.spot_lateral_weight * a.lateral_m(p.center())
+                    })
+            }
+        };
         let d_drone = p.center().distance_squared(p_drone);
         let better = match best {
             None => true,
@@ -275,7 +289,9 @@ pub fn find_safe_spot(
         center_px,
         clearance_m: clearance,
         roof_distance_m,
-        with_wind_margin: if region.kind == RegionKind::FrontPaved {
+        with_wind_margin: if region.toward_px.is_some() {
+            tier == 1
+        } else if region.kind == RegionKind::FrontPaved {
             tier % 2 == 1
         } else {
             tier >= 2
@@ -310,6 +326,7 @@ mod tests {
     fn region_of(labels: &LabelMap, kind: RegionKind, class: AerialClass) -> DescentRegion {
         let mask = PixelMask::of_class(labels, class);
         DescentRegion {
+            toward_px: None,
             kind,
             centroid_px: mask.centroid(),
             area_px: mask.count(),
@@ -542,6 +559,7 @@ mod tests {
             other => panic!("expected NoSafeSpot, got {other:?}"),
         }
         let empty = DescentRegion {
+            toward_px: None,
             kind: RegionKind::FrontYard,
             mask: PixelMask::new(200, 200),
             centroid_px: None,
@@ -581,6 +599,7 @@ mod tests {
         let roof = PixelMask::of_class(&m, AerialClass::Roof);
         let d_roof = distance_transform(&roof, ground_spacing(&cam.intrinsics, 10.0));
         let region = DescentRegion {
+            toward_px: None,
             kind: RegionKind::FrontYard,
             ..region_of(&m, RegionKind::FrontYard, AerialClass::Grass)
         };

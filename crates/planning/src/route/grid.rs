@@ -155,6 +155,27 @@ impl PlanningGrid {
         out
     }
 
+    /// The same grid with the obstacles within `radius_m` of `center`
+    /// (world x, y) taken out and the inflation redone: the last metres to
+    /// a door lie under eaves or a porch roof that the aerial image calls
+    /// roof, and are planned on the voxel map instead.
+    pub fn without_obstacles_near(&self, center: Vec2, radius_m: f32) -> Self {
+        let mut out = self.clone();
+        if !(center.is_finite() && radius_m > 0.0) {
+            return out;
+        }
+        for j in 0..self.height {
+            for i in 0..self.width {
+                let c = self.cell_center(GridCell::new(i as u32, j as u32));
+                if c.distance(center) <= radius_m {
+                    out.occupied.set(i, j, false);
+                }
+            }
+        }
+        out.inflate();
+        out
+    }
+
     fn inflate(&mut self) {
         let r = f64::from(self.config.resolution_m);
         let obstacles = if self.config.unseen_is_free {
@@ -348,6 +369,24 @@ mod tests {
             let out = g.cell_of(g.origin_m() + Vec2::splat(0.1)).unwrap();
             assert!(g.is_unseen(out) && g.is_blocked(out), "yaw {yaw}");
         }
+    }
+
+    #[test]
+    fn obstacles_near_a_point_come_out_and_the_rest_stay() {
+        let (_, aerial) = scene(0.3);
+        let g = PlanningGrid::from_aerial(&aerial, GridConfig::default()).unwrap();
+        // Open 1.5 m round a point on the wall x = 12 of the house (0..12, 0..6).
+        let opened = g.without_obstacles_near(Vec2::new(12.0, 3.0), 1.5);
+        let at =
+            |g: &PlanningGrid, x: f32, y: f32| g.is_blocked(g.cell_of(Vec2::new(x, y)).unwrap());
+        assert!(at(&g, 12.5, 3.0) && !at(&opened, 12.5, 3.0));
+        assert!(at(&g, 11.5, 3.0) && !at(&opened, 11.5, 3.0));
+        // Outside the disc the house still blocks, its inflation redone.
+        assert!(at(&opened, 12.5, 0.5) && at(&opened, 8.0, 3.0));
+        assert!(
+            at(&opened, 10.7, 3.0),
+            "the house beyond the disc is still inflated into it"
+        );
     }
 
     #[test]

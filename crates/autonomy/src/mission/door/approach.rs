@@ -1,27 +1,40 @@
 //! DoorApproach: the door's fused pose gives the drop point, 1 m out along
-//! its normal on the ground. Fly to a staging point farther out along the
-//! normal at the hover height (A* on the planning grid, replanned on the
-//! voxel map at 2 Hz), then straight in at the final height, facing the
-//! door, and land.
+//! its normal on the ground. Down to the final height where the drone is,
+//! then A* to the point above the drop point on the planning grid with the
+//! obstacles near the door taken out (the eaves and a porch roof, which the
+//! aerial image calls roof, overhang the last metre; the drone flies under
+//! them), replanned on the voxel map at 2 Hz while it goes on looking at
+//! the door, facing it; there, land.
 
 use super::super::context::MissionContext;
 use super::super::land::Land;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
+use super::trace_path;
 use doorstep_core::{Command, Vec2, Vec3};
-use doorstep_perception::door::DoorTrack;
-use doorstep_planning::route::{DRONE_RADIUS_M, find_path, to_flight_height};
+use doorstep_planning::route::{DRONE_RADIUS_M, PlanningGrid, Replan, find_path, replan_path};
 
 /// The drop point moves the plan only when the fused door moves it more
 /// than this (m).
 const REPLAN_ON_MOVE_M: f32 = 0.3;
 
-/// How much farther out than `DoorConfig::staging_extra_m` a staging point
-/// is looked for, in order (m).
-const STAGING_STEPS_M: [f32; 7] = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0];
+/// The planning grid's obstacles this near the door (m) come out: the drop
+/// point is 1 m out and eaves overhang up to a metre; the voxel map, which
+/// the front camera has been filling while looking at the door, guards it.
+const OPEN_NEAR_DOOR_M: f32 = 3.5;
 
-/// With no free point out along the normal, the nearest free cell within
-/// this of the first staging point is the staging point (m).
-const STAGING_SEARCH_M: f32 = 2.5;
+/// When the voxel map shows something within the drone's radius of the
+/// point above the drop point (a plant pot by the door, or stereo's noise
+/// on the wall beside a door in a corner), the hover point is the free one
+/// nearest it on rings this far out (m). The release is scored within 1 m
+/// of the drop point.
+const GOAL_RINGS_M: [f32; 4] = [0.0, 0.15, 0.3, 0.45];
+
+/// Headings tried on each ring.
+const GOAL_RING_STEPS: usize = 12;
+
+/// With no free hover point, the drone flies on toward the drop point
+/// until this near (m), the map growing as it goes, and then gives up.
+const GIVE_UP_WITHIN_M: f32 = 1.2;
 
 /// The DoorApproach phase.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -29,59 +42,116 @@ pub struct DoorApproach {
     path: Vec<Vec3>,
     next: usize,
     drop: Option<Vec3>,
-    final_leg: bool,
+    grid: Option<Box<PlanningGrid>>,
     last_look_s: Option<f64>,
-    /// Looks taken from the staging point; `None` before it is reached.
-    close_looks: Option<usize>,
-    /// The track as it was before the close looks, for when they see
-    /// nothing.
-    far_track: Option<DoorTrack>,
+    /// Whether the planned hover point was free in the voxel map.
+    goal_free: bool,
 }
 
-/// At most this many looks from the staging point re-fix the door; with
-/// none of them seeing it, the far estimate stands.
-const MAX_CLOSE_LOOKS: usize = 6;
+/// Where the approach goes, from the door track.
+#[derive(Debug, Clone, Copy)]
+struct Goals {
+    /// The drop point (ground).
+    drop: Vec3,
+    /// The door's point.
+    door: Vec3,
+    /// The door's horizontal outward normal (unit).
+    n: Vec2,
+}
 
-/// The drop point (ground), the staging point (at `z`) and the door's
-/// horizontal outward normal, from the track.
-fn goals(ctx: &MissionContext, far: Option<&DoorTrack>, z: f32) -> Option<(Vec3, Vec3, Vec2)> {
+/// The approach's goals from the track.
+fn goals(ctx: &MissionContext) -> Option<Goals> {
     let cfg = &ctx.config.door;
     let stage = ctx.door.as_ref()?;
-    let est = stage
-        .track
-        .estimate()
-        .or_else(|| far.and_then(|t| t.estimate()))?;
+    let est = stage.track.estimate()?;
     let n = est.normal_world.truncate();
     let n = (n.length() > 1e-3).then(|| n.normalize())?;
     let drop = est.drop_point(cfg.drop_offset_m, stage.ground_z).ok()?;
-    // The nearest point out along the normal, from `staging_extra_m` on,
-    // that the planning grid has free: a porch roof or the eaves make the
-    // aerial image block the first metres in front of some doors, and the
-    // straight leg in is checked on the voxel map instead.
-    let staging = STAGING_STEPS_M
-        .iter()
-        .map(|k| drop.truncate() + n * (cfg.staging_extra_m + k))
-        .find(|p| stage.grid.is_free_at(*p))
-        .or_else(|| {
-            // None free along the normal (the outline's eaves or a porch
-            // block it): the free cell nearest the first.
-            let first = drop.truncate() + n * cfg.staging_extra_m;
-            let cell = stage.grid.cell_of(first)?;
-            let free = stage.grid.nearest_free(cell, STAGING_SEARCH_M)?;
-            Some(stage.grid.cell_center(free))
-        })
-        .unwrap_or(drop.truncate() + n * cfg.staging_extra_m);
-    Some((drop, staging.extend(z), n))
+    Some(Goals {
+        drop,
+        door: est.point_world,
+        n,
+    })
 }
 
 impl DoorApproach {
-    /// Whether the close looks have fixed the door well enough.
-    fn close_enough(&self, ctx: &MissionContext) -> bool {
-        self.close_looks.is_some()
-            && ctx
-                .door
-                .as_ref()
-                .is_some_and(|s| s.door_found(&ctx.config.door))
+    /// Plans from `here` to the point above `drop` at height `z`: down to
+    /// `z` first, then the grid path with the door's surroundings open,
+    /// then checked and detoured on the voxel map.
+    fn plan(
+        &mut self,
+        ctx: &mut MissionContext,
+        now: f64,
+        here: Vec3,
+        goals: Goals,
+        z: f32,
+    ) -> Result<(), String> {
+        let Goals { drop, door, n } = goals;
+        let cfg = ctx.config.door.clone();
+        let Some(stage) = ctx.door.as_ref() else {
+            return Err("no door stage (internal)".into());
+        };
+        let grid = stage
+            .approach_grid
+            .without_obstacles_near(door.truncate(), OPEN_NEAR_DOOR_M);
+        let hits = |p: Vec3| stage.voxels.segment_collides(p, p, DRONE_RADIUS_M);
+        let candidates = GOAL_RINGS_M.iter().flat_map(|r| {
+            let steps = if *r == 0.0 { 1 } else { GOAL_RING_STEPS };
+            (0..steps).map(move |k| {
+                let a = k as f32 * std::f32::consts::TAU / steps as f32;
+                // The ring starts out along the normal.
+                let d = Vec2::new(n.x * a.cos() - n.y * a.sin(), n.x * a.sin() + n.y * a.cos());
+                (drop.truncate() + d * *r).extend(z)
+            })
+        });
+        let free_goal = candidates.into_iter().find(|p| !hits(*p));
+        let goal = match free_goal {
+            Some(g) => g,
+            None if here.truncate().distance(drop.truncate()) > GIVE_UP_WITHIN_M => {
+                // On toward it, to a point short of it, looking.
+                let back = (here.truncate() - drop.truncate()).normalize_or_zero();
+                (drop.truncate() + back * (0.8 * GIVE_UP_WITHIN_M)).extend(z)
+            }
+            None => {
+                return Err(format!(
+                    "path blocked: the voxel map shows something within {DRONE_RADIUS_M} m of \
+                     every point within {:.2} m of the point above the drop point ({:.1}, \
+                     {:.1}): hover and report, the package kept",
+                    GOAL_RINGS_M[GOAL_RINGS_M.len() - 1],
+                    drop.x,
+                    drop.y
+                ));
+            }
+        };
+        self.goal_free = free_goal.is_some();
+        let flat = find_path(
+            &grid,
+            here.truncate(),
+            goal.truncate(),
+            cfg.route.snap_radius_m,
+        )
+        .map_err(|e| {
+            format!(
+                "path blocked: no path to the point above the drop point ({:.1}, {:.1}): {e}",
+                goal.x, goal.y
+            )
+        })?;
+        let mut path = vec![here, here.truncate().extend(z)];
+        path.extend(flat.iter().skip(1).map(|p| p.extend(z)));
+        if path.last().is_some_and(|l| l.truncate() != goal.truncate()) {
+            path.push(goal);
+        }
+        // Checked on the voxel map before it is flown.
+        let path = match replan_path(&path, &stage.voxels, &grid, &cfg.replan) {
+            Ok(Replan::Clear) => path,
+            Ok(Replan::Detoured { path, .. }) => path,
+            Err(e) => return Err(format!("path blocked on the way to the door: {e}")),
+        };
+        self.path = path;
+        self.next = 1;
+        self.grid = Some(Box::new(grid));
+        trace_path(&mut ctx.trace, now, "approach", &self.path);
+        Ok(())
     }
 }
 
@@ -95,132 +165,82 @@ impl PhaseBehaviour for DoorApproach {
                 Transition::Fail("no door stage (internal)".into()),
             );
         };
-        let z = ground_z + ctx.config.hover_height_m;
+        let z = ground_z + cfg.final_height_m;
         let looking = self
             .last_look_s
             .is_none_or(|t| tick.now - t >= cfg.look_period_s);
-        if looking && !self.final_leg {
+        if looking {
             self.last_look_s = Some(tick.now);
             ctx.door_look(tick.now, tick.sensors);
         }
-        let Some((drop, staging, n)) = goals(ctx, self.far_track.as_ref(), z) else {
+        let Some(g) = goals(ctx) else {
             let reason =
                 "door lost: the track holds no estimate of the door (internal)".to_string();
             return Step::then(Command::Hover, Transition::Fail(reason));
         };
+        let (drop, n) = (g.drop, g.n);
         let yaw = (-n.y).atan2(-n.x);
-        let Some(stage) = ctx.door.as_ref() else {
-            return Step::then(
-                Command::Hover,
-                Transition::Fail("no door stage (internal)".into()),
-            );
-        };
-        if self.final_leg {
-            // Straight in along the normal at the final height, then land.
-            let target = drop.truncate().extend(ground_z + cfg.final_height_m);
-            if tick.arrived(ctx, target) {
-                return Step::then(
-                    Command::Position {
-                        p_world: target,
-                        yaw,
-                    },
-                    Transition::To(ActivePhase::Land(Land)),
-                );
-            }
-            return Step::stay(Command::Position {
-                p_world: target,
-                yaw,
-            });
-        }
         let moved = self
             .drop
             .is_none_or(|d| (d - drop).truncate().length() > REPLAN_ON_MOVE_M);
         if moved {
             self.drop = Some(drop);
-            match find_path(
-                &stage.grid,
-                here.truncate(),
-                staging.truncate(),
-                cfg.route.snap_radius_m,
-            ) {
-                Ok(points) => {
-                    self.path = to_flight_height(&points, z);
+            if let Err(reason) = self.plan(ctx, tick.now, here, g, z) {
+                return Step::then(Command::Hover, Transition::Fail(reason));
+            }
+        } else if looking && self.next < self.path.len() {
+            let (Some(stage), Some(grid)) = (ctx.door.as_ref(), self.grid.as_ref()) else {
+                return Step::then(
+                    Command::Hover,
+                    Transition::Fail("no door stage (internal)".into()),
+                );
+            };
+            let mut remaining = vec![here];
+            remaining.extend_from_slice(&self.path[self.next..]);
+            match replan_path(&remaining, &stage.voxels, grid, &cfg.replan) {
+                Ok(Replan::Clear) => {}
+                Ok(Replan::Detoured { path, .. }) => {
+                    self.path = path;
                     self.next = 1.min(self.path.len());
+                    trace_path(&mut ctx.trace, tick.now, "detour", &self.path);
                 }
                 Err(e) => {
-                    let reason = format!(
-                        "path blocked: no path to the door's staging point ({:.1}, {:.1}): {e}",
-                        staging.x, staging.y
-                    );
-                    return Step::then(Command::Hover, Transition::Fail(reason));
+                    // The map has grown: choose the hover point again, and
+                    // give up only when that finds none near the door.
+                    if let Err(reason) = self.plan(ctx, tick.now, here, g, z) {
+                        let reason = format!("path blocked on the way to the door: {e}; {reason}");
+                        return Step::then(Command::Hover, Transition::Fail(reason));
+                    }
                 }
             }
         } else if looking
-            && self.next < self.path.len()
-            && let Err(e) = stage.replan_rest(here, &mut self.path, &mut self.next, &cfg)
+            && !self.goal_free
+            && let Err(reason) = self.plan(ctx, tick.now, here, g, z)
         {
-            let reason = format!("path blocked on the way to the door: {e}");
             return Step::then(Command::Hover, Transition::Fail(reason));
         }
-        match self.path.get(self.next) {
-            Some(&goal) => {
-                if tick.arrived(ctx, goal) {
-                    self.next += 1;
-                }
-                Step::stay(Command::Position { p_world: goal, yaw })
-            }
-            None if self.close_looks.is_none_or(|n| n < MAX_CLOSE_LOOKS)
-                && !self.close_enough(ctx) =>
-            {
-                // At the staging point, 2 m from the door: the door is fixed
-                // again from here. Stereo's depth error grows with the square
-                // of range (`z^2 dd / (f B)`: a tenth of a pixel is 0.08 m at
-                // 4 m and 0.02 m at 2 m with the 160 px focal length and 0.12 m
-                // baseline), so the close looks replace the far ones.
-                if self.close_looks.is_none() {
-                    if let Some(stage) = ctx.door.as_mut() {
-                        self.far_track = DoorTrack::new(cfg.track)
-                            .ok()
-                            .map(|fresh| std::mem::replace(&mut stage.track, fresh));
-                    }
-                    self.close_looks = Some(0);
-                }
-                if looking {
-                    self.close_looks = self.close_looks.map(|n| n + 1);
-                }
-                let hold = self.path.last().copied().unwrap_or(here);
-                Step::stay(Command::Position { p_world: hold, yaw })
-            }
-            None => {
-                // The close looks saw nothing: the far estimate stands.
-                if let (Some(far), Some(stage)) = (self.far_track.take(), ctx.door.as_mut())
-                    && stage.track.estimate().is_none()
-                {
-                    stage.track = far;
-                }
-                let Some(stage) = ctx.door.as_ref() else {
-                    return Step::then(
-                        Command::Hover,
-                        Transition::Fail("no door stage (internal)".into()),
-                    );
-                };
-                // At the staging point: the last leg must be clear in the
-                // voxel map, from here down and in to the final height.
-                let target = drop.truncate().extend(ground_z + cfg.final_height_m);
-                if stage.voxels.segment_collides(here, target, DRONE_RADIUS_M) {
-                    let reason = format!(
-                        "path blocked: the voxel map shows something between the staging point \
-                         and the drop point ({:.1}, {:.1}): hover and report, the package kept",
-                        drop.x, drop.y
-                    );
-                    return Step::then(Command::Hover, Transition::Fail(reason));
-                }
-                self.final_leg = true;
-                Step::stay(Command::Position {
-                    p_world: target,
-                    yaw,
-                })
+        if self.next >= self.path.len() && !self.goal_free {
+            // Short of the drop point with no free hover point yet: choose
+            // again from here (it gives up this near).
+            if let Err(reason) = self.plan(ctx, tick.now, here, g, z) {
+                return Step::then(Command::Hover, Transition::Fail(reason));
             }
         }
+        let Some(&goal) = self.path.get(self.next) else {
+            return Step::then(
+                Command::Position { p_world: here, yaw },
+                Transition::To(ActivePhase::Land(Land)),
+            );
+        };
+        if tick.arrived(ctx, goal) {
+            self.next += 1;
+            if self.next == self.path.len() && self.goal_free {
+                return Step::then(
+                    Command::Position { p_world: goal, yaw },
+                    Transition::To(ActivePhase::Land(Land)),
+                );
+            }
+        }
+        Step::stay(Command::Position { p_world: goal, yaw })
     }
 }

@@ -5,6 +5,7 @@
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::approach::DoorApproach;
+use super::trace_path;
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{footprint_route, plan_route_path, to_flight_height};
 
@@ -38,12 +39,18 @@ impl PhaseBehaviour for DoorFollow {
         let z = stage.ground_z + hover;
         if !self.planned {
             self.planned = true;
-            let route = footprint_route(&stage.footprint, here.truncate(), None, &cfg.route)
-                .and_then(|r| plan_route_path(&stage.grid, here.truncate(), &r, &cfg.route));
+            let route = footprint_route(
+                &stage.footprint,
+                here.truncate(),
+                stage.door_prior,
+                &cfg.route,
+            )
+            .and_then(|r| plan_route_path(&stage.grid, here.truncate(), &r, &cfg.route));
             match route {
                 Ok(r) => {
                     self.path = to_flight_height(&r.points, z);
                     self.next = 1.min(self.path.len());
+                    trace_path(&mut ctx.trace, tick.now, "route", &self.path);
                 }
                 Err(e) => {
                     let reason = format!("path blocked: no route round the house: {e}");
@@ -72,7 +79,14 @@ impl PhaseBehaviour for DoorFollow {
                 );
             }
             if self.next < self.path.len()
-                && let Err(e) = stage.replan_rest(here, &mut self.path, &mut self.next, &cfg)
+                && let Err(e) = stage.replan_rest(
+                    tick.now,
+                    here,
+                    &mut self.path,
+                    &mut self.next,
+                    &cfg,
+                    &mut ctx.trace,
+                )
             {
                 let reason = format!("path blocked on the route round the house: {e}");
                 return Step::then(Command::Hover, Transition::Fail(reason));

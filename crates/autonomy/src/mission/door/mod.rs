@@ -28,8 +28,8 @@ pub mod follow;
 pub mod search;
 
 use super::config::DoorConfig;
-use crate::trace::{Snapshot, TraceEvent};
-use doorstep_core::{DepthImage, Sensors, StereoFrame, Transform, Vec2, Vec3};
+use crate::trace::{DoorShot, Snapshot, TraceEvent};
+use doorstep_core::{DepthImage, LabelMap, Sensors, StereoFrame, Transform, Vec2, Vec3};
 use doorstep_mapping::{AerialOccupancyGrid, VoxelMap, VoxelMapConfig};
 use doorstep_perception::door::PixelDepth;
 use doorstep_perception::door::{
@@ -38,7 +38,8 @@ use doorstep_perception::door::{
 };
 use doorstep_perception::stereo::{SgmConfig, StereoMatcher, to_gray};
 use doorstep_planning::route::{
-    PlanningGrid, Replan, RoofFootprint, check_front_door, footprint_from_roof_mask, replan_path,
+    GridConfig, PlanningGrid, Replan, RoofFootprint, check_front_door, footprint_from_roof_mask,
+    replan_path,
 };
 
 /// Depth of the front camera's left view: stereo matching, or the
@@ -98,6 +99,45 @@ impl FrontDepth for StereoDepth {
 /// eaves stand out from the wall by up to about a metre.
 const WALL_SEARCH_M: f32 = 1.5;
 
+/// The approach's grid inflates obstacles by the drone's radius and this
+/// (m), less than the route's margin: it flies slowly, near the house, with
+/// the front camera mapping what is ahead into the voxel map.
+pub const APPROACH_MARGIN_M: f32 = 0.1;
+
+/// A roof's edge overhangs its walls by this much at least (m): pitched
+/// roofs' eaves stand out 0.3-0.7 m, and the approach's grid takes this off
+/// every roof seen from above.
+pub const EAVES_M: f32 = 0.3;
+
+/// The label map with every roof pixel within [`EAVES_M`] of a non-roof
+/// pixel relabelled `Grass` (free ground at the approach's
+/// height); `fx` and `height_m` give the pixels' size on the ground.
+fn without_eaves(labels: &LabelMap, fx: f32, height_m: f32) -> LabelMap {
+    use doorstep_core::AerialClass;
+    use doorstep_planning::descent::{PixelMask, PixelSpacing, edt::distance_transform};
+    let (w, h) = (labels.width(), labels.height());
+    let not_roof = PixelMask::from_fn(w, h, |u, v| labels.get(u, v) != Some(AerialClass::Roof));
+    let m = f64::from(height_m / fx);
+    let d = distance_transform(
+        &not_roof,
+        PixelSpacing {
+            along_u: m,
+            along_v: m,
+        },
+    );
+    let mut out = labels.clone();
+    for v in 0..h {
+        for u in 0..w {
+            if labels.get(u, v) == Some(AerialClass::Roof)
+                && d.get(u, v).is_some_and(|x| x <= EAVES_M)
+            {
+                out.set(u, v, AerialClass::Grass);
+            }
+        }
+    }
+    out
+}
+
 /// The median depth inside a box (m), `None` with no depth there.
 fn median_depth(depth: &DepthImage, bbox: &doorstep_perception::door::ImageBox) -> Option<f32> {
     let (u0, v0) = (bbox.u_min.max(0.0) as usize, bbox.v_min.max(0.0) as usize);
@@ -116,6 +156,20 @@ fn median_depth(depth: &DepthImage, bbox: &doorstep_perception::door::ImageBox) 
     let mid = zs.len() / 2;
     let (_, m, _) = zs.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
     Some(*m)
+}
+
+/// Writes a path the stage flies to the trace (`TraceEvent::DoorPath`).
+pub(crate) fn trace_path(
+    trace: &mut crate::trace::MissionTrace,
+    now: f64,
+    purpose: &str,
+    points: &[Vec3],
+) {
+    trace.events.push(TraceEvent::DoorPath {
+        time_s: now,
+        purpose: purpose.into(),
+        points: points.to_vec(),
+    });
 }
 
 /// The door detector and the depth source the door stage sees through.
@@ -140,10 +194,18 @@ impl DoorSenses {
 pub struct DoorStage {
     /// The planning grid from the aerial image (obstacles inflated).
     pub grid: PlanningGrid,
+    /// The same with every roof shrunk by [`EAVES_M`] first: the walls
+    /// stand under the roof's edge, and the approach to a door flies under
+    /// the eaves.
+    pub approach_grid: PlanningGrid,
     /// The chosen roof's outline and its offset.
     pub footprint: RoofFootprint,
     /// From the house toward the street (world x, y, unit), when known.
     pub front: Option<Vec2>,
+    /// Where the walkway meets the house, seen from above (world x, y;
+    /// `doorstep_planning::descent::door_prior`): the search starts facing
+    /// it and the route goes that way first.
+    pub door_prior: Option<Vec2>,
     /// The ground's height in the estimated world frame (m).
     pub ground_z: f32,
     /// The 3D map from stereo.
@@ -172,6 +234,19 @@ impl DoorStage {
             .map_err(|e| format!("the aerial occupancy grid: {e}"))?;
         let grid = PlanningGrid::from_aerial(&aerial, config.grid)
             .map_err(|e| format!("the planning grid: {e}"))?;
+        let under_eaves = AerialOccupancyGrid::from_labels(
+            &without_eaves(labels, intrinsics.fx, height_m),
+            intrinsics,
+            height_m,
+            t_world_cam,
+        )
+        .map_err(|e| format!("the aerial occupancy grid under the eaves: {e}"))?;
+        let approach_config = GridConfig {
+            inflation_margin_m: config.grid.inflation_margin_m.min(APPROACH_MARGIN_M),
+            ..config.grid
+        };
+        let approach_grid = PlanningGrid::from_aerial(&under_eaves, approach_config)
+            .map_err(|e| format!("the approach's planning grid: {e}"))?;
         let footprint = footprint_from_roof_mask(&aerial, roof, &config.route)
             .map_err(|e| format!("the roof's footprint: {e}"))?;
         // The image's front direction in the world: the camera's axes u, v
@@ -180,6 +255,11 @@ impl DoorStage {
             let w = t_world_cam.transform_vector(Vec3::new(f.x, f.y, 0.0));
             let w = Vec2::new(w.x, w.y);
             (w.length() > 1e-6).then(|| w.normalize())
+        });
+        let door_prior = view.plan.door_prior.and_then(|d| {
+            let c = d.contact_px;
+            let p = t_world_cam.transform_point(intrinsics.back_project(c.x, c.y, height_m));
+            p.is_finite().then(|| p.truncate())
         });
         let voxels = VoxelMap::new(VoxelMapConfig {
             resolution_m: config.voxel_resolution_m,
@@ -190,8 +270,10 @@ impl DoorStage {
         let track = DoorTrack::new(config.track).map_err(|e| format!("the door track: {e}"))?;
         Ok(Self {
             grid,
+            approach_grid,
             footprint,
             front,
+            door_prior,
             ground_z,
             voxels,
             track,
@@ -279,25 +361,29 @@ impl DoorStage {
     /// The rest of a path (`path[*next..]`, flown from `here`) checked on
     /// the voxel map; with a detour round what the map shows, `path` becomes
     /// the detoured path from the drone and `next` its first point ahead.
-    /// The error is "path blocked"'s words.
+    /// Whether it detoured; the error is "path blocked"'s words. A detour
+    /// is written to the trace.
     pub fn replan_rest(
         &self,
+        now: f64,
         here: Vec3,
         path: &mut Vec<Vec3>,
         next: &mut usize,
         config: &DoorConfig,
-    ) -> Result<(), String> {
+        trace: &mut crate::trace::MissionTrace,
+    ) -> Result<bool, String> {
         let mut remaining = vec![here];
         remaining.extend_from_slice(path.get(*next..).unwrap_or(&[]));
         match replan_path(&remaining, &self.voxels, &self.grid, &config.replan) {
-            Ok(Replan::Clear) => {}
+            Ok(Replan::Clear) => Ok(false),
             Ok(Replan::Detoured { path: detoured, .. }) => {
                 *path = detoured;
                 *next = 1.min(path.len());
+                trace_path(trace, now, "detour", path);
+                Ok(true)
             }
-            Err(e) => return Err(e.to_string()),
+            Err(e) => Err(e.to_string()),
         }
-        Ok(())
     }
 
     /// Whether the track holds enough agreeing observations to approach.
@@ -360,6 +446,8 @@ impl DoorStage {
             Err(e) => return note(format!("door detector: {e}")),
         };
         let mut seen = Vec::new();
+        let mut boxes = Vec::new();
+        let mut fix = None;
         for det in detections.iter().filter(|d| d.kind == DoorKind::Door) {
             // The plane's inlier band follows stereo's depth error at the
             // door's range (`sigma_z = z^2 sigma_d / (f B)`): 0.06 m is right
@@ -403,10 +491,14 @@ impl DoorStage {
                         normal_world,
                     })
                     .map_err(|e| e.to_string())?;
-                Ok(point_world)
+                Ok((point_world, normal_world))
             });
+            boxes.push((det.bbox, verdict.is_ok()));
             seen.push(match verdict {
-                Ok(p) => format!("front door at ({:.2}, {:.2}, {:.2})", p.x, p.y, p.z),
+                Ok((p, n)) => {
+                    fix = Some((p, n));
+                    format!("front door at ({:.2}, {:.2}, {:.2})", p.x, p.y, p.z)
+                }
                 Err(e) => e,
             });
         }
@@ -420,6 +512,15 @@ impl DoorStage {
             doors: seen,
             garage_doors: garages,
             mapped_points: cloud.len(),
+        });
+        trace.keep_door_shot(DoorShot {
+            time_s: now,
+            image: frame.left,
+            depth,
+            intrinsics: k,
+            t_world_left,
+            boxes,
+            fix,
         });
     }
 }

@@ -14,7 +14,13 @@ pub struct DoorSearch {
     hold: Option<Vec3>,
     base_yaw: Option<f32>,
     next: usize,
+    last_look_s: Option<f64>,
+    repeats: usize,
 }
+
+/// Looks again from a heading that saw a door, at most this many times in
+/// the whole search.
+const MAX_REPEATS: usize = 3;
 
 /// `a - b` wrapped into (-pi, pi].
 pub(crate) fn yaw_error(a: f32, b: f32) -> f32 {
@@ -38,7 +44,13 @@ impl PhaseBehaviour for DoorSearch {
                 Transition::Fail("no door stage (internal)".into()),
             );
         };
-        let to_house = stage.house_center() - hold.truncate();
+        // Facing the door prior when there is one (the walkway's end, seen
+        // from above), else the house's centre.
+        let toward = stage
+            .door_prior
+            .filter(|d| d.distance(hold.truncate()) > 0.5)
+            .unwrap_or_else(|| stage.house_center());
+        let to_house = toward - hold.truncate();
         let base = *self
             .base_yaw
             .get_or_insert_with(|| to_house.y.atan2(to_house.x));
@@ -63,9 +75,23 @@ impl PhaseBehaviour for DoorSearch {
         let command = Command::Position { p_world: hold, yaw };
         let settled = yaw_error(tick.yaw(), yaw).abs() < cfg.yaw_tolerance_deg.to_radians()
             && tick.odo.velocity.length() < ctx.config.settle_speed_mps;
-        if settled {
-            self.next += 1;
+        let due = self
+            .last_look_s
+            .is_none_or(|t| tick.now - t >= cfg.look_period_s);
+        if settled && due {
+            self.last_look_s = Some(tick.now);
             ctx.door_look(tick.now, tick.sensors);
+            // A door seen from this heading is looked at again from it
+            // (a few times) rather than turned away from.
+            let seen = ctx
+                .door
+                .as_ref()
+                .is_some_and(|s| s.track.estimate().is_some());
+            if seen && self.repeats < MAX_REPEATS {
+                self.repeats += 1;
+            } else {
+                self.next += 1;
+            }
         }
         Step::stay(command)
     }
