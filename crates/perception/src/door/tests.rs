@@ -316,6 +316,43 @@ fn a_bad_first_frame_is_outvoted() {
     );
 }
 
+#[test]
+fn a_track_seeded_wrong_by_its_first_frames_starts_again_from_the_nearer_ones() {
+    // The first three frames, from far away, agree on a point 1 m off; every
+    // frame since says the door is elsewhere (seen this way on paper-20
+    // house 16 before the track could start again).
+    let (point, normal) = (Vec3::new(-18.0, 8.3, 1.05), Vec3::X);
+    let wrong = point + Vec3::new(1.0, -0.15, 0.1);
+    let mut rng = ChaCha8Rng::seed_from_u64(16);
+    let mut track = DoorTrack::new(DoorTrackConfig::default()).unwrap();
+    for _ in 0..3 {
+        track
+            .observe(observation(&mut rng, wrong, normal, 0.02))
+            .unwrap();
+    }
+    let mut decisions = Vec::new();
+    for _ in 0..8 {
+        decisions.push(
+            track
+                .observe(observation(&mut rng, point, normal, 0.05))
+                .unwrap(),
+        );
+    }
+    assert!(
+        matches!(decisions[0], TrackDecision::RejectedPoint { .. }),
+        "the gate holds at first: {decisions:?}"
+    );
+    let e = track.estimate().unwrap();
+    assert!(e.point_world.distance(point) < 0.08, "{}", e.point_world);
+    // Once moved, the wrong ones are the outliers.
+    assert!(matches!(
+        track
+            .observe(observation(&mut rng, wrong, normal, 0.02))
+            .unwrap(),
+        TrackDecision::RejectedPoint { .. }
+    ));
+}
+
 fn bad_obs() -> DoorObservation {
     DoorObservation {
         stamp_s: 0.0,

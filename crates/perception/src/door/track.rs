@@ -12,7 +12,9 @@
 //! median normal, is rejected and counted. The fused estimate is the mean of
 //! the kept observations inside that gate (the median alone would waste the
 //! averaging of independent frames); with fewer than the gating minimum it is
-//! their plain median.
+//! their plain median. Rejected observations are kept aside; when more of
+//! them agree with one another than the track holds, the first few frames
+//! were wrong together and the track starts again from the ones that agree.
 //!
 //! The drop point is the fused point moved [`DROP_OFFSET_M`] along the
 //! normal's horizontal direction, on the ground (paper Sec. V: "offset by a
@@ -121,6 +123,10 @@ pub struct DoorTrack {
     config: DoorTrackConfig,
     observations: VecDeque<DoorObservation>,
     rejected: usize,
+    /// The latest rejected observations (at most `max_observations`): when
+    /// more of them agree with one another than the track holds, the track
+    /// was seeded by a wrong first few and starts again from them.
+    outvoted: VecDeque<DoorObservation>,
 }
 
 fn median(mut xs: Vec<f32>) -> f32 {
@@ -161,6 +167,7 @@ impl DoorTrack {
             config,
             observations: VecDeque::new(),
             rejected: 0,
+            outvoted: VecDeque::new(),
         })
     }
 
@@ -205,17 +212,25 @@ impl DoorTrack {
             && let Some((centre, gate, normal)) = self.robust()
         {
             let distance_m = observation.point_world.distance(centre);
-            if distance_m > gate {
-                self.rejected += 1;
-                return Ok(TrackDecision::RejectedPoint {
+            let angle_deg = n.angle_between(normal).to_degrees();
+            let decision = if distance_m > gate {
+                Some(TrackDecision::RejectedPoint {
                     distance_m,
                     gate_m: gate,
-                });
-            }
-            let angle_deg = n.angle_between(normal).to_degrees();
-            if angle_deg > self.config.max_normal_deviation_deg {
+                })
+            } else if angle_deg > self.config.max_normal_deviation_deg {
+                Some(TrackDecision::RejectedNormal { angle_deg })
+            } else {
+                None
+            };
+            if let Some(decision) = decision {
                 self.rejected += 1;
-                return Ok(TrackDecision::RejectedNormal { angle_deg });
+                if self.outvoted.len() == self.config.max_observations {
+                    self.outvoted.pop_front();
+                }
+                self.outvoted.push_back(observation);
+                self.reseed_if_outvoted();
+                return Ok(decision);
             }
         }
         if self.observations.len() == self.config.max_observations {
@@ -223,6 +238,31 @@ impl DoorTrack {
         }
         self.observations.push_back(observation);
         Ok(TrackDecision::Accepted)
+    }
+
+    /// Starts the track again from the rejected observations when more of
+    /// them lie within twice the narrowest gate of one of them than the
+    /// track holds: the first few frames (from farthest away) agreed on a
+    /// wrong place, and every nearer frame since has said otherwise.
+    fn reseed_if_outvoted(&mut self) {
+        let radius = 2.0 * self.config.min_gate_m;
+        let agreeing = |o: &DoorObservation| -> Vec<DoorObservation> {
+            self.outvoted
+                .iter()
+                .filter(|q| q.point_world.distance(o.point_world) <= radius)
+                .copied()
+                .collect()
+        };
+        let best = self
+            .outvoted
+            .iter()
+            .map(agreeing)
+            .max_by_key(|c| c.len())
+            .unwrap_or_default();
+        if best.len() > self.observations.len() {
+            self.observations = best.into_iter().collect();
+            self.outvoted.clear();
+        }
     }
 
     /// The fused door, `None` before the first observation.
