@@ -82,8 +82,8 @@ pub enum TraceEvent {
         /// Time (s).
         time_s: f64,
         /// What for: `route` (round the house), `detour` (round what the
-        /// voxel map shows), `approach` (to the door's staging point) or
-        /// `final` (the straight leg in).
+        /// voxel map shows) or `approach` (to the point above the drop
+        /// point).
         purpose: String,
         /// The path's points (estimated world frame, m).
         points: Vec<Vec3>,

@@ -4,8 +4,8 @@
 //! and the same paths over the aerial image the route was planned on.
 //!
 //! Colours, in every picture: the route round the house cyan, a detour
-//! magenta, the approach to the staging point yellow, the straight leg in
-//! orange, the flown path (estimated) white and (true) purple, the door's
+//! magenta, the approach to the point above the drop point yellow, the
+//! flown path (estimated) white and (true) purple, the door's
 //! fused point and normal red, the drop point orange with a black ring, and
 //! (ground truth, the scoring's side only) the true drop point green.
 
@@ -22,7 +22,7 @@ use image::{Rgb, RgbImage};
 const ROUTE: [u8; 3] = [40, 220, 240];
 const DETOUR: [u8; 3] = [230, 40, 230];
 const APPROACH: [u8; 3] = [250, 230, 40];
-const FINAL: [u8; 3] = [255, 140, 0];
+const DROP: [u8; 3] = [255, 140, 0];
 const FLOWN_EST: [u8; 3] = [245, 245, 245];
 const FLOWN_TRUE: [u8; 3] = [150, 40, 200];
 const DOOR: [u8; 3] = [230, 30, 30];
@@ -42,8 +42,7 @@ fn path_color(purpose: &str) -> [u8; 3] {
     match purpose {
         "route" => ROUTE,
         "detour" => DETOUR,
-        "approach" => APPROACH,
-        _ => FINAL,
+        _ => APPROACH,
     }
 }
 
@@ -223,7 +222,7 @@ fn overlay(
         }
         let drop = est.point_world + n;
         if let Some(d) = to_px(drop.truncate().extend(z)) {
-            draw::filled_circle(img, d, 3, FINAL);
+            draw::filled_circle(img, d, 3, DROP);
             draw::hollow_circle(img, d, 4, [0, 0, 0]);
         }
     }

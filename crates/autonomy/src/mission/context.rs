@@ -55,6 +55,10 @@ pub struct MissionContext {
     pub door_senses: Option<super::door::DoorSenses>,
     /// The front-door stage's maps and track, once it has begun.
     pub door: Option<super::door::DoorStage>,
+    /// The lowest look on the way down (its frame, labels and height above
+    /// the ground): the front-door stage adds what it shows to the maps
+    /// from the spot's view, taken before most of the wind's push.
+    pub low_look: Option<(CameraFrame, LabelMap, f32)>,
 }
 
 impl MissionContext {
@@ -89,6 +93,7 @@ impl MissionContext {
             spot_view: None,
             door_senses: None,
             door: None,
+            low_look: None,
             near_miss_looks: 0,
         })
     }
@@ -122,7 +127,12 @@ impl MissionContext {
         let Some(view) = self.spot_view.as_ref().or(self.last.as_ref()) else {
             return Err("the front-door stage has no aerial view of the house to plan on".into());
         };
-        let stage = super::door::DoorStage::new(view, spot.ground.z, &self.config.door)?;
+        let stage = super::door::DoorStage::new(
+            view,
+            self.low_look.as_ref(),
+            spot.ground.z,
+            &self.config.door,
+        )?;
         self.door = Some(stage);
         Ok(())
     }

@@ -140,6 +140,9 @@ fn look_on_the_way_down(ctx: &mut MissionContext, sensors: &mut dyn Sensors, spo
         .intrinsics
         .scaled_to(labels.width() as u32, labels.height() as u32);
     let t_world_cam = frame.t_world_cam_est();
+    if ctx.target == DeliveryTarget::FrontDoor {
+        ctx.low_look = Some((frame.clone(), labels.clone(), height_m));
+    }
     let heights = &ctx.config.descent.obstacle_heights;
     let clearance = elevated_clearance_map(&labels, &k, height_m, heights);
     let clearance_at = |p: Vec3| -> Option<f32> {

@@ -36,6 +36,10 @@ const GOAL_RING_STEPS: usize = 12;
 /// until this near (m), the map growing as it goes, and then gives up.
 const GIVE_UP_WITHIN_M: f32 = 1.2;
 
+/// Farther than this from the next point of the path (m), the drone faces
+/// the way it flies; nearer, the door.
+const FACE_TRAVEL_BEYOND_M: f32 = 0.8;
+
 /// The DoorApproach phase.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct DoorApproach {
@@ -241,6 +245,15 @@ impl PhaseBehaviour for DoorApproach {
                 );
             }
         }
+        // Facing the way it flies while the next point is far (what it may
+        // run into is mapped before it gets there: a wall seen edge-on
+        // from the side is not), facing the door near it.
+        let ahead = goal.truncate() - here.truncate();
+        let yaw = if ahead.length() > FACE_TRAVEL_BEYOND_M {
+            ahead.y.atan2(ahead.x)
+        } else {
+            yaw
+        };
         Step::stay(Command::Position { p_world: goal, yaw })
     }
 }

@@ -7,7 +7,9 @@ use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::approach::DoorApproach;
 use super::trace_path;
 use doorstep_core::{Command, Vec2, Vec3};
-use doorstep_planning::route::{footprint_route, plan_route_path, to_flight_height};
+use doorstep_planning::route::{
+    FootprintRoute, RouteLeg, footprint_route, plan_route_path, to_flight_height,
+};
 
 /// How far the camera turns from the way ahead toward the house (rad):
 /// 30 deg keeps the way ahead 15 deg inside the 90 deg view.
@@ -20,6 +22,40 @@ pub struct DoorFollow {
     next: usize,
     planned: bool,
     last_look_s: Option<f64>,
+    /// The route as planned, for turning back.
+    route: Option<FootprintRoute>,
+    /// Whether the first leg was found blocked and the route turned back
+    /// to go round the other way.
+    turned_back: bool,
+}
+
+impl DoorFollow {
+    /// The first leg is blocked: the path from `here` back to the entry
+    /// and round the other way (the route's second leg), or why not.
+    fn turn_back(&mut self, ctx: &MissionContext, here: Vec3, z: f32) -> Result<(), String> {
+        let (Some(route), Some(stage)) = (self.route.as_ref(), ctx.door.as_ref()) else {
+            return Err("no route to turn back on (internal)".into());
+        };
+        let other_way = FootprintRoute {
+            waypoints: route
+                .waypoints
+                .iter()
+                .filter(|w| w.leg == RouteLeg::Second)
+                .copied()
+                .collect(),
+            ..route.clone()
+        };
+        if other_way.waypoints.is_empty() {
+            return Err("the first leg went all the way round".into());
+        }
+        let cfg = &ctx.config.door;
+        let path = plan_route_path(&stage.grid, here.truncate(), &other_way, &cfg.route)
+            .map_err(|e| e.to_string())?;
+        self.path = to_flight_height(&path.points, z);
+        self.next = 1.min(self.path.len());
+        self.turned_back = true;
+        Ok(())
+    }
 }
 
 impl PhaseBehaviour for DoorFollow {
@@ -28,7 +64,6 @@ impl PhaseBehaviour for DoorFollow {
             return Step::then(Command::Hover, Transition::Fail(reason));
         }
         let cfg = ctx.config.door.clone();
-        let hover = ctx.config.hover_height_m;
         let here = tick.p();
         let Some(stage) = ctx.door.as_ref() else {
             return Step::then(
@@ -36,7 +71,9 @@ impl PhaseBehaviour for DoorFollow {
                 Transition::Fail("no door stage (internal)".into()),
             );
         };
-        let z = stage.ground_z + hover;
+        // At the approach's height, not the hover height: a garage's eaves
+        // stand 2.4 m up, the top of the drone at the hover height 2.4 m.
+        let z = stage.ground_z + cfg.final_height_m;
         if !self.planned {
             self.planned = true;
             let route = footprint_route(
@@ -45,9 +82,13 @@ impl PhaseBehaviour for DoorFollow {
                 stage.door_prior,
                 &cfg.route,
             )
-            .and_then(|r| plan_route_path(&stage.grid, here.truncate(), &r, &cfg.route));
+            .and_then(|route| {
+                plan_route_path(&stage.grid, here.truncate(), &route, &cfg.route)
+                    .map(|r| (route, r))
+            });
             match route {
-                Ok(r) => {
+                Ok((route, r)) => {
+                    self.route = Some(route);
                     self.path = to_flight_height(&r.points, z);
                     self.next = 1.min(self.path.len());
                     trace_path(&mut ctx.trace, tick.now, "route", &self.path);
@@ -88,8 +129,22 @@ impl PhaseBehaviour for DoorFollow {
                     &mut ctx.trace,
                 )
             {
-                let reason = format!("path blocked on the route round the house: {e}");
-                return Step::then(Command::Hover, Transition::Fail(reason));
+                // Blocked on the way round: back, and round the other way
+                // (a narrow side yard on one side is common); blocked on
+                // that too, hold.
+                let turned = if self.turned_back {
+                    Err("the route had already turned back".to_string())
+                } else {
+                    self.turn_back(ctx, here, z)
+                };
+                match turned {
+                    Ok(()) => trace_path(&mut ctx.trace, tick.now, "route", &self.path),
+                    Err(why) => {
+                        let reason =
+                            format!("path blocked on the route round the house: {e} ({why})");
+                        return Step::then(Command::Hover, Transition::Fail(reason));
+                    }
+                }
             }
         }
         let Some(stage) = ctx.door.as_ref() else {

@@ -14,9 +14,9 @@
 //! * [`follow`]: no door yet: the route round the roof's footprint
 //!   (`doorstep_planning::route`), the side of the expected door first,
 //!   looking at the wall, a frame and a replan on the voxel map at 2 Hz.
-//! * [`approach`]: the door's fused pose gives the drop point; fly to a
-//!   staging point out along its normal, then in at the final height,
-//!   replanning on the voxel map, and land.
+//! * [`approach`]: the door's fused pose gives the drop point 1 m out;
+//!   down to the final height, A* on a grid under the eaves to the point
+//!   above it, replanned on the voxel map at 2 Hz, and land.
 //!
 //! Every frame ([`DoorStage::look`]) is mapped into the voxel map (the
 //! paper's OctoMap) and searched for doors; a door's pose comes from its box
@@ -138,6 +138,17 @@ fn without_eaves(labels: &LabelMap, fx: f32, height_m: f32) -> LabelMap {
     out
 }
 
+/// The world (x, y) centres of an aerial grid's occupied cells.
+fn occupied_points(aerial: &AerialOccupancyGrid) -> Vec<Vec2> {
+    use doorstep_mapping::aerial_grid::{Cell, Occupancy};
+    let (w, h) = (aerial.width() as u32, aerial.height() as u32);
+    (0..h)
+        .flat_map(|j| (0..w).map(move |i| Cell::new(i, j)))
+        .filter(|&c| aerial.occupancy(c) == Some(Occupancy::Occupied))
+        .map(|c| aerial.cell_to_world(c).truncate())
+        .collect()
+}
+
 /// The median depth inside a box (m), `None` with no depth there.
 fn median_depth(depth: &DepthImage, bbox: &doorstep_perception::door::ImageBox) -> Option<f32> {
     let (u0, v0) = (bbox.u_min.max(0.0) as usize, bbox.v_min.max(0.0) as usize);
@@ -222,7 +233,17 @@ impl DoorStage {
     /// The stage's maps from the aerial view the spot was chosen in (its
     /// labels, camera and plan: the chosen roof and the front), the ground
     /// `ground_z` (estimated world z, m) below it.
-    pub fn new(view: &Snapshot, ground_z: f32, config: &DoorConfig) -> Result<Self, String> {
+    /// `low_look` (a later down frame, its labels and height above the
+    /// ground) adds the obstacles it shows to both planning grids: the
+    /// wind pushes the drone about a metre on the way down, which the
+    /// odometry sees only in part, so the spot's view may stand off the
+    /// truth by that much and the lower, later view much less.
+    pub fn new(
+        view: &Snapshot,
+        low_look: Option<&(doorstep_core::CameraFrame, LabelMap, f32)>,
+        ground_z: f32,
+        config: &DoorConfig,
+    ) -> Result<Self, String> {
         let labels = &view.labels;
         let (w, h) = (labels.width(), labels.height());
         let intrinsics = &view.frame.intrinsics.scaled_to(w as u32, h as u32);
@@ -247,6 +268,22 @@ impl DoorStage {
         };
         let approach_grid = PlanningGrid::from_aerial(&under_eaves, approach_config)
             .map_err(|e| format!("the approach's planning grid: {e}"))?;
+        let (grid, approach_grid) = match low_look {
+            Some((frame, labels, height_m)) => {
+                let k = frame
+                    .intrinsics
+                    .scaled_to(labels.width() as u32, labels.height() as u32);
+                let t = frame.t_world_cam_est();
+                let add = |grid: PlanningGrid, labels: &LabelMap| -> Result<PlanningGrid, String> {
+                    let low = AerialOccupancyGrid::from_labels(labels, &k, *height_m, &t)
+                        .map_err(|e| format!("the lowest look's occupancy grid: {e}"))?;
+                    Ok(grid.with_obstacles(occupied_points(&low), 0.5 * low.resolution_m()))
+                };
+                let shrunk = without_eaves(labels, k.fx, *height_m);
+                (add(grid, labels)?, add(approach_grid, &shrunk)?)
+            }
+            None => (grid, approach_grid),
+        };
         let footprint = footprint_from_roof_mask(&aerial, roof, &config.route)
             .map_err(|e| format!("the roof's footprint: {e}"))?;
         // The image's front direction in the world: the camera's axes u, v
