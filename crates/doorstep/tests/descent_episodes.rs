@@ -467,15 +467,15 @@ fn a_spot_rejected_from_above_is_not_swapped_for_one_off_the_lot() {
 }
 
 /// A black car parked beside a driveway spot, with the default sensor
-/// noise: without the guard of the last metres (off by default, see
-/// `DescendConfig::guard_heights_m`) the drone touches its end
-/// 1.3 m above the driveway (the segmenter draws the car short from 25 m and
-/// misses it from 4 m, and the estimate has drifted 0.97 m); with it, the
-/// parallax between the 6 m and 4 m images shows the car standing beside
-/// the drone's axis, and the mission holds (docs/mission.md). The collision
-/// names the car as the scene file holds it.
+/// noise: the drone touches its end 1.3 m above the driveway (the segmenter
+/// draws the car short from 25 m and misses it from 4 m, and the estimate
+/// has drifted 0.97 m; issue 27, open). The guard of the last metres that
+/// held here lost its judging run on `holdout` and is out
+/// (docs/mission.md). What this pins: the scoring names what was touched,
+/// as the scene file holds it, and the case still touches it; a fix turns
+/// this into a test that it does not.
 #[test]
-fn a_black_car_beside_a_driveway_spot_is_not_touched() {
+fn the_black_car_beside_a_driveway_spot_is_touched_and_named() {
     let seed = 90028;
     let mut s = spec(
         generate(seed, &GeneratorParams::default()),
@@ -486,25 +486,11 @@ fn a_black_car_beside_a_driveway_spot_is_not_touched() {
     );
     s.flight = FlightConfig::default();
     s.segmenter = SegmenterKind::Unet;
-    assert!(
-        s.mission.descend.guard_heights_m.is_empty(),
-        "the guard is off by default"
-    );
-    let blind = run_episode(&s).unwrap().result;
-    assert!(
-        blind.collision,
-        "the case no longer touches the car: {blind:#?}"
-    );
-    let failure = blind.failure.clone().unwrap_or_default();
+    let r = run_episode(&s).unwrap().result;
+    assert!(r.collision, "the case no longer touches the car: {r:#?}");
+    let failure = r.failure.clone().unwrap_or_default();
     assert!(
         failure.contains("collision with car (lots[1].cars[1])"),
         "{failure}"
-    );
-    s.mission.descend.guard_heights_m = vec![6.0, 4.0];
-    let r = run_episode(&s).unwrap().result;
-    assert!(!r.collision, "{r:#?}");
-    assert!(
-        r.success || matches!(r.mission_outcome, Some(MissionOutcome::NoSafeSpot { .. })),
-        "{r:#?}"
     );
 }

@@ -249,7 +249,7 @@ pub struct ConfirmConfig {
 }
 
 /// [`super::descend`]: down to the hover height, looking down on the way to
-/// undo the wind's push, and guarding the last metres.
+/// undo the wind's push.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DescendConfig {
@@ -274,25 +274,6 @@ pub struct DescendConfig {
     /// (the error grows as `d dz / h`) and slide the spot onto the lawn. A
     /// yard is wide, and there the low look only helps.
     pub paved_look_min_height_m: f32,
-    /// Heights above the ground (m) of the guard images of the last metres.
-    /// Below the last look the wind still pushes (a quarter of a 20 m
-    /// descent's push from 5 m down), and a spot chosen 2.5 m from a parked
-    /// car from 25 m up can end under a metre from it where the segmenter
-    /// drew the car short (a black car on black asphalt). From the second
-    /// guard image on, each is compared with the one before: what stands up
-    /// grows faster than the ground as the drone descends, so its parallax
-    /// shows it without labels (`doorstep_planning::descent::parallax`), and
-    /// the camera is truly above where the drone is, so it sees the push.
-    /// Fewer than two heights: no guard, the default until its judging run
-    /// on the held-out houses is flown (docs/mission.md): its first version
-    /// held open lawn near the nadir, where a push error looks like a
-    /// height, and the sweep now judges only where heights differ.
-    pub guard_heights_m: Vec<f32>,
-    /// A guard look that finds something standing nearer the drone's axis
-    /// than this (m: the vehicle's 0.4 m radius, the push still to come and
-    /// the image's error) holds where it is: hovering above a car is safe,
-    /// descending beside it is not.
-    pub guard_clearance_m: f32,
 }
 
 /// [`super::land`]: the touchdown.
@@ -361,8 +342,6 @@ impl Default for DescendConfig {
             descent_look_min_height_m: 6.0,
             descent_look_radius_m: 1.5,
             paved_look_min_height_m: 12.0,
-            guard_heights_m: Vec::new(),
-            guard_clearance_m: 1.2,
         }
     }
 }
@@ -400,8 +379,6 @@ const FLAT_FIELDS: [(&str, &[&str]); 5] = [
             "descent_look_min_height_m",
             "descent_look_radius_m",
             "paved_look_min_height_m",
-            "guard_heights_m",
-            "guard_clearance_m",
         ],
     ),
     ("land", &["landed_range_m"]),
@@ -480,7 +457,6 @@ impl MissionConfig {
                 "descend.paved_look_min_height_m",
                 self.descend.paved_look_min_height_m,
             ),
-            ("descend.guard_clearance_m", self.descend.guard_clearance_m),
             ("door.yaw_tolerance_deg", self.door.yaw_tolerance_deg),
             ("door.voxel_resolution_m", self.door.voxel_resolution_m),
             ("door.max_range_m", self.door.max_range_m),
@@ -496,13 +472,10 @@ impl MissionConfig {
             }
         }
         self.door.validate()?;
-        for (name, heights) in [
-            (
-                "descent_look_heights_m",
-                &self.descend.descent_look_heights_m,
-            ),
-            ("guard_heights_m", &self.descend.guard_heights_m),
-        ] {
+        for (name, heights) in [(
+            "descent_look_heights_m",
+            &self.descend.descent_look_heights_m,
+        )] {
             if let Some(h) = heights.iter().find(|h| !(h.is_finite() && **h > 0.0)) {
                 return Err(MissionError::InvalidConfig(format!(
                     "mission.descend.{name} contains {h}: every height must be a positive number of metres"

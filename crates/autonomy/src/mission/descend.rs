@@ -15,12 +15,9 @@ use super::context::MissionContext;
 use super::land::Land;
 use super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use crate::trace::TraceEvent;
-use doorstep_core::{
-    Command, DeliveryTarget, Intrinsics, RgbImage, Sensors, Transform, Vec2, Vec3,
-};
+use doorstep_core::{Command, DeliveryTarget, Sensors, Vec2, Vec3};
 use doorstep_planning::descent::{
-    DescentPair, LookConfig, ParallaxConfig, RegionKind, elevated_clearance_map, look_in_region,
-    region_ground_class, standing_clearance,
+    LookConfig, RegionKind, elevated_clearance_map, look_in_region, region_ground_class,
 };
 
 /// The hover height counts as reached within this (m).
@@ -28,22 +25,11 @@ const AT_HEIGHT_TOLERANCE_M: f32 = 0.1;
 /// A look moves the spot only for at least this much more room (m).
 const LOOK_MIN_GAIN_M: f32 = 0.1;
 
-/// The Descend phase: the looks and guard looks still to take, highest
-/// first (heights above the ground, m).
+/// The Descend phase: the looks still to take, highest first (heights
+/// above the ground, m).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Descend {
     looks: Vec<f32>,
-    guards: Vec<f32>,
-    guard_frame: Option<GuardFrame>,
-}
-
-/// What a guard look found.
-#[derive(Debug, Clone, PartialEq)]
-enum Guard {
-    /// Nothing standing too near (or nothing to judge by): go on down.
-    Go,
-    /// Something standing too near the drone's axis: hold.
-    Blocked(String),
 }
 
 impl PhaseBehaviour for Descend {
@@ -56,8 +42,6 @@ impl PhaseBehaviour for Descend {
             .filter(|h| *h >= cfg.descent_look_min_height_m)
             .collect();
         self.looks.sort_by(|a, b| b.total_cmp(a));
-        self.guards = cfg.guard_heights_m.clone();
-        self.guards.sort_by(|a, b| b.total_cmp(a));
     }
 
     fn on_active(&mut self, ctx: &mut MissionContext, tick: &mut Tick<'_>) -> Step {
@@ -87,23 +71,6 @@ impl PhaseBehaviour for Descend {
             };
             if range >= lowest {
                 spot = look_on_the_way_down(ctx, tick.sensors, spot);
-            }
-        }
-        if self.guards.first().is_some_and(|&h| range <= h) {
-            self.guards.remove(0);
-            let (frame, guard) = guard_look(ctx, tick.sensors, spot, self.guard_frame.as_ref());
-            if frame.is_some() {
-                self.guard_frame = frame;
-            }
-            match guard {
-                Guard::Go => {}
-                Guard::Blocked(detail) => {
-                    let hold = Transition::Hold {
-                        detail,
-                        snapshot: false,
-                    };
-                    return Step::then(Command::Hover, hold);
-                }
             }
         }
         let goal = Vec3::new(spot.x, spot.y, ground_z + ctx.config.hover_height_m);
@@ -218,81 +185,6 @@ fn look_on_the_way_down(ctx: &mut MissionContext, sensors: &mut dyn Sensors, spo
     new_spot
 }
 
-/// One image of the guard's pair (see `DescendConfig::guard_heights_m`).
-#[derive(Debug, Clone, PartialEq)]
-struct GuardFrame {
-    image: RgbImage,
-    height_m: f32,
-    intrinsics: Intrinsics,
-    t_world_cam: Transform,
-}
-
-/// A guard look in the last metres: a down image here, and what stands up
-/// near the nadir, found by its parallax against the guard image taken
-/// higher up (`doorstep_planning::descent::parallax`).
-fn guard_look(
-    ctx: &mut MissionContext,
-    sensors: &mut dyn Sensors,
-    spot: Vec3,
-    previous: Option<&GuardFrame>,
-) -> (Option<GuardFrame>, Guard) {
-    let Ok(frame) = sensors.capture_down() else {
-        return (None, Guard::Go);
-    };
-    let height_m = ctx.ground_height(sensors, frame.pose_est.position.z - spot.z);
-    let (stamp_s, t_world_cam) = (frame.stamp_s, frame.t_world_cam_est());
-    let now = GuardFrame {
-        image: frame.image,
-        height_m,
-        intrinsics: frame.intrinsics,
-        t_world_cam,
-    };
-    let Some(prev) = previous else {
-        return (Some(now), Guard::Go);
-    };
-    // Where the lower camera is from the upper, in the upper camera's axes
-    // (the odometry's; the wind's unseen part is searched for).
-    let shift = prev
-        .t_world_cam
-        .inverse()
-        .transform_vector(now.t_world_cam.translation - prev.t_world_cam.translation);
-    let pair = DescentPair {
-        upper: &prev.image,
-        upper_height_m: prev.height_m,
-        lower: &now.image,
-        lower_height_m: now.height_m,
-        intrinsics: now.intrinsics,
-        odometry_shift_m: Vec2::new(shift.x, shift.y),
-    };
-    let cfg = ctx.config.descend.clone();
-    let parallax = ParallaxConfig {
-        radius_m: cfg.guard_clearance_m + 0.5,
-        ..ParallaxConfig::default()
-    };
-    let Some(found) = standing_clearance(&pair, &parallax) else {
-        return (Some(now), Guard::Go);
-    };
-    let nearest = found.nearest_m.unwrap_or(f32::INFINITY);
-    ctx.trace.events.push(TraceEvent::DescentLook {
-        time_s: stamp_s,
-        height_m,
-        method: "parallax".to_string(),
-        clearance_here_m: nearest,
-        moved_m: 0.0,
-        clearance_after_m: nearest,
-    });
-    if nearest >= cfg.guard_clearance_m {
-        return (Some(now), Guard::Go);
-    }
-    let detail = format!(
-        "at {height_m:.1} m over the spot ({:.1}, {:.1}), something stands {nearest:.2} m from \
-         the drone's axis (seen by its parallax between the images from {:.1} m and here): \
-         hover and report, do not descend beside it",
-        spot.x, spot.y, prev.height_m
-    );
-    (Some(now), Guard::Blocked(detail))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -360,36 +252,5 @@ mod tests {
         d.on_active(&mut ctx, &mut sensors.tick(0.0));
         let moved = ctx.spot.expect("the spot").ground;
         assert!(moved.y > -19.0 + 0.2, "{moved:?}");
-    }
-
-    #[test]
-    fn a_guard_pair_holds_beside_something_standing_and_goes_on_over_flat_ground() {
-        // A 1.5 m box whose edge is 0.6 m from the drone's axis.
-        for (boxed, want_hold) in [(true, true), (false, false)] {
-            let (mut ctx, mut d) = descending(DeliveryTarget::FrontPaved, Vec3::new(0.0, 9.0, 0.0));
-            d.looks.clear();
-            d.guards = vec![6.0, 4.0];
-            let mut sensors = FakeSensors::at(Vec3::new(0.0, 9.0, 6.0));
-            if boxed {
-                sensors.standing_box = Some((Vec2::new(0.6, 8.0), Vec2::new(2.5, 10.0), 1.5));
-            }
-            sensors.textured = true;
-            let step = d.on_active(&mut ctx, &mut sensors.tick(0.0));
-            assert_eq!(
-                step.next,
-                Transition::Stay,
-                "the first image only starts the pair"
-            );
-            sensors.pose.position.z = 4.0;
-            let step = d.on_active(&mut ctx, &mut sensors.tick(4.0));
-            match (&step.next, want_hold) {
-                (Transition::Hold { detail, .. }, true) => {
-                    assert!(detail.contains("stands"), "{detail}");
-                    assert_eq!(step.command, Command::Hover);
-                }
-                (Transition::Stay, false) => {}
-                (other, _) => panic!("box {boxed}: got {other:?}"),
-            }
-        }
     }
 }

@@ -101,10 +101,6 @@ pub struct FakeSensors {
     pub velocity: Vec3,
     /// Whether the range finder answers.
     pub range_ok: bool,
-    /// Draw a textured ground in the down images (black otherwise).
-    pub textured: bool,
-    /// A box standing on that ground: `(min, max, height)` (m).
-    pub standing_box: Option<(Vec2, Vec2, f32)>,
     frames: u64,
 }
 
@@ -120,8 +116,6 @@ impl FakeSensors {
             pose: Pose::new(p, std::f32::consts::FRAC_PI_2),
             velocity: Vec3::ZERO,
             range_ok: true,
-            textured: false,
-            standing_box: None,
             frames: 0,
         }
     }
@@ -142,47 +136,6 @@ impl FakeSensors {
     }
 }
 
-/// A grey level that changes every 5 cm of ground, the same for the same
-/// place (a hash of the cell, salted per surface).
-fn texture(p: Vec2, salt: u32) -> u8 {
-    let cell = (p * 20.0).floor();
-    let mut h = (cell.x as i32 as u32).wrapping_mul(0x9E37_79B1) ^ (cell.y as i32 as u32) ^ salt;
-    h = (h ^ (h >> 16)).wrapping_mul(0x85EB_CA6B);
-    h ^= h >> 13;
-    50 + (h % 150) as u8
-}
-
-impl FakeSensors {
-    /// The down image from the current pose: black, or the textured ground
-    /// with its box seen through a level pinhole camera (north up).
-    fn down_image(&self) -> RgbImage {
-        if !self.textured {
-            return RgbImage::new(IMAGE_PX, IMAGE_PX);
-        }
-        let k = Intrinsics::from_hfov(IMAGE_PX, IMAGE_PX, 90f32.to_radians());
-        let t = self.pose.to_transform().compose(&T_BODY_DOWNCAM);
-        let h = self.pose.position.z;
-        let mut raw = Vec::with_capacity((IMAGE_PX * IMAGE_PX * 3) as usize);
-        for v in 0..IMAGE_PX {
-            for u in 0..IMAGE_PX {
-                let at = |z: f32| {
-                    let g =
-                        t.transform_point(k.back_project(u as f32 + 0.5, v as f32 + 0.5, h - z));
-                    Vec2::new(g.x, g.y)
-                };
-                let grey = match self.standing_box {
-                    Some((lo, hi, z)) if at(z).cmpge(lo).all() && at(z).cmple(hi).all() => {
-                        texture(at(z), 7)
-                    }
-                    _ => texture(at(0.0), 0),
-                };
-                raw.extend_from_slice(&[grey, grey, grey]);
-            }
-        }
-        RgbImage::from_raw(IMAGE_PX, IMAGE_PX, raw).unwrap_or_default()
-    }
-}
-
 impl Sensors for FakeSensors {
     fn odometry(&self) -> Odometry {
         Odometry {
@@ -200,7 +153,7 @@ impl Sensors for FakeSensors {
             intrinsics: Intrinsics::from_hfov(IMAGE_PX, IMAGE_PX, 90f32.to_radians()),
             t_body_cam: T_BODY_DOWNCAM,
             pose_est: self.pose,
-            image: self.down_image(),
+            image: RgbImage::new(IMAGE_PX, IMAGE_PX),
         })
     }
 

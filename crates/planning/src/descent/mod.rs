@@ -51,7 +51,6 @@ pub mod look;
 pub mod mask;
 pub mod motion;
 pub mod orientation;
-pub mod parallax;
 pub mod planner;
 pub mod region;
 pub mod road;
@@ -76,7 +75,6 @@ pub use look::{
 pub use mask::{Pixel, PixelMask};
 pub use motion::{Motion, MotionGoal};
 pub use orientation::{FrontEstimate, FrontMethod, roof_rectangle_axis};
-pub use parallax::{DescentPair, ParallaxConfig, StandingClearance, standing_clearance};
 pub use planner::{AerialView, DescentPlan, DescentPlanner, DescentSummary};
 pub use region::{DescentRegion, RegionKind};
 pub use roof::{CameraGround, RoofChoice, RoofTracker};
