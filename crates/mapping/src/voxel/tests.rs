@@ -11,6 +11,10 @@ fn map() -> VoxelMap {
     }
 }
 
+/// The map's voxel size as the map computes with it (`f64::from` of its
+/// `f32` resolution), so that the reference walks the same grid.
+const MAP_RES: f64 = 0.1f32 as f64;
+
 /// The voxels whose closed cube the segment meets, by a slab test
 /// against every voxel of its bounding box, without the end point's.
 fn reference_ray(o: DVec3, e: DVec3, r: f64) -> HashSet<VoxelKey> {
@@ -134,7 +138,7 @@ fn insertion_matches_the_set_based_reference_over_several_clouds() {
         let origin = Vec3::new(0.05 * cloud as f32, -0.1, 0.3);
         let points = random_cloud(&mut rng, 150);
         fast.insert_point_cloud(origin, &points, 3.0);
-        reference_insert(&mut slow, origin, &points, 3.0, 0.1);
+        reference_insert(&mut slow, origin, &points, 3.0, MAP_RES);
     }
     let fast_known: HashMap<_, _> = fast.known_voxels().map(|(k, _, l)| (k, l)).collect();
     assert_eq!(fast_known.len(), slow.len());
@@ -178,9 +182,40 @@ fn the_cloud_numbers_wrap_without_losing_updates() {
         let origin = Vec3::new(0.1, 0.02 * cloud as f32, 0.2);
         let points = random_cloud(&mut rng, 60);
         fast.insert_point_cloud(origin, &points, 3.0);
-        reference_insert(&mut slow, origin, &points, 3.0, 0.1);
+        reference_insert(&mut slow, origin, &points, 3.0, MAP_RES);
         assert_eq!(same_as_reference(&fast, &slow), Ok(()), "cloud {cloud}");
     }
+}
+
+/// The case the property test below found on CI (2026-12-20): a ray that
+/// passes 3e-9 m from a voxel edge. The reference walked a grid of 0.1 m
+/// exactly while the map's is `0.1f32` (0.100000001 m), and the two took
+/// the edge on different sides; the reference now uses the map's own.
+#[test]
+fn a_cloud_cut_at_the_range_equals_the_reference() {
+    let (seed, origin, n, span, max_range) = (
+        883164061518436508u64,
+        Vec3::new(1.6462599, -1.0446123, 0.0),
+        22,
+        4.061061f32,
+        3.0166688f32,
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut fast = map();
+    let mut slow = HashMap::new();
+    let points: Vec<Vec3> = (0..n)
+        .map(|_| {
+            origin
+                + Vec3::new(
+                    rng.random_range(-span..span),
+                    rng.random_range(-span..span),
+                    rng.random_range(-span..span),
+                )
+        })
+        .collect();
+    fast.insert_point_cloud(origin, &points, max_range);
+    reference_insert(&mut slow, origin, &points, max_range, MAP_RES);
+    assert_eq!(same_as_reference(&fast, &slow), Ok(()));
 }
 
 proptest::proptest! {
@@ -215,7 +250,7 @@ proptest::proptest! {
                 })
                 .collect();
             fast.insert_point_cloud(origin, &points, max_range);
-            reference_insert(&mut slow, origin, &points, max_range, 0.1);
+            reference_insert(&mut slow, origin, &points, max_range, MAP_RES);
         }
         proptest::prop_assert_eq!(same_as_reference(&fast, &slow), Ok(()));
     }
