@@ -187,8 +187,23 @@ fn the_cloud_numbers_wrap_without_losing_updates() {
     }
 }
 
+/// `n` points uniform in the cube of half-side `span` round `origin`.
+fn cloud_around(rng: &mut ChaCha8Rng, origin: Vec3, n: usize, span: f32) -> Vec<Vec3> {
+    (0..n)
+        .map(|_| {
+            origin
+                + Vec3::new(
+                    rng.random_range(-span..span),
+                    rng.random_range(-span..span),
+                    rng.random_range(-span..span),
+                )
+        })
+        .collect()
+}
+
 /// The case the property test below found on CI (2026-12-20): a ray that
-/// passes 3e-9 m from a voxel edge. The reference walked a grid of 0.1 m
+/// passes 3e-8 m from a voxel edge (its crossings of the two planes at
+/// 1.01503396 and 1.01503399 m along it). The reference walked a grid of 0.1 m
 /// exactly while the map's is `0.1f32` (0.100000001 m), and the two took
 /// the edge on different sides; the reference now uses the map's own.
 #[test]
@@ -203,16 +218,7 @@ fn a_cloud_cut_at_the_range_equals_the_reference() {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut fast = map();
     let mut slow = HashMap::new();
-    let points: Vec<Vec3> = (0..n)
-        .map(|_| {
-            origin
-                + Vec3::new(
-                    rng.random_range(-span..span),
-                    rng.random_range(-span..span),
-                    rng.random_range(-span..span),
-                )
-        })
-        .collect();
+    let points = cloud_around(&mut rng, origin, n, span);
     fast.insert_point_cloud(origin, &points, max_range);
     reference_insert(&mut slow, origin, &points, max_range, MAP_RES);
     assert_eq!(same_as_reference(&fast, &slow), Ok(()));
@@ -239,16 +245,7 @@ proptest::proptest! {
         let mut slow = HashMap::new();
         for &(x, y, z) in &origins {
             let origin = Vec3::new(x, y, z);
-            let points: Vec<Vec3> = (0..n)
-                .map(|_| {
-                    origin
-                        + Vec3::new(
-                            rng.random_range(-span..span),
-                            rng.random_range(-span..span),
-                            rng.random_range(-span..span),
-                        )
-                })
-                .collect();
+            let points = cloud_around(&mut rng, origin, n, span);
             fast.insert_point_cloud(origin, &points, max_range);
             reference_insert(&mut slow, origin, &points, max_range, MAP_RES);
         }
