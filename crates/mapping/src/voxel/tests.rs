@@ -207,7 +207,7 @@ fn cloud_around(rng: &mut ChaCha8Rng, origin: Vec3, n: usize, span: f32) -> Vec<
 /// exactly while the map's is `0.1f32` (0.100000001 m), and the two took
 /// the edge on different sides; the reference now uses the map's own.
 #[test]
-fn a_cloud_cut_at_the_range_equals_the_reference() {
+fn a_ray_grazing_a_voxel_edge_equals_the_reference() {
     let (seed, origin, n, span, max_range) = (
         883164061518436508u64,
         Vec3::new(1.6462599, -1.0446123, 0.0),

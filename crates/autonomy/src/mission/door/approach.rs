@@ -47,6 +47,8 @@ pub struct DoorApproach {
     next: usize,
     drop: Option<Vec3>,
     grid: Option<Box<PlanningGrid>>,
+    /// The door point `grid` was opened round.
+    opened_at: Option<Vec2>,
     last_look_s: Option<f64>,
     /// Whether the planned hover point was free in the voxel map.
     goal_free: bool,
@@ -95,9 +97,17 @@ impl DoorApproach {
         let Some(stage) = ctx.door.as_ref() else {
             return Err("no door stage (internal)".into());
         };
-        let grid = stage
-            .approach_grid
-            .without_obstacles_near(door.truncate(), OPEN_NEAR_DOOR_M);
+        // The approach grid opened round the door, again only when the
+        // fused door has moved.
+        let grid = match (self.grid.take(), self.opened_at) {
+            (Some(g), Some(at)) if at.distance(door.truncate()) <= REPLAN_ON_MOVE_M => *g,
+            _ => {
+                self.opened_at = Some(door.truncate());
+                stage
+                    .approach_grid
+                    .without_obstacles_near(door.truncate(), OPEN_NEAR_DOOR_M)
+            }
+        };
         let hits = |p: Vec3| stage.voxels.segment_collides(p, p, DRONE_RADIUS_M);
         let candidates = GOAL_RINGS_M.iter().flat_map(|r| {
             let steps = if *r == 0.0 { 1 } else { GOAL_RING_STEPS };
@@ -199,15 +209,16 @@ impl PhaseBehaviour for DoorApproach {
                     Transition::Fail("no door stage (internal)".into()),
                 );
             };
-            let mut remaining = vec![here];
-            remaining.extend_from_slice(&self.path[self.next..]);
-            match replan_path(&remaining, &stage.voxels, grid, &cfg.replan) {
-                Ok(Replan::Clear) => {}
-                Ok(Replan::Detoured { path, .. }) => {
-                    self.path = path;
-                    self.next = 1.min(self.path.len());
-                    trace_path(&mut ctx.trace, tick.now, "detour", &self.path);
-                }
+            match stage.replan_rest(
+                grid,
+                tick.now,
+                here,
+                &mut self.path,
+                &mut self.next,
+                &cfg,
+                &mut ctx.trace,
+            ) {
+                Ok(_) => {}
                 Err(e) => {
                     // The map has grown: choose the hover point again, and
                     // give up only when that finds none near the door.

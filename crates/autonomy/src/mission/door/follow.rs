@@ -121,6 +121,7 @@ impl PhaseBehaviour for DoorFollow {
             }
             if self.next < self.path.len()
                 && let Err(e) = stage.replan_rest(
+                    &stage.grid,
                     tick.now,
                     here,
                     &mut self.path,

@@ -396,12 +396,15 @@ impl DoorStage {
     }
 
     /// The rest of a path (`path[*next..]`, flown from `here`) checked on
-    /// the voxel map; with a detour round what the map shows, `path` becomes
+    /// the voxel map, detours planned on `grid` (the route's or the
+    /// approach's); with a detour round what the map shows, `path` becomes
     /// the detoured path from the drone and `next` its first point ahead.
     /// Whether it detoured; the error is "path blocked"'s words. A detour
     /// is written to the trace.
+    #[allow(clippy::too_many_arguments)] // the path, its cursor and where to write: one call site each
     pub fn replan_rest(
         &self,
+        grid: &PlanningGrid,
         now: f64,
         here: Vec3,
         path: &mut Vec<Vec3>,
@@ -411,7 +414,7 @@ impl DoorStage {
     ) -> Result<bool, String> {
         let mut remaining = vec![here];
         remaining.extend_from_slice(path.get(*next..).unwrap_or(&[]));
-        match replan_path(&remaining, &self.voxels, &self.grid, &config.replan) {
+        match replan_path(&remaining, &self.voxels, grid, &config.replan) {
             Ok(Replan::Clear) => Ok(false),
             Ok(Replan::Detoured { path: detoured, .. }) => {
                 *path = detoured;
