@@ -72,7 +72,8 @@ impl PhaseBehaviour for DoorFollow {
             );
         };
         // At the approach's height, not the hover height: a garage's eaves
-        // stand 2.4 m up, the top of the drone at the hover height 2.4 m.
+        // can hang to about 2.2 m (2.6 m walls, a 0.7 m overhang pitched
+        // 30 deg), and the top of the drone at the hover height is 2.4 m.
         let z = stage.ground_z + cfg.final_height_m;
         if !self.planned {
             self.planned = true;
