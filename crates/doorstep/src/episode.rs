@@ -52,6 +52,55 @@ impl SegmenterKind {
     }
 }
 
+/// How the front door is found (EVALUATION.md, "Methods"). The yards and the
+/// paved area are flown by doorstep's descent whatever the method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The paper's method as built here: the descent nearest the door prior,
+    /// the search, the route round the footprint.
+    #[default]
+    Doorstep,
+    /// The paper's baseline: the descent at a random open spot in front of
+    /// the house, then frontier exploration (Yamauchi 1997) until the door
+    /// is found.
+    Frontier,
+    /// Knows the true drop point: the descent at the safe spot nearest it,
+    /// the door's pose given at every look (an oracle: reports say so).
+    Oracle,
+}
+
+impl Method {
+    /// The name `--methods` takes and reports print.
+    pub fn cli_name(self) -> &'static str {
+        match self {
+            Method::Doorstep => "doorstep",
+            Method::Frontier => "frontier",
+            Method::Oracle => "oracle",
+        }
+    }
+
+    /// Whether the method flies `target`: frontier and the oracle are ways
+    /// of finding a front door, so they fly only that target.
+    pub fn flies(self, target: DeliveryTarget) -> bool {
+        self == Method::Doorstep || target == DeliveryTarget::FrontDoor
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "doorstep" => Ok(Method::Doorstep),
+            "frontier" => Ok(Method::Frontier),
+            "oracle" => Ok(Method::Oracle),
+            other => Err(format!(
+                "unknown method `{other}`: use doorstep, frontier or oracle"
+            )),
+        }
+    }
+}
+
 /// Which door detector the front-door stage sees through.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
@@ -179,6 +228,8 @@ pub struct EpisodeSpec {
     pub flight: FlightConfig,
     /// The mission's parameters.
     pub mission: MissionConfig,
+    /// How the front door is found.
+    pub method: Method,
     /// The segmenter.
     pub segmenter: SegmenterKind,
     /// With [`SegmenterKind::Unet`]: a model directory to fly instead of the
@@ -244,7 +295,7 @@ pub struct EpisodeResult {
     pub success: bool,
     /// The target.
     pub target: DeliveryTarget,
-    /// The method (`doorstep`, later `frontier`, `oracle`).
+    /// The method (`doorstep`, `frontier`, `oracle`).
     pub method: String,
     /// The segmenter's name (`oracle`, `oracle-noisy`, `unet`).
     pub segmenter: String,
@@ -388,6 +439,13 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         );
     }
     validate_start(spec.start_offset_m, spec.start_yaw_rad)?;
+    if !spec.method.flies(spec.target) {
+        bail!(
+            "the {} method finds a front door; it does not fly --target {} (use --method doorstep)",
+            spec.method.cli_name(),
+            spec.target
+        );
+    }
     let scene = &spec.scene;
     let recipient = scene.recipient();
     let center = scene
@@ -492,7 +550,7 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
     let result = EpisodeResult {
         success: s.success,
         target: spec.target,
-        method: "doorstep".into(),
+        method: spec.method.cli_name().into(),
         segmenter: segmenter_name,
         oracle_used: spec.segmenter.is_oracle()
             || (spec.target == DeliveryTarget::FrontDoor

@@ -45,6 +45,7 @@ fn deliver(start: (f32, f32), height: f32, yaw_deg: f32, wind: f32) -> Result<bo
         start_yaw_rad: yaw_deg.to_radians(),
         flight,
         mission: MissionConfig::default(),
+        method: doorstep::episode::Method::Doorstep,
         segmenter: SegmenterKind::Oracle,
         segmenter_model: None,
         door_detector: None,

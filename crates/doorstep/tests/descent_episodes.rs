@@ -31,6 +31,7 @@ fn spec(
         start_yaw_rad: std::f32::consts::FRAC_PI_2,
         flight: FlightConfig::noiseless(),
         mission: MissionConfig::default(),
+        method: doorstep::episode::Method::Doorstep,
         segmenter: SegmenterKind::Oracle,
         segmenter_model: None,
         door_detector: None,

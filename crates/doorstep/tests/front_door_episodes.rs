@@ -22,6 +22,7 @@ fn front_door(seed: u64, detector: Option<DoorDetectorKind>, depth: DepthKind) -
         start_yaw_rad: std::f32::consts::FRAC_PI_2,
         flight: FlightConfig::noiseless(),
         mission: MissionConfig::default(),
+        method: doorstep::episode::Method::Doorstep,
         segmenter: SegmenterKind::Unet,
         segmenter_model: None,
         door_detector: detector,

@@ -218,6 +218,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 start_yaw_rad: std::f32::consts::FRAC_PI_2,
                 flight,
                 mission: mission.clone(),
+                method: doorstep::episode::Method::Doorstep,
                 segmenter: args.segmenter,
                 segmenter_model: args.segmenter_model.clone(),
                 door_detector: args.door.door_detector,

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use doorstep::episode::{EpisodeSpec, SegmenterKind, run_episode};
+use doorstep::episode::{EpisodeSpec, Method, SegmenterKind, run_episode};
 use doorstep::pictures::{self, save_png};
 use doorstep::scenes::{SceneSource, parse_xy};
 use doorstep_core::{DeliveryTarget, Vec2};
@@ -41,6 +41,12 @@ pub struct DeliverArgs {
     /// --out` wrote) instead of the shipped ones; reports name it `unet:DIR`.
     #[arg(long, value_name = "DIR")]
     pub segmenter_model: Option<std::path::PathBuf>,
+    /// How the front door is found: `doorstep` (the door prior, the search
+    /// and the route), `frontier` (the paper's baseline: frontier
+    /// exploration) or `oracle` (knows the true drop point; reports say so).
+    /// Frontier and the oracle fly `--target front-door` only.
+    #[arg(long, value_enum, default_value_t = Method::Doorstep)]
+    pub method: Method,
     /// The front-door stage.
     #[command(flatten)]
     pub door: super::DoorArgs,
@@ -118,6 +124,7 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
         start_yaw_rad: args.yaw.to_radians(),
         flight,
         mission,
+        method: args.method,
         segmenter: args.segmenter,
         segmenter_model: args.segmenter_model.clone(),
         door_detector: args.door.door_detector,
