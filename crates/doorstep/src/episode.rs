@@ -446,6 +446,9 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
             spec.target
         );
     }
+    if spec.method != Method::Doorstep {
+        bail!("the {} method is not built yet", spec.method.cli_name());
+    }
     let scene = &spec.scene;
     let recipient = scene.recipient();
     let center = scene
