@@ -2,7 +2,8 @@
 //! scores it. This is the only place the two meet (besides the benchmark).
 
 use anyhow::{Context, Result, bail};
-use doorstep_autonomy::mission::door::{DoorSenses, FrontDepth};
+use doorstep_autonomy::mission::door::{DoorSenses, FrontDepth, KnownDoor};
+use doorstep_autonomy::mission::DoorExploration;
 use doorstep_autonomy::{Mission, MissionConfig, MissionOutcome, MissionTrace, Phase};
 use doorstep_core::{
     CameraFrame, Command, DeliveryTarget, LabelMap, Pose, T_BODY_DOWNCAM, Vec2, Vec3, Vehicle,
@@ -204,6 +205,29 @@ impl Segmenter for OracleAdapter {
 
     fn name(&self) -> &str {
         self.0.name()
+    }
+}
+
+/// The recipient's true front door, given to the oracle method in the
+/// mission's estimated frame: the truth seen from the drone's true pose,
+/// re-expressed from its estimated one, as a perfect relative sensor
+/// would report it. The episode loop writes the true pose each step.
+struct TrueDoor {
+    center: Vec3,
+    normal: Vec3,
+    true_pose: Arc<std::sync::Mutex<Pose>>,
+}
+
+impl KnownDoor for TrueDoor {
+    fn door(&mut self, pose_est: &Pose) -> Option<(Vec3, Vec3)> {
+        let truth = *self.true_pose.lock().ok()?;
+        let est_from_true = pose_est
+            .to_transform()
+            .compose(&truth.to_transform().inverse());
+        Some((
+            est_from_true.transform_point(self.center),
+            est_from_true.transform_vector(self.normal),
+        ))
     }
 }
 
@@ -446,9 +470,6 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
             spec.target
         );
     }
-    if spec.method != Method::Doorstep {
-        bail!("the {} method is not built yet", spec.method.cli_name());
-    }
     let scene = &spec.scene;
     let recipient = scene.recipient();
     let center = scene
@@ -485,9 +506,35 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
             spec.seed,
         ))),
     };
-    let mut mission = Mission::new(spec.target, spec.mission.clone(), segmenter)
+    let mut mission_config = spec.mission.clone();
+    if spec.method == Method::Frontier {
+        mission_config.door.explore = DoorExploration::Frontier;
+        mission_config.door.random_spot_seed =
+            doorstep_core::rng::derive_seed(spec.seed, "frontier-spot");
+    }
+    let mut mission = Mission::new(spec.target, mission_config, segmenter)
         .context("mission configuration")?;
-    if let Some(DoorDetectorKind::Oracle) = spec.door_detector {
+    let true_pose = Arc::new(std::sync::Mutex::new(drone.true_pose()));
+    let known_door: Option<Box<dyn KnownDoor + Send>> = match spec.method {
+        Method::Oracle => {
+            let door = scene.front_door(recipient).context(
+                "the oracle method needs the recipient's front door, and this scene has none",
+            )?;
+            Some(Box::new(TrueDoor {
+                center: door.center,
+                normal: door.outward_normal,
+                true_pose: true_pose.clone(),
+            }))
+        }
+        Method::Doorstep | Method::Frontier => None,
+    };
+    // The oracle method finds the door by knowing it; its stage still
+    // needs a detector to exist, and the simulator's is the one at hand.
+    let door_detector = match (spec.method, spec.door_detector) {
+        (Method::Oracle, None) => Some(DoorDetectorKind::Oracle),
+        (_, d) => d,
+    };
+    if let Some(DoorDetectorKind::Oracle) = door_detector {
         let oracle = DoorOracle::new(
             drone.ground_truth(),
             spec.scene.clone(),
@@ -500,6 +547,7 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         mission = mission.with_door_senses(DoorSenses {
             detector: Box::new(DoorOracleAdapter(oracle)),
             depth,
+            known_door,
         });
     }
     let segmenter_name = mission.segmenter_name().to_string();
@@ -508,6 +556,9 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
     let mut late_obstacle: Option<Vec3> = None;
     while drone.time_s() < EPISODE_CAP_S && drone.collision().is_none() {
         let now = drone.time_s();
+        if let Ok(mut p) = true_pose.lock() {
+            *p = drone.true_pose();
+        }
         let cmd = mission.step(now, &mut drone);
         if let Err(e) = drone.send(&cmd) {
             abort = Some(format!("vehicle refused {cmd:?}: {e}"));
@@ -556,8 +607,9 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         method: spec.method.cli_name().into(),
         segmenter: segmenter_name,
         oracle_used: spec.segmenter.is_oracle()
+            || spec.method == Method::Oracle
             || (spec.target == DeliveryTarget::FrontDoor
-                && (spec.door_detector.is_some() || spec.depth == DepthKind::Oracle)),
+                && (door_detector.is_some() || spec.depth == DepthKind::Oracle)),
         door_perception: mission.door_senses_name(),
         scene: spec.scene_label.clone(),
         seed: spec.seed,

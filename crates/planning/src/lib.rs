@@ -7,7 +7,10 @@
 //! odometry pose estimate. And [`route`], the front-door stage's route round
 //! the house (Sec. V): the roof's offset outline from the aerial occupancy
 //! grid, A* on a 2D grid, replanning against the stereo voxel map, and the
-//! checks that a seen door is the recipient's front door.
+//! checks that a seen door is the recipient's front door. And [`frontier`],
+//! the paper's baseline: frontier exploration (Yamauchi 1997) on the voxel
+//! map projected to 2D.
 
 pub mod descent;
+pub mod frontier;
 pub mod route;

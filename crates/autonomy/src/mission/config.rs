@@ -11,6 +11,7 @@
 use doorstep_perception::door::{DoorPoseConfig, DoorTrackConfig};
 use doorstep_perception::stereo::SgmConfig;
 use doorstep_planning::descent::DescentConfig;
+use doorstep_planning::frontier::FrontierConfig;
 use doorstep_planning::route::{DoorCheckConfig, GridConfig, ReplanConfig, RouteConfig};
 use serde::{Deserialize, Serialize};
 
@@ -112,6 +113,29 @@ pub struct DoorConfig {
     pub route: RouteConfig,
     /// Replanning against the voxel map.
     pub replan: ReplanConfig,
+    /// How the door is looked for after the descent.
+    pub explore: DoorExploration,
+    /// Frontier exploration, with `explore: frontier`.
+    pub frontier: FrontierConfig,
+    /// With `explore: frontier`, the descent is at a random open spot in
+    /// front of the house, drawn with this seed (an episode sets it from its
+    /// own seed, so a run stays a function of its seed and configuration).
+    pub random_spot_seed: u64,
+}
+
+/// How the front-door stage looks for the door after the descent
+/// (EVALUATION.md, "Methods").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DoorExploration {
+    /// doorstep: the descent nearest the door prior, the +-45 deg search
+    /// facing it, then the route round the roof's footprint.
+    #[default]
+    Route,
+    /// The paper's baseline: the descent at a random open spot in front of
+    /// the house, then frontier exploration (`doorstep_planning::frontier`)
+    /// until the door is seen.
+    Frontier,
 }
 
 impl DoorConfig {
@@ -150,6 +174,7 @@ impl DoorConfig {
         sub("grid", self.grid.validate().map_err(|e| e.to_string()))?;
         sub("route", self.route.validate().map_err(|e| e.to_string()))?;
         sub("replan", self.replan.validate().map_err(|e| e.to_string()))?;
+        sub("frontier", self.frontier.validate())?;
         Ok(())
     }
 }
@@ -176,6 +201,9 @@ impl Default for DoorConfig {
             grid: GridConfig::default(),
             route: RouteConfig::default(),
             replan: ReplanConfig::default(),
+            explore: DoorExploration::Route,
+            frontier: FrontierConfig::default(),
+            random_spot_seed: 0,
         }
     }
 }

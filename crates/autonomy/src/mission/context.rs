@@ -5,12 +5,12 @@
 //! take); anything a later phase needs lives here, so a phase can be built,
 //! stepped and tested on its own with a context made for the test.
 
-use super::config::MissionConfig;
+use super::config::{DoorExploration, MissionConfig};
 use crate::trace::{MissionTrace, Snapshot, TraceEvent};
 use doorstep_core::{CameraFrame, DeliveryTarget, LabelMap, Sensors, Transform, Vec3};
 use doorstep_perception::Segmenter;
 use doorstep_planning::descent::{
-    AerialView, DescentConfig, DescentError, DescentPlan, DescentPlanner, RoofTracker,
+    AerialView, DescentConfig, DescentError, DescentPlan, DescentPlanner, DoorSpot, RoofTracker,
 };
 
 /// The spot the mission is flying to or descending at.
@@ -69,11 +69,21 @@ impl MissionContext {
         segmenter: Box<dyn Segmenter + Send>,
     ) -> Result<Self, super::MissionError> {
         config.validate()?;
+        // The frontier baseline descends at a random open spot in front of
+        // the house; doorstep nearest the door prior (a known door's drop
+        // point replaces it per view, `try_perceive`).
+        let door_spot = match config.door.explore {
+            DoorExploration::Route => DoorSpot::NearDoorPrior,
+            DoorExploration::Frontier => DoorSpot::Random {
+                seed: config.door.random_spot_seed,
+            },
+        };
         let planner = |keep_clearance_map| {
             DescentPlanner::new(DescentConfig {
                 keep_clearance_map,
                 ..config.descent.clone()
             })
+            .map(|p| p.with_door_spot(door_spot))
             .map_err(|e| super::MissionError::InvalidConfig(e.to_string()))
         };
         Ok(Self {
@@ -127,14 +137,28 @@ impl MissionContext {
         let Some(view) = self.spot_view.as_ref().or(self.last.as_ref()) else {
             return Err("the front-door stage has no aerial view of the house to plan on".into());
         };
-        let stage = super::door::DoorStage::new(
+        let mut stage = super::door::DoorStage::new(
             view,
             self.low_look.as_ref(),
             spot.ground.z,
             &self.config.door,
         )?;
+        // A door known from outside is where the search faces.
+        if let Some((door, _)) = self.known_door(view.frame.pose_est) {
+            stage.door_prior = Some(door.truncate());
+        }
         self.door = Some(stage);
         Ok(())
+    }
+
+    /// The recipient's front door (point, outward normal; estimated world
+    /// frame) when the senses know it from outside (the oracle method).
+    pub fn known_door(&mut self, pose_est: doorstep_core::Pose) -> Option<(Vec3, Vec3)> {
+        self.door_senses
+            .as_mut()?
+            .known_door
+            .as_mut()?
+            .door(&pose_est)
     }
 
     /// One frame of the front-door stage (`DoorStage::look`); nothing when
@@ -214,9 +238,21 @@ impl MissionContext {
         } else {
             &self.planner
         };
-        let plan = planner
-            .plan(&view, self.target, &mut self.tracker)
-            .map_err(|e: DescentError| e.to_string())?;
+        let known = self
+            .door_senses
+            .as_mut()
+            .and_then(|s| s.known_door.as_mut())
+            .and_then(|k| k.door(&frame.pose_est));
+        let drop_offset_m = self.config.door.drop_offset_m;
+        let plan = match known {
+            // The safe spot nearest the known door's drop point.
+            Some((door, normal)) => planner
+                .clone()
+                .with_door_spot(DoorSpot::Near(door + normal * drop_offset_m))
+                .plan(&view, self.target, &mut self.tracker),
+            None => planner.plan(&view, self.target, &mut self.tracker),
+        }
+        .map_err(|e: DescentError| e.to_string())?;
         Ok((plan, frame, labels, height_m))
     }
 

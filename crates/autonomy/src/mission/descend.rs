@@ -12,6 +12,7 @@
 //! the descent goes on, as the paper's does.
 
 use super::context::MissionContext;
+use super::config::DoorExploration;
 use super::land::Land;
 use super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use crate::trace::TraceEvent;
@@ -86,7 +87,10 @@ impl PhaseBehaviour for Descend {
         match ctx.target {
             DeliveryTarget::FrontDoor => Step::then(
                 command,
-                Transition::To(ActivePhase::DoorSearch(Default::default())),
+                Transition::To(match ctx.config.door.explore {
+                    DoorExploration::Route => ActivePhase::DoorSearch(Default::default()),
+                    DoorExploration::Frontier => ActivePhase::DoorExplore(Default::default()),
+                }),
             ),
             _ => Step::then(command, Transition::To(ActivePhase::Land(Land))),
         }

@@ -18,7 +18,8 @@
 //! ```
 //!
 //! For the front door, `Descend` hands over to the front-door stage
-//! ([`door`]): `DoorSearch -> (DoorFollow ->) DoorApproach -> Land`.
+//! ([`door`]): `DoorSearch -> (DoorFollow ->) DoorApproach -> Land`, or for
+//! the frontier baseline `DoorExplore -> DoorApproach -> Land`.
 
 mod arrive;
 pub mod config;
@@ -37,7 +38,7 @@ mod testing;
 mod transit;
 
 pub use config::{
-    ConfirmConfig, DescendConfig, DoorConfig, LandConfig, MissionConfig, MissionError,
+    ConfirmConfig, DescendConfig, DoorConfig, DoorExploration, LandConfig, MissionConfig, MissionError,
     SafeSpotConfig, TransitConfig,
 };
 pub use context::{MissionContext, Spot};
@@ -70,6 +71,9 @@ pub enum Phase {
     DoorSearch,
     /// Front door: flying round the house along its footprint, looking.
     DoorFollow,
+    /// Front door, the frontier baseline: exploring frontiers of the voxel
+    /// map until the door is seen.
+    DoorExplore,
     /// Front door: flying to the drop point in front of the door.
     DoorApproach,
     /// Landing.
@@ -192,6 +196,7 @@ pub(crate) enum ActivePhase {
     Descend(descend::Descend),
     DoorSearch(door::search::DoorSearch),
     DoorFollow(door::follow::DoorFollow),
+    DoorExplore(door::explore::DoorExplore),
     DoorApproach(door::approach::DoorApproach),
     Land(land::Land),
     Release(release::Release),
@@ -213,6 +218,7 @@ impl ActivePhase {
             ActivePhase::Descend(_) => Phase::Descend,
             ActivePhase::DoorSearch(_) => Phase::DoorSearch,
             ActivePhase::DoorFollow(_) => Phase::DoorFollow,
+            ActivePhase::DoorExplore(_) => Phase::DoorExplore,
             ActivePhase::DoorApproach(_) => Phase::DoorApproach,
             ActivePhase::Land(_) => Phase::Land,
             ActivePhase::Release(_) => Phase::Release,
@@ -233,6 +239,7 @@ impl ActivePhase {
             ActivePhase::Descend(p) => p,
             ActivePhase::DoorSearch(p) => p,
             ActivePhase::DoorFollow(p) => p,
+            ActivePhase::DoorExplore(p) => p,
             ActivePhase::DoorApproach(p) => p,
             ActivePhase::Land(p) => p,
             ActivePhase::Release(p) => p,

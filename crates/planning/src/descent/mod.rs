@@ -75,8 +75,8 @@ pub use look::{
 pub use mask::{Pixel, PixelMask};
 pub use motion::{Motion, MotionGoal};
 pub use orientation::{FrontEstimate, FrontMethod, roof_rectangle_axis};
-pub use planner::{AerialView, DescentPlan, DescentPlanner, DescentSummary};
-pub use region::{DescentRegion, RegionKind};
+pub use planner::{AerialView, DescentPlan, DescentPlanner, DescentSummary, DoorSpot};
+pub use region::{DescentRegion, RANDOM_SPOT_CELL_M, RegionKind, SpotRule};
 pub use roof::{CameraGround, RoofChoice, RoofTracker};
 pub use safe_spot::{HouseAxis, SafeSpot, elevated_clearance_map, elevated_obstacle_mask};
 pub use yards::YardSplit;

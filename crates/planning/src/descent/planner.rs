@@ -9,7 +9,7 @@ use super::mask::PixelMask;
 use super::motion::{Motion, MotionGoal, is_over_region, motion_toward};
 use super::orientation::{FrontEstimate, estimate_front};
 use super::region::{
-    DescentRegion, HouseContext, RegionKind, descent_region, descent_region_widened,
+    DescentRegion, HouseContext, RegionKind, SpotRule, descent_region, descent_region_widened,
 };
 use super::roof::{CameraGround, RoofChoice, RoofTracker, roof_by_centroid_eq1};
 use super::safe_spot::{
@@ -164,13 +164,40 @@ pub struct DescentSummary {
 #[derive(Debug, Clone, Default)]
 pub struct DescentPlanner {
     config: DescentConfig,
+    door_spot: DoorSpot,
+}
+
+/// Where a front-door delivery descends: the method's choice (EVALUATION.md,
+/// "Methods"); the other targets ignore it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum DoorSpot {
+    /// The safe spot nearest the door prior (doorstep).
+    #[default]
+    NearDoorPrior,
+    /// A random open spot in front of the house (the frontier baseline),
+    /// drawn with this seed ([`super::SpotRule::Random`]).
+    Random {
+        /// The draw's seed.
+        seed: u64,
+    },
+    /// The safe spot nearest this point (world, estimated frame): a drop
+    /// point known from outside (the oracle).
+    Near(Vec3),
 }
 
 impl DescentPlanner {
     /// A planner with a validated configuration.
     pub fn new(config: DescentConfig) -> Result<Self, DescentError> {
         config.validate()?;
-        Ok(Self { config })
+        Ok(Self {
+            config,
+            door_spot: DoorSpot::default(),
+        })
+    }
+
+    /// The same planner descending for the front door at `door_spot`.
+    pub fn with_door_spot(self, door_spot: DoorSpot) -> Self {
+        Self { door_spot, ..self }
     }
 
     /// The configuration.
@@ -343,9 +370,20 @@ impl DescentPlanner {
                 descent_region(kind, &house, cfg)
             };
             let mut region = region;
-            if target == DeliveryTarget::FrontDoor && kind == RegionKind::FrontPaved {
-                door = door_prior(&region.mask, &roof_distance_m, &front, m_per_px_mean);
-                region.toward_px = door.map(|d| d.contact_px);
+            if target == DeliveryTarget::FrontDoor {
+                if kind == RegionKind::FrontPaved {
+                    door = door_prior(&region.mask, &roof_distance_m, &front, m_per_px_mean);
+                }
+                region.spot_rule = match self.door_spot {
+                    DoorSpot::NearDoorPrior if kind == RegionKind::FrontPaved => {
+                        door.map_or(SpotRule::NearRoof, |d| SpotRule::Toward(d.contact_px))
+                    }
+                    DoorSpot::NearDoorPrior => SpotRule::NearRoof,
+                    DoorSpot::Random { seed } => SpotRule::Random { seed },
+                    DoorSpot::Near(p) => camera
+                        .ground_pixel(p)
+                        .map_or(SpotRule::NearRoof, SpotRule::Toward),
+                };
             }
             let spot = match find_safe_spot(
                 &region,

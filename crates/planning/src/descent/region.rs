@@ -110,10 +110,39 @@ pub struct DescentRegion {
     pub centroid_px: Option<Vec2>,
     /// Number of pixels.
     pub area_px: usize,
-    /// The spot is the safe pixel nearest this one (the door prior,
-    /// `super::door_prior`), not the one nearest the roof; `None`: nearest
-    /// the roof and the house's axis.
-    pub toward_px: Option<Vec2>,
+    /// How the safe spot is chosen among the safe pixels.
+    pub spot_rule: SpotRule,
+}
+
+/// How [`super::find_safe_spot`] chooses among the region's safe pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum SpotRule {
+    /// Nearest the roof and the house's axis: the yards and the paved area.
+    #[default]
+    NearRoof,
+    /// Nearest this pixel: a place to hover in front of the door (the door
+    /// prior, `super::door_prior`, or a drop point known from outside).
+    Toward(Vec2),
+    /// A random safe pixel, for the frontier baseline's "random open spot
+    /// in front of the house": each pixel's ground point, in
+    /// [`RANDOM_SPOT_CELL_M`] world cells, is hashed with `seed` and the
+    /// smallest hash wins, so that the draw stays on the same ground from
+    /// one view to the next.
+    Random {
+        /// The draw's seed.
+        seed: u64,
+    },
+}
+
+/// The world cell (m) [`SpotRule::Random`] draws in.
+pub const RANDOM_SPOT_CELL_M: f32 = 0.5;
+
+impl SpotRule {
+    /// Whether the spot is a place to hover in front of the door rather
+    /// than to land on.
+    pub fn is_for_the_door(&self) -> bool {
+        !matches!(self, SpotRule::NearRoof)
+    }
 }
 
 /// What [`descent_region`] needs to know about the house.
@@ -310,7 +339,7 @@ pub fn descent_region_widened(
         }
     }
     DescentRegion {
-        toward_px: None,
+        spot_rule: SpotRule::NearRoof,
         kind,
         centroid_px: clean.centroid(),
         area_px: clean.count(),

@@ -96,9 +96,16 @@ impl CameraGround {
     }
 
     /// Image point of a world point, `None` behind the camera.
-    fn image_point(&self, p_world: Vec3) -> Option<Vec2> {
+    pub(crate) fn image_point(&self, p_world: Vec3) -> Option<Vec2> {
         let p_cam = self.t_world_cam.inverse().transform_point(p_world);
         self.intrinsics.project(p_cam).map(|(u, v)| Vec2::new(u, v))
+    }
+
+    /// Image point of the ground under world point `p` (x, y; on the plane
+    /// `height_m` below the camera), `None` behind the camera.
+    pub(crate) fn ground_pixel(&self, p_world: Vec3) -> Option<Vec2> {
+        let z = self.t_world_cam.translation.z - self.height_m;
+        self.image_point(Vec3::new(p_world.x, p_world.y, z))
     }
 }
 

@@ -50,7 +50,7 @@ use super::config::{DescentConfig, ObstacleHeights};
 use super::edt::{DistanceField, PixelSpacing, distance_transform, distance_transform_with_border};
 use super::error::{DescentError, NoSafeSpot};
 use super::mask::{Pixel, PixelMask};
-use super::region::{DescentRegion, RegionKind};
+use super::region::{DescentRegion, RANDOM_SPOT_CELL_M, RegionKind, SpotRule};
 use super::roof::CameraGround;
 use doorstep_core::{Intrinsics, LabelMap};
 use glam::{Vec2, Vec3};
@@ -227,7 +227,7 @@ pub fn find_safe_spot(
         };
         let inside = inside_by(config.region_margin_m);
         let clear = c >= preferred_m;
-        let margin = if region.toward_px.is_some() {
+        let margin = if region.spot_rule.is_for_the_door() {
             // A spot to hover at in front of the door, not to land on: the
             // region's edge does not matter, the wind margin does.
             u8::from(clear)
@@ -241,14 +241,15 @@ pub fn find_safe_spot(
             2 * u8::from(clear) + u8::from(inside)
         };
         let d_roof = roof_distance_m.get(u, v).unwrap_or(f32::INFINITY);
-        let cost = match region.toward_px {
+        let cost = match region.spot_rule {
             // Nearest the door prior (m on the ground).
-            Some(t) => {
+            SpotRule::Toward(t) => {
                 let d = p.center() - t;
                 let s = ground_spacing(&camera.intrinsics, camera.height_m);
                 (d.x * s.along_u as f32).hypot(d.y * s.along_v as f32)
             }
-            None => {
+            SpotRule::Random { seed } => random_draw(seed, camera, p),
+            SpotRule::NearRoof => {
                 d_roof
                     + axis.map_or(0.0, |a| {
                         config.spot_lateral_weight * a.lateral_m(p.center())
@@ -289,7 +290,7 @@ pub fn find_safe_spot(
         center_px,
         clearance_m: clearance,
         roof_distance_m,
-        with_wind_margin: if region.toward_px.is_some() {
+        with_wind_margin: if region.spot_rule.is_for_the_door() {
             tier == 1
         } else if region.kind == RegionKind::FrontPaved {
             tier % 2 == 1
@@ -299,6 +300,22 @@ pub fn find_safe_spot(
         offset_cam_m,
         ground_world_est: camera.t_world_cam.transform_point(offset_cam_m),
     })
+}
+
+/// [`SpotRule::Random`]'s draw for pixel `p`: its ground point's world
+/// cell hashed with `seed`, in [0, 1). Every pixel of one cell draws the
+/// same number, so the smallest marks one cell of the ground, whichever
+/// view it is seen in.
+fn random_draw(seed: u64, camera: &CameraGround, p: Pixel) -> f32 {
+    let c = p.center();
+    let g = camera
+        .t_world_cam
+        .transform_point(camera.intrinsics.back_project(c.x, c.y, camera.height_m));
+    let cell = |x: f32| (x / RANDOM_SPOT_CELL_M).floor() as i64 as u64;
+    let h = doorstep_core::rng::splitmix64(
+        doorstep_core::rng::splitmix64(seed ^ cell(g.x)) ^ cell(g.y).rotate_left(32),
+    );
+    (h >> 40) as f32 / (1u64 << 24) as f32
 }
 
 #[cfg(test)]
@@ -326,7 +343,7 @@ mod tests {
     fn region_of(labels: &LabelMap, kind: RegionKind, class: AerialClass) -> DescentRegion {
         let mask = PixelMask::of_class(labels, class);
         DescentRegion {
-            toward_px: None,
+            spot_rule: SpotRule::NearRoof,
             kind,
             centroid_px: mask.centroid(),
             area_px: mask.count(),
@@ -559,7 +576,7 @@ mod tests {
             other => panic!("expected NoSafeSpot, got {other:?}"),
         }
         let empty = DescentRegion {
-            toward_px: None,
+            spot_rule: SpotRule::NearRoof,
             kind: RegionKind::FrontYard,
             mask: PixelMask::new(200, 200),
             centroid_px: None,
@@ -599,7 +616,7 @@ mod tests {
         let roof = PixelMask::of_class(&m, AerialClass::Roof);
         let d_roof = distance_transform(&roof, ground_spacing(&cam.intrinsics, 10.0));
         let region = DescentRegion {
-            toward_px: None,
+            spot_rule: SpotRule::NearRoof,
             kind: RegionKind::FrontYard,
             ..region_of(&m, RegionKind::FrontYard, AerialClass::Grass)
         };

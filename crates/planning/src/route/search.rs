@@ -32,7 +32,7 @@ fn octile(a: GridCell, b: GridCell) -> u32 {
 }
 
 /// The free neighbours of a cell and the cost of moving to each.
-fn successors(grid: &PlanningGrid, c: GridCell) -> Vec<(GridCell, u32)> {
+pub(crate) fn successors(grid: &PlanningGrid, c: GridCell) -> Vec<(GridCell, u32)> {
     let free = |di: i64, dj: i64| -> Option<GridCell> {
         let (i, j) = (i64::from(c.i) + di, i64::from(c.j) + dj);
         if i < 0 || j < 0 {

@@ -4,9 +4,10 @@
 //!
 //! ```text
 //! Descend -> DoorSearch -> DoorApproach -> Land -> Release
-//!                |   ^          ^
-//!                v   |          |
-//!             DoorFollow -------+    (door not found: Failed, the package kept)
+//!    |           |   ^          ^  ^
+//!    |           v   |          |  |
+//!    |        DoorFollow -------+  |    (door not found: Failed, the package kept)
+//!    +------> DoorExplore ---------+    (the frontier baseline)
 //! ```
 //!
 //! * [`search`]: yaw to each of `DoorConfig::search_yaws_deg` about the
@@ -14,6 +15,9 @@
 //! * [`follow`]: no door yet: the route round the roof's footprint
 //!   (`doorstep_planning::route`), the side of the expected door first,
 //!   looking at the wall, a frame and a replan on the voxel map at 2 Hz.
+//! * [`explore`]: the paper's baseline instead of the search and the
+//!   route (`DoorConfig::explore`): frontier exploration on the voxel map
+//!   within a radius of the descent spot, until the door is seen.
 //! * [`approach`]: the door's fused pose gives the drop point 1 m out;
 //!   down to the final height, A* on a grid under the eaves to the point
 //!   above it, replanned on the voxel map at 2 Hz, and land.
@@ -24,6 +28,7 @@
 //! chosen roof's footprint, facing the front, joins the track.
 
 pub mod approach;
+pub mod explore;
 pub mod follow;
 pub mod search;
 
@@ -183,6 +188,16 @@ pub(crate) fn trace_path(
     });
 }
 
+/// The recipient's front door known from outside the autonomy: the oracle
+/// method of EVALUATION.md, which bounds what any way of finding the door
+/// could do. Plugged in by the simulator's side; reports name it.
+pub trait KnownDoor {
+    /// The door's centre and outward normal (unit, horizontal) in the
+    /// mission's estimated world frame, for a drone whose estimated pose
+    /// is `pose_est` now.
+    fn door(&mut self, pose_est: &doorstep_core::Pose) -> Option<(Vec3, Vec3)>;
+}
+
 /// The door detector and the depth source the door stage sees through.
 pub struct DoorSenses {
     /// Boxes of doors in the left image.
@@ -190,13 +205,23 @@ pub struct DoorSenses {
     /// Depth of the left image; `None`: stereo matching with the mission's
     /// `DoorConfig::stereo`.
     pub depth: Option<Box<dyn FrontDepth + Send>>,
+    /// The door's pose known from outside (the oracle method): the descent
+    /// aims at its drop point and every look observes it, in place of the
+    /// detector's boxes. `None` for every other method.
+    pub known_door: Option<Box<dyn KnownDoor + Send>>,
 }
 
 impl DoorSenses {
-    /// The name of the detector and depth, for reports: `oracle+stereo`.
+    /// The name of the detector and depth, for reports: `oracle+stereo`,
+    /// `known+stereo` when the door is known from outside.
     pub fn name(&self) -> String {
         let depth = self.depth.as_ref().map_or("stereo", |d| d.name());
-        format!("{}+{depth}", self.detector.name())
+        let doors = if self.known_door.is_some() {
+            "known"
+        } else {
+            self.detector.name()
+        };
+        format!("{doors}+{depth}")
     }
 }
 
@@ -481,6 +506,33 @@ impl DoorStage {
         let origin = t_world_left.translation;
         self.voxels
             .insert_point_cloud(origin, &cloud, config.max_range_m);
+        if let Some(known) = senses.known_door.as_mut() {
+            let seen = match known.door(&frame.pose_est) {
+                Some((point_world, normal_world)) => {
+                    let observed = self.track.observe(DoorObservation {
+                        stamp_s: now,
+                        point_world,
+                        normal_world,
+                    });
+                    match observed {
+                        Ok(_) => vec![format!(
+                            "front door known at ({:.2}, {:.2}, {:.2})",
+                            point_world.x, point_world.y, point_world.z
+                        )],
+                        Err(e) => vec![e.to_string()],
+                    }
+                }
+                None => vec!["the known door is not known (internal)".into()],
+            };
+            trace.events.push(TraceEvent::DoorLook {
+                time_s: now,
+                yaw: frame.pose_est.yaw,
+                doors: seen,
+                garage_doors: 0,
+                mapped_points: cloud.len(),
+            });
+            return;
+        }
         let detections = match senses.detector.detect(&frame) {
             Ok(d) => d,
             Err(e) => return note(format!("door detector: {e}")),

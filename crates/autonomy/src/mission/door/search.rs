@@ -135,6 +135,7 @@ mod tests {
             verified: true,
         });
         ctx.door_senses = Some(DoorSenses {
+            known_door: None,
             detector: Box::new(NoDoors),
             depth: None,
         });

@@ -1,0 +1,254 @@
+//! DoorExplore: the paper's baseline (EVALUATION.md, "frontier"). From the
+//! random open spot the descent chose in front of the house, frontier
+//! exploration (`doorstep_planning::frontier`, Yamauchi 1997) on the stereo
+//! voxel map projected to 2D, within a fixed radius of the spot, until the
+//! door is found; then the same approach as doorstep.
+//!
+//! It begins with a look each quarter turn, so the first frontiers are the
+//! edges of what the camera saw all round, not of the drone's own column.
+//! Then, at the look rate: a stereo frame is mapped and searched for doors,
+//! the goal is chosen again (kept while its frontier is there), the path
+//! to it planned on the aerial grid with the map's occupied columns added,
+//! and checked on the voxel map. The drone faces the way it flies; at the
+//! goal it turns to face the frontier's unknown side, looks, and the goal
+//! is served. A goal it cannot reach, or not in time, is given up.
+
+use super::super::context::MissionContext;
+use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
+use super::approach::DoorApproach;
+use super::search::yaw_error;
+use super::trace_path;
+use doorstep_core::{Command, Vec2, Vec3};
+use doorstep_planning::frontier::{Column, ExploreStep, Explorer, project};
+use doorstep_planning::route::{PlanningGrid, find_path, to_flight_height};
+
+/// Headings of the first looks, from the direction of the house (deg).
+const SCAN_DEG: [f32; 4] = [0.0, 90.0, 180.0, 270.0];
+
+/// A path's ends inside an inflated obstacle move this far at most (m).
+const SNAP_M: f32 = 1.0;
+
+/// A goal is given up after the time its path takes at the cruise speed
+/// times this, plus [`GOAL_SLACK_S`].
+const GOAL_TIME_FACTOR: f64 = 2.0;
+
+/// See [`GOAL_TIME_FACTOR`] (s): the turn at the goal and a replan or two.
+const GOAL_SLACK_S: f64 = 10.0;
+
+/// The explorer's speed along its paths for the goal's time budget (m/s):
+/// the vehicle's limit (the paper's 0.5 m/s).
+const CRUISE_MPS: f64 = 0.5;
+
+/// The DoorExplore phase.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct DoorExplore {
+    explorer: Option<Explorer>,
+    hold: Option<Vec3>,
+    base_yaw: Option<f32>,
+    scanned: usize,
+    last_look_s: Option<f64>,
+    /// The goal flown to and which way to look there.
+    goal: Option<(Vec2, Vec2)>,
+    goal_deadline_s: f64,
+    path: Vec<Vec3>,
+    next: usize,
+}
+
+impl DoorExplore {
+    /// The aerial grid with the voxel map's occupied columns added.
+    fn grid(ctx: &MissionContext) -> Option<PlanningGrid> {
+        let stage = ctx.door.as_ref()?;
+        let cfg = &ctx.config.door.frontier;
+        let map = project(&stage.voxels, &stage.grid, stage.ground_z, cfg);
+        let occupied = (0..stage.grid.height() as u32)
+            .flat_map(|j| (0..stage.grid.width() as u32).map(move |i| (i, j)))
+            .map(|(i, j)| doorstep_planning::route::GridCell::new(i, j))
+            .filter(|&c| map.get(c) == Column::Occupied)
+            .map(|c| stage.grid.cell_center(c));
+        Some(
+            stage
+                .grid
+                .with_obstacles(occupied, 0.5 * stage.grid.resolution_m()),
+        )
+    }
+
+    /// Chooses the goal again and plans to it when it changed; a goal with
+    /// no path is given up and the next one tried. `Err`: the area is
+    /// explored, with the reason in words.
+    fn choose(&mut self, ctx: &mut MissionContext, now: f64, here: Vec3) -> Result<(), String> {
+        let (Some(grid), Some(stage)) = (Self::grid(ctx), ctx.door.as_ref()) else {
+            return Err("no door stage (internal)".into());
+        };
+        let Some(explorer) = self.explorer.as_mut() else {
+            return Err("no explorer (internal)".into());
+        };
+        let cfg = &ctx.config.door;
+        let z = stage.ground_z + cfg.final_height_m;
+        let map = project(&stage.voxels, &grid, stage.ground_z, &cfg.frontier);
+        loop {
+            match explorer.next_goal(&map, &grid, here.truncate()) {
+                ExploreStep::Explored => {
+                    return Err(format!(
+                        "door not found: frontier exploration left no reachable frontier within \
+                         {} m of the descent spot ({} goals served or given up, {} stereo \
+                         frames): hover and report, the package kept",
+                        cfg.frontier.radius_m,
+                        explorer.blacklist().len(),
+                        stage.frames
+                    ));
+                }
+                ExploreStep::Goal { point, facing } => {
+                    if self.goal.is_some_and(|(g, _)| g == point) {
+                        return Ok(());
+                    }
+                    match find_path(&grid, here.truncate(), point, SNAP_M) {
+                        Ok(points) => {
+                            let length: f32 = points.windows(2).map(|w| w[0].distance(w[1])).sum();
+                            self.goal = Some((point, facing));
+                            self.goal_deadline_s = now
+                                + GOAL_TIME_FACTOR * f64::from(length) / CRUISE_MPS
+                                + GOAL_SLACK_S;
+                            self.path = to_flight_height(&points, z);
+                            self.next = 1.min(self.path.len());
+                            trace_path(&mut ctx.trace, now, "frontier", &self.path);
+                            return Ok(());
+                        }
+                        Err(_) => explorer.abandon(),
+                    }
+                }
+            }
+        }
+    }
+
+    /// Drops the goal (reached or given up) so the next look chooses anew.
+    fn drop_goal(&mut self, served: bool) {
+        if let Some(explorer) = self.explorer.as_mut() {
+            if served {
+                explorer.reached();
+            } else {
+                explorer.abandon();
+            }
+        }
+        self.goal = None;
+        self.path.clear();
+        self.next = 0;
+    }
+}
+
+impl PhaseBehaviour for DoorExplore {
+    fn on_active(&mut self, ctx: &mut MissionContext, tick: &mut Tick<'_>) -> Step {
+        if let Err(reason) = ctx.ensure_door_stage() {
+            return Step::then(Command::Hover, Transition::Fail(reason));
+        }
+        let cfg = ctx.config.door.clone();
+        let here = tick.p();
+        let hold = *self.hold.get_or_insert(here);
+        let Some(stage) = ctx.door.as_ref() else {
+            return Step::then(
+                Command::Hover,
+                Transition::Fail("no door stage (internal)".into()),
+            );
+        };
+        if stage.door_found(&cfg) {
+            return Step::then(
+                Command::Hover,
+                Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
+            );
+        }
+        if self.explorer.is_none() {
+            match Explorer::new(hold.truncate(), cfg.frontier) {
+                Ok(e) => self.explorer = Some(e),
+                Err(e) => return Step::then(Command::Hover, Transition::Fail(e)),
+            }
+        }
+        if let Some(explorer) = self.explorer.as_mut() {
+            explorer.flown(here.truncate());
+        }
+        let to_house = stage.house_center() - hold.truncate();
+        let base = *self
+            .base_yaw
+            .get_or_insert_with(|| to_house.y.atan2(to_house.x));
+        let due = self
+            .last_look_s
+            .is_none_or(|t| tick.now - t >= cfg.look_period_s);
+        let (yaw_now, speed) = (tick.yaw(), tick.odo.velocity.length());
+        let settle_speed = ctx.config.settle_speed_mps;
+        let settled = |yaw: f32| {
+            yaw_error(yaw_now, yaw).abs() < cfg.yaw_tolerance_deg.to_radians()
+                && speed < settle_speed
+        };
+
+        // The first looks, a quarter turn apart, where the descent ended.
+        if let Some(offset) = SCAN_DEG.get(self.scanned) {
+            let yaw = base + offset.to_radians();
+            if settled(yaw) && due {
+                self.last_look_s = Some(tick.now);
+                ctx.door_look(tick.now, tick.sensors);
+                self.scanned += 1;
+            }
+            return Step::stay(Command::Position { p_world: hold, yaw });
+        }
+
+        if due {
+            self.last_look_s = Some(tick.now);
+            ctx.door_look(tick.now, tick.sensors);
+            if ctx.door.as_ref().is_some_and(|s| s.door_found(&cfg)) {
+                return Step::then(
+                    Command::Hover,
+                    Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
+                );
+            }
+            if self.goal.is_some() && tick.now > self.goal_deadline_s {
+                self.drop_goal(false);
+            }
+            if let Err(reason) = self.choose(ctx, tick.now, here) {
+                return Step::then(Command::Hover, Transition::Fail(reason));
+            }
+            // The rest of the path on the voxel map: blocked, the goal is
+            // given up and the next look chooses another.
+            if let Some(stage) = ctx.door.as_ref()
+                && self.next < self.path.len()
+                && stage
+                    .replan_rest(
+                        &stage.grid,
+                        tick.now,
+                        here,
+                        &mut self.path,
+                        &mut self.next,
+                        &cfg,
+                        &mut ctx.trace,
+                    )
+                    .is_err()
+            {
+                self.drop_goal(false);
+            }
+        }
+        let Some((_, facing)) = self.goal else {
+            return Step::stay(Command::Hover);
+        };
+        match self.path.get(self.next).copied() {
+            Some(p) => {
+                if tick.arrived(ctx, p) {
+                    self.next += 1;
+                }
+                let ahead = p.truncate() - here.truncate();
+                let yaw = if ahead.length() > 0.3 {
+                    ahead.y.atan2(ahead.x)
+                } else {
+                    facing.y.atan2(facing.x)
+                };
+                Step::stay(Command::Position { p_world: p, yaw })
+            }
+            None => {
+                // At the goal: face the unknown, look, and it is served.
+                let at = self.path.last().copied().unwrap_or(here);
+                let yaw = facing.y.atan2(facing.x);
+                // This tick's look, taken facing it, serves it.
+                if settled(yaw) && self.last_look_s == Some(tick.now) {
+                    self.drop_goal(true);
+                }
+                Step::stay(Command::Position { p_world: at, yaw })
+            }
+        }
+    }
+}
