@@ -85,3 +85,44 @@ fn a_shrub_put_down_after_the_aerial_photo_is_flown_around() {
         "the drone never came near the shrub: the test tests nothing"
     );
 }
+
+#[test]
+fn the_oracle_method_knows_the_door_and_says_so() {
+    let spec = EpisodeSpec {
+        method: doorstep::episode::Method::Oracle,
+        ..front_door(101, None, DepthKind::Oracle)
+    };
+    let r = run_episode(&spec).unwrap().result;
+    assert!(r.success, "{r:#?}");
+    assert!(!r.collision);
+    assert!(r.drop_error_m.unwrap() < 0.5, "{r:#?}");
+    assert_eq!(r.method, "oracle");
+    assert!(r.oracle_used);
+    assert_eq!(r.door_perception.as_deref(), Some("known+oracle-depth"));
+}
+
+#[test]
+fn the_frontier_baseline_explores_instead_of_searching_and_touches_nothing() {
+    let spec = EpisodeSpec {
+        method: doorstep::episode::Method::Frontier,
+        ..front_door(101, Some(DoorDetectorKind::Oracle), DepthKind::Oracle)
+    };
+    let r = run_episode(&spec).unwrap().result;
+    assert!(!r.collision, "{r:#?}");
+    assert_eq!(r.method, "frontier");
+    let phases: Vec<Phase> = r.phase_times_s.iter().map(|(p, _)| *p).collect();
+    assert!(phases.contains(&Phase::DoorExplore), "{phases:?}");
+    assert!(!phases.contains(&Phase::DoorSearch), "{phases:?}");
+    assert!(!phases.contains(&Phase::DoorFollow), "{phases:?}");
+}
+
+#[test]
+fn frontier_and_the_oracle_refuse_a_yard() {
+    let spec = EpisodeSpec {
+        method: doorstep::episode::Method::Frontier,
+        target: DeliveryTarget::BackYard,
+        ..front_door(101, Some(DoorDetectorKind::Oracle), DepthKind::Stereo)
+    };
+    let e = run_episode(&spec).err().unwrap().to_string();
+    assert!(e.contains("--method doorstep"), "{e}");
+}

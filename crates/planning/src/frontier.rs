@@ -2,9 +2,13 @@
 //! exploration", CIRA 1997): the paper's baseline for finding the front door.
 //!
 //! The stereo voxel map is projected onto the planning grid: a column is
-//! *occupied* when a voxel in the flight band (`FrontierConfig::band_m`
-//! above the ground) is occupied, *free* when one is free and none occupied,
-//! *unknown* otherwise. A *frontier* cell is a free cell beside an unknown
+//! *occupied* when a voxel the drone's sphere would sweep at its flight
+//! height (`FrontierConfig::obstacle_band_m` above the ground) is occupied,
+//! *free* when a voxel of the wider `band_m` was seen free and none is
+//! occupied, *unknown* otherwise. The bands differ because the front camera
+//! at 1.5 m sees most columns only low down, on its rays to the ground, and
+//! because stereo's noise on a lawn stands a few decimetres up: counted as
+//! obstacles it walls the drone in. A *frontier* cell is a free cell beside an unknown
 //! one; 8-connected frontier cells form a cluster; clusters smaller than
 //! `min_cluster_cells` are noise. The goal is the cluster nearest the drone
 //! by path length on the grid (aerial obstacles and the map's occupied
@@ -21,10 +25,11 @@
 //!   direction ([`ExploreStep::Goal`]'s `facing`) before the goal counts
 //!   as served, so a frontier beside or behind a narrow camera's view is
 //!   looked at, not passed.
-//! * **Oscillating between two goals.** A goal is kept until it is reached,
-//!   its frontier is gone, or the mission gives up on it; a served or
-//!   abandoned goal is blacklisted (`blacklist_radius_m`), so the drone never
-//!   turns back toward a frontier it has already served.
+//! * **Oscillating between two goals.** A goal is kept (following its
+//!   cluster as the map grows) until it is reached, its frontier is seen on
+//!   the way, or the mission gives up on it; a served or abandoned goal is
+//!   blacklisted (`blacklist_radius_m`), so the drone never turns back
+//!   toward a frontier it has already served.
 
 use crate::route::grid::{GridCell, PlanningGrid};
 use crate::route::search::successors;
@@ -40,9 +45,13 @@ pub struct FrontierConfig {
     /// The paper's baseline explores "within a fixed radius"; 15 m covers
     /// the front of a house 20 m wide and its sides from a spot in front.
     pub radius_m: f32,
-    /// The heights above the ground whose voxels make the 2D map (m): from
-    /// above the lawn's noise to above the drone's top at the hover height.
+    /// The heights above the ground whose free voxels make a column free
+    /// (m): from above the ground to above the drone's top.
     pub band_m: (f32, f32),
+    /// The heights above the ground whose occupied voxels make a column
+    /// occupied (m): the drone's sphere (0.4 m) and the grid's margin
+    /// (0.3 m) round the route's 1.5 m.
+    pub obstacle_band_m: (f32, f32),
     /// Clusters smaller than this many cells are noise, unless no other
     /// cluster is left.
     pub min_cluster_cells: usize,
@@ -59,6 +68,7 @@ impl Default for FrontierConfig {
         Self {
             radius_m: 15.0,
             band_m: (0.3, 2.2),
+            obstacle_band_m: (0.8, 2.2),
             min_cluster_cells: 4,
             reached_m: 0.6,
             keep_m: 0.8,
@@ -86,11 +96,15 @@ impl FrontierConfig {
                 self.blacklist_radius_m
             ));
         }
-        let (lo, hi) = self.band_m;
-        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-            return Err(format!(
-                "frontier.band_m must be two finite heights, low first, got ({lo}, {hi})"
-            ));
+        for (name, (lo, hi)) in [
+            ("band_m", self.band_m),
+            ("obstacle_band_m", self.obstacle_band_m),
+        ] {
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(format!(
+                    "frontier.{name} must be two finite heights, low first, got ({lo}, {hi})"
+                ));
+            }
         }
         Ok(())
     }
@@ -139,8 +153,8 @@ impl ProjectedMap {
     }
 }
 
-/// Projects the voxels between `ground_z + band_m.0` and `ground_z +
-/// band_m.1` onto `grid`'s cells.
+/// Projects the voxels of the bands above `ground_z` onto `grid`'s cells
+/// (see the module docs).
 pub fn project(
     voxels: &VoxelMap,
     grid: &PlanningGrid,
@@ -152,18 +166,20 @@ pub fn project(
         height: grid.height(),
         columns: vec![Column::Unknown; grid.width() * grid.height()],
     };
-    let (lo, hi) = (ground_z + config.band_m.0, ground_z + config.band_m.1);
+    let band = |(lo, hi): (f32, f32)| (ground_z + lo)..=(ground_z + hi);
+    let (free_band, obstacle_band) = (band(config.band_m), band(config.obstacle_band_m));
     for (key, state, _) in voxels.known_voxels() {
         let p = voxels.voxel_center(key);
-        if !(lo..=hi).contains(&p.z) {
-            continue;
-        }
         let Some(c) = grid.cell_of(p.truncate()) else {
             continue;
         };
         match (state, map.get(c)) {
-            (VoxelState::Occupied, _) => map.set(c, Column::Occupied),
-            (VoxelState::Free, Column::Unknown) => map.set(c, Column::Free),
+            (VoxelState::Occupied, _) if obstacle_band.contains(&p.z) => {
+                map.set(c, Column::Occupied)
+            }
+            (VoxelState::Free, Column::Unknown) if free_band.contains(&p.z) => {
+                map.set(c, Column::Free)
+            }
             _ => {}
         }
     }
@@ -184,16 +200,20 @@ pub struct Frontier {
     pub distance_m: f32,
 }
 
+/// A start this far from the drone at most, when its own cell is blocked (m).
+pub const START_SNAP_M: f32 = 3.0;
+
 /// The frontier clusters within `config.radius_m` of `center` that the
 /// drone at `here` can reach on `grid`, nearest first (ties: row-major
-/// order of the goal cell, for determinism).
+/// order of the goal cell, for determinism); `None` when no free cell is
+/// within [`START_SNAP_M`] of the drone to search from.
 pub fn frontiers(
     map: &ProjectedMap,
     grid: &PlanningGrid,
     here: Vec2,
     center: Vec2,
     config: &FrontierConfig,
-) -> Vec<Frontier> {
+) -> Option<Vec<Frontier>> {
     let (w, h) = (grid.width(), grid.height());
     let is_frontier = |c: GridCell| {
         map.get(c) == Column::Free
@@ -202,12 +222,9 @@ pub fn frontiers(
             && neighbours4(c, w, h).any(|n| map.get(n) == Column::Unknown)
     };
     // Path lengths from the drone over the grid's free cells.
-    let Some(start) = grid
+    let start = grid
         .cell_of(here)
-        .and_then(|c| grid.nearest_free(c, 1.0))
-    else {
-        return Vec::new();
-    };
+        .and_then(|c| grid.nearest_free(c, START_SNAP_M))?;
     let reach = pathfinding::directed::dijkstra::dijkstra_all(&start, |&c| successors(grid, c));
     let cost_m = |c: GridCell| -> Option<f32> {
         if c == start {
@@ -283,7 +300,7 @@ pub fn frontiers(
             .total_cmp(&b.distance_m)
             .then(a.cells[0].cmp(&b.cells[0]))
     });
-    out
+    Some(out)
 }
 
 fn neighbours4(c: GridCell, w: usize, h: usize) -> impl Iterator<Item = GridCell> {
@@ -326,6 +343,9 @@ pub enum ExploreStep {
     },
     /// No reachable frontier is left within the radius: the area is explored.
     Explored,
+    /// No free cell near the drone to search from (the map closes round it):
+    /// nothing is decided; the next look may open it.
+    Stuck,
 }
 
 /// The explorer's memory: the descent spot it explores round, where the drone
@@ -388,30 +408,54 @@ impl Explorer {
         self.reached();
     }
 
-    /// The goal to fly to from `here`, given the map so far and `grid`
-    /// (the aerial obstacles and the map's occupied columns, inflated).
-    pub fn next_goal(&mut self, map: &ProjectedMap, grid: &PlanningGrid, here: Vec2) -> ExploreStep {
+    /// The map with every column the drone has flown through free (its
+    /// sphere stood there: an occupied voxel there is stereo's noise), and
+    /// `aerial` (the planning grid from above) with the map's occupied
+    /// columns added and inflated: what the explorer searches and plans on.
+    pub fn prepare(&self, map: &ProjectedMap, aerial: &PlanningGrid) -> (ProjectedMap, PlanningGrid) {
         let mut map = map.clone();
         for &p in &self.flown {
-            if let Some(c) = grid.cell_of(p)
-                && map.get(c) == Column::Unknown
-            {
+            if let Some(c) = aerial.cell_of(p) {
                 map.set(c, Column::Free);
             }
         }
-        let all = frontiers(&map, grid, here, self.center, &self.config);
-        if let Some((g, facing)) = self.goal {
-            // Kept while its frontier is there: no switching to another goal
-            // that has come a little nearer (the oscillation).
-            let still_there = all.iter().any(|f| {
+        let occupied: Vec<Vec2> = (0..map.height as u32)
+            .flat_map(|j| (0..map.width as u32).map(move |i| GridCell::new(i, j)))
+            .filter(|&c| map.get(c) == Column::Occupied)
+            .map(|c| aerial.cell_center(c))
+            .collect();
+        // Just under half a cell: the column's own cell, not its neighbours.
+        let grid = aerial.with_obstacles(occupied, 0.45 * aerial.resolution_m());
+        (map, grid)
+    }
+
+    /// The goal to fly to from `here`, given the map so far and the
+    /// planning grid from above.
+    pub fn next_goal(&mut self, map: &ProjectedMap, aerial: &PlanningGrid, here: Vec2) -> ExploreStep {
+        let (map, grid) = self.prepare(map, aerial);
+        let grid = &grid;
+        let Some(all) = frontiers(&map, grid, here, self.center, &self.config) else {
+            return ExploreStep::Stuck;
+        };
+        if let Some((g, _)) = self.goal {
+            // Kept while its frontier is there, following it as the map
+            // grows: no switching to another goal that has come a little
+            // nearer (the oscillation).
+            let same = all.iter().find(|f| {
                 f.cells
                     .iter()
                     .any(|&c| grid.cell_center(c).distance(g) <= self.config.keep_m)
             });
-            if still_there {
-                return ExploreStep::Goal { point: g, facing };
+            if let Some(f) = same {
+                self.goal = Some((f.goal, f.facing));
+                return ExploreStep::Goal {
+                    point: f.goal,
+                    facing: f.facing,
+                };
             }
-            self.reached();
+            // Its frontier was seen on the way: nothing left to serve there,
+            // and nothing to hold against the next goal.
+            self.goal = None;
         }
         let allowed = |f: &&Frontier| {
             self.blacklist

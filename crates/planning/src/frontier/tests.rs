@@ -124,6 +124,7 @@ fn explore(start: Vec2, watch: Vec3, max_goals: usize) -> (Vec<Vec2>, Option<usi
         let (point, facing) = match explorer.next_goal(&projected, &grid, here) {
             ExploreStep::Goal { point, facing } => (point, facing),
             ExploreStep::Explored => return (goals, seen_at, true),
+            ExploreStep::Stuck => panic!("stuck at {here} with nothing in the way"),
         };
         goals.push(point);
         let Ok(path) = find_path(&grid, here, point, 1.0) else {
@@ -181,7 +182,7 @@ fn an_empty_map_round_the_drone_is_a_frontier_not_the_end() {
     explorer.flown(here);
     match explorer.next_goal(&map, &grid, here) {
         ExploreStep::Goal { point, .. } => assert!(point.distance(here) < 0.5, "{point}"),
-        ExploreStep::Explored => panic!("stopped with the whole map unknown"),
+        other => panic!("stopped with the whole map unknown: {other:?}"),
     }
 }
 
@@ -210,13 +211,13 @@ fn a_goal_is_kept_while_another_frontier_comes_nearer() {
     let mut explorer = Explorer::new(Vec2::ZERO, cfg).expect("config");
     let first = match explorer.next_goal(&projected, &grid, Vec2::new(0.0, 0.0)) {
         ExploreStep::Goal { point, .. } => point,
-        ExploreStep::Explored => panic!("two pockets are unexplored"),
+        other => panic!("two pockets are unexplored: {other:?}"),
     };
     // The drone drifts 1.5 m toward the other pocket: the goal stays.
     let other_side = Vec2::new(-first.x.signum() * 1.5, 0.0);
     match explorer.next_goal(&projected, &grid, other_side) {
         ExploreStep::Goal { point, .. } => assert_eq!(point, first),
-        ExploreStep::Explored => panic!("the pockets are still there"),
+        other => panic!("the pockets are still there: {other:?}"),
     }
     // Served, it is never chosen again: the other pocket is next.
     explorer.reached();
@@ -224,8 +225,28 @@ fn a_goal_is_kept_while_another_frontier_comes_nearer() {
         ExploreStep::Goal { point, .. } => {
             assert!(point.x * first.x < 0.0, "{point} after {first}")
         }
-        ExploreStep::Explored => panic!("the other pocket is unexplored"),
+        other => panic!("the other pocket is unexplored: {other:?}"),
     }
+}
+
+#[test]
+fn a_drone_walled_in_by_the_map_is_stuck_not_done() {
+    // Occupied columns all round, 4 m out and more: no free cell within
+    // the start's snap radius once inflated.
+    let grid = grid_of(&[]);
+    let mut map = ProjectedMap {
+        width: grid.width(),
+        height: grid.height(),
+        columns: vec![Column::Occupied; grid.width() * grid.height()],
+    };
+    let here = Vec2::new(0.3, 0.0);
+    let mut explorer = Explorer::new(here, FrontierConfig::default()).expect("config");
+    assert_eq!(explorer.next_goal(&map, &grid, here), ExploreStep::Stuck);
+    // The drone's own column is never an obstacle: once flown, it is free.
+    explorer.flown(here);
+    map.set(grid.cell_of(here).expect("in the grid"), Column::Occupied);
+    let (prepared, _) = explorer.prepare(&map, &grid);
+    assert_eq!(prepared.get(grid.cell_of(here).expect("in the grid")), Column::Free);
 }
 
 #[test]

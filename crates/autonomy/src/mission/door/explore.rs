@@ -19,8 +19,8 @@ use super::approach::DoorApproach;
 use super::search::yaw_error;
 use super::trace_path;
 use doorstep_core::{Command, Vec2, Vec3};
-use doorstep_planning::frontier::{Column, ExploreStep, Explorer, project};
-use doorstep_planning::route::{PlanningGrid, find_path, to_flight_height};
+use doorstep_planning::frontier::{ExploreStep, Explorer, project};
+use doorstep_planning::route::{find_path, to_flight_height};
 
 /// Headings of the first looks, from the direction of the house (deg).
 const SCAN_DEG: [f32; 4] = [0.0, 90.0, 180.0, 270.0];
@@ -52,31 +52,20 @@ pub struct DoorExplore {
     goal_deadline_s: f64,
     path: Vec<Vec3>,
     next: usize,
+    /// Looks in a row that found the map closed round the drone.
+    stuck: usize,
 }
 
-impl DoorExplore {
-    /// The aerial grid with the voxel map's occupied columns added.
-    fn grid(ctx: &MissionContext) -> Option<PlanningGrid> {
-        let stage = ctx.door.as_ref()?;
-        let cfg = &ctx.config.door.frontier;
-        let map = project(&stage.voxels, &stage.grid, stage.ground_z, cfg);
-        let occupied = (0..stage.grid.height() as u32)
-            .flat_map(|j| (0..stage.grid.width() as u32).map(move |i| (i, j)))
-            .map(|(i, j)| doorstep_planning::route::GridCell::new(i, j))
-            .filter(|&c| map.get(c) == Column::Occupied)
-            .map(|c| stage.grid.cell_center(c));
-        Some(
-            stage
-                .grid
-                .with_obstacles(occupied, 0.5 * stage.grid.resolution_m()),
-        )
-    }
+/// After this many looks in a row with the map closed round the drone,
+/// the exploration gives up ("path blocked").
+const MAX_STUCK_LOOKS: usize = 10;
 
+impl DoorExplore {
     /// Chooses the goal again and plans to it when it changed; a goal with
     /// no path is given up and the next one tried. `Err`: the area is
     /// explored, with the reason in words.
     fn choose(&mut self, ctx: &mut MissionContext, now: f64, here: Vec3) -> Result<(), String> {
-        let (Some(grid), Some(stage)) = (Self::grid(ctx), ctx.door.as_ref()) else {
+        let Some(stage) = ctx.door.as_ref() else {
             return Err("no door stage (internal)".into());
         };
         let Some(explorer) = self.explorer.as_mut() else {
@@ -84,9 +73,22 @@ impl DoorExplore {
         };
         let cfg = &ctx.config.door;
         let z = stage.ground_z + cfg.final_height_m;
-        let map = project(&stage.voxels, &grid, stage.ground_z, &cfg.frontier);
+        let map = project(&stage.voxels, &stage.grid, stage.ground_z, &cfg.frontier);
+        let (_, grid) = explorer.prepare(&map, &stage.grid);
         loop {
-            match explorer.next_goal(&map, &grid, here.truncate()) {
+            match explorer.next_goal(&map, &stage.grid, here.truncate()) {
+                // The map closes round the drone: the goal and path stay,
+                // and the next look decides, a few times.
+                ExploreStep::Stuck => {
+                    self.stuck += 1;
+                    if self.stuck >= MAX_STUCK_LOOKS {
+                        return Err(format!(
+                            "path blocked: the voxel map has closed round the drone for \
+                             {MAX_STUCK_LOOKS} looks in a row: hover and report, the package kept"
+                        ));
+                    }
+                    return Ok(());
+                }
                 ExploreStep::Explored => {
                     return Err(format!(
                         "door not found: frontier exploration left no reachable frontier within \
@@ -98,6 +100,7 @@ impl DoorExplore {
                     ));
                 }
                 ExploreStep::Goal { point, facing } => {
+                    self.stuck = 0;
                     if self.goal.is_some_and(|(g, _)| g == point) {
                         return Ok(());
                     }
