@@ -438,18 +438,19 @@ impl Explorer {
             return ExploreStep::Stuck;
         };
         if let Some((g, _)) = self.goal {
-            // Kept while its frontier is there, following it as the map
-            // grows: no switching to another goal that has come a little
-            // nearer (the oscillation).
-            let same = all.iter().find(|f| {
-                f.cells
-                    .iter()
-                    .any(|&c| grid.cell_center(c).distance(g) <= self.config.keep_m)
-            });
-            if let Some(f) = same {
-                self.goal = Some((f.goal, f.facing));
+            // Kept while its frontier is there, moved to the frontier cell
+            // nearest it as the map grows (not to its cluster's centre,
+            // which jumps when clusters merge or split): no switching to
+            // another goal that has come a little nearer (the oscillation).
+            let nearest = all
+                .iter()
+                .flat_map(|f| f.cells.iter().map(move |&c| (f, grid.cell_center(c))))
+                .filter(|(_, p)| p.distance(g) <= self.config.keep_m)
+                .min_by(|a, b| a.1.distance(g).total_cmp(&b.1.distance(g)));
+            if let Some((f, point)) = nearest {
+                self.goal = Some((point, f.facing));
                 return ExploreStep::Goal {
-                    point: f.goal,
+                    point,
                     facing: f.facing,
                 };
             }

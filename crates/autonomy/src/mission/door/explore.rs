@@ -188,6 +188,16 @@ impl PhaseBehaviour for DoorExplore {
                 self.last_look_s = Some(tick.now);
                 ctx.door_look(tick.now, tick.sensors);
                 self.scanned += 1;
+                if ctx
+                    .door
+                    .as_ref()
+                    .is_some_and(|s| s.track.estimate().is_some())
+                {
+                    return Step::then(
+                        Command::Hover,
+                        Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
+                    );
+                }
             }
             return Step::stay(Command::Position { p_world: hold, yaw });
         }
@@ -195,7 +205,14 @@ impl PhaseBehaviour for DoorExplore {
         if due {
             self.last_look_s = Some(tick.now);
             ctx.door_look(tick.now, tick.sensors);
-            if ctx.door.as_ref().is_some_and(|s| s.door_found(&cfg)) {
+            // The paper's baseline explores "until the door detector
+            // fires": a front door seen once is approached (the approach
+            // goes on looking, as doorstep's does after its search).
+            if ctx
+                .door
+                .as_ref()
+                .is_some_and(|s| s.track.estimate().is_some())
+            {
                 return Step::then(
                     Command::Hover,
                     Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
