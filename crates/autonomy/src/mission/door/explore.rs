@@ -54,7 +54,18 @@ pub struct DoorExplore {
     next: usize,
     /// Looks in a row that found the map closed round the drone.
     stuck: usize,
+    /// A front door seen: where the drone holds, the door (x, y) it faces,
+    /// and the looks left before it explores on.
+    confirm: Option<(Vec3, Vec2, usize)>,
+    /// The track's kept observations when the last confirmation began.
+    confirmed_kept: usize,
 }
+
+/// Looks at a door seen once before exploring on: the paper's baseline
+/// explores "until the door detector fires", and as doorstep's search does,
+/// a sighting is looked at again from where it was made, so that the
+/// approach starts from agreeing observations rather than one far glimpse.
+const CONFIRM_LOOKS: usize = 3;
 
 /// After this many looks in a row with the map closed round the drone,
 /// the exploration gives up ("path blocked").
@@ -123,6 +134,35 @@ impl DoorExplore {
         }
     }
 
+    /// What a look decided: the door found (approach), a door seen once
+    /// (hold and look at it: `self.confirm`), or nothing (`None`: explore).
+    fn after_look(&mut self, ctx: &MissionContext, here: Vec3) -> Option<Step> {
+        let cfg = &ctx.config.door;
+        let stage = ctx.door.as_ref()?;
+        if stage.door_found(cfg) {
+            return Some(Step::then(
+                Command::Hover,
+                Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
+            ));
+        }
+        match self.confirm.as_mut() {
+            Some((_, _, left)) => {
+                *left = left.saturating_sub(1);
+                if *left == 0 {
+                    self.confirm = None;
+                }
+            }
+            None => {
+                let est = stage.track.estimate()?;
+                if est.kept > self.confirmed_kept {
+                    self.confirmed_kept = est.kept;
+                    self.confirm = Some((here, est.point_world.truncate(), CONFIRM_LOOKS));
+                }
+            }
+        }
+        None
+    }
+
     /// Drops the goal (reached or given up) so the next look chooses anew.
     fn drop_goal(&mut self, served: bool) {
         if let Some(explorer) = self.explorer.as_mut() {
@@ -181,6 +221,20 @@ impl PhaseBehaviour for DoorExplore {
                 && speed < settle_speed
         };
 
+        // A door seen: held facing it for a few more looks.
+        if let Some((at, door, _)) = self.confirm {
+            let to_door = door - at.truncate();
+            let yaw = to_door.y.atan2(to_door.x);
+            if settled(yaw) && due {
+                self.last_look_s = Some(tick.now);
+                ctx.door_look(tick.now, tick.sensors);
+                if let Some(step) = self.after_look(ctx, here) {
+                    return step;
+                }
+            }
+            return Step::stay(Command::Position { p_world: at, yaw });
+        }
+
         // The first looks, a quarter turn apart, where the descent ended.
         if let Some(offset) = SCAN_DEG.get(self.scanned) {
             let yaw = base + offset.to_radians();
@@ -188,15 +242,8 @@ impl PhaseBehaviour for DoorExplore {
                 self.last_look_s = Some(tick.now);
                 ctx.door_look(tick.now, tick.sensors);
                 self.scanned += 1;
-                if ctx
-                    .door
-                    .as_ref()
-                    .is_some_and(|s| s.track.estimate().is_some())
-                {
-                    return Step::then(
-                        Command::Hover,
-                        Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
-                    );
+                if let Some(step) = self.after_look(ctx, here) {
+                    return step;
                 }
             }
             return Step::stay(Command::Position { p_world: hold, yaw });
@@ -205,18 +252,15 @@ impl PhaseBehaviour for DoorExplore {
         if due {
             self.last_look_s = Some(tick.now);
             ctx.door_look(tick.now, tick.sensors);
-            // The paper's baseline explores "until the door detector
-            // fires": a front door seen once is approached (the approach
-            // goes on looking, as doorstep's does after its search).
-            if ctx
-                .door
-                .as_ref()
-                .is_some_and(|s| s.track.estimate().is_some())
-            {
-                return Step::then(
-                    Command::Hover,
-                    Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
-                );
+            if let Some(step) = self.after_look(ctx, here) {
+                return step;
+            }
+            if let Some((at, door, _)) = self.confirm {
+                let to_door = door - at.truncate();
+                return Step::stay(Command::Position {
+                    p_world: at,
+                    yaw: to_door.y.atan2(to_door.x),
+                });
             }
             if self.goal.is_some() && tick.now > self.goal_deadline_s {
                 self.drop_goal(false);
