@@ -80,6 +80,59 @@ fn goals(ctx: &MissionContext) -> Option<Goals> {
     })
 }
 
+/// A blocked path is flown as far as the voxel map shows it clear, less
+/// this (m), when that is at least [`MIN_ADVANCE_M`].
+const PREFIX_MARGIN_M: f32 = 0.3;
+
+/// See [`PREFIX_MARGIN_M`] (m).
+const MIN_ADVANCE_M: f32 = 0.5;
+
+/// The start of `path` the voxel map shows clear for the drone's sphere,
+/// [`PREFIX_MARGIN_M`] short of the first point that is not; `None` when
+/// that is under [`MIN_ADVANCE_M`] of travel.
+fn clear_prefix(path: &[Vec3], voxels: &doorstep_mapping::VoxelMap) -> Option<Vec<Vec3>> {
+    const STEP_M: f32 = 0.1;
+    let mut out = vec![*path.first()?];
+    let mut travelled = 0.0f32;
+    let mut last = out[0];
+    let mut blocked = false;
+    'segments: for w in path.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let n = ((b - a).length() / STEP_M).ceil().max(1.0) as usize;
+        for k in 1..=n {
+            let p = a.lerp(b, k as f32 / n as f32);
+            if voxels.segment_collides(last, p, DRONE_RADIUS_M) {
+                blocked = true;
+                break 'segments;
+            }
+            travelled += last.distance(p);
+            last = p;
+        }
+        out.push(b);
+    }
+    if !blocked {
+        return Some(path.to_vec());
+    }
+    // Back off the margin along the way flown.
+    let keep = travelled - PREFIX_MARGIN_M;
+    if keep < MIN_ADVANCE_M {
+        return None;
+    }
+    let mut prefix = vec![out[0]];
+    let mut left = keep;
+    for w in path.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = a.distance(b);
+        if len >= left {
+            prefix.push(a.lerp(b, if len > 0.0 { left / len } else { 0.0 }));
+            return Some(prefix);
+        }
+        left -= len;
+        prefix.push(b);
+    }
+    Some(prefix)
+}
+
 impl DoorApproach {
     /// Plans from `here` to the point above `drop` at height `z`: down to
     /// `z` first, then the grid path with the door's surroundings open,
@@ -155,11 +208,21 @@ impl DoorApproach {
         if path.last().is_some_and(|l| l.truncate() != goal.truncate()) {
             path.push(goal);
         }
-        // Checked on the voxel map before it is flown.
+        // Checked on the voxel map before it is flown. Blocked, the drone
+        // flies the part of the grid path the map shows clear and plans
+        // again there: the map that blocks it was built from farther away,
+        // where stereo's depth error is four times what it is at half the
+        // range (a corner of an L fills with noise seen from the street).
         let path = match replan_path(&path, &stage.voxels, &grid, &cfg.replan) {
             Ok(Replan::Clear) => path,
             Ok(Replan::Detoured { path, .. }) => path,
-            Err(e) => return Err(format!("path blocked on the way to the door: {e}")),
+            Err(e) => match clear_prefix(&path, &stage.voxels) {
+                Some(prefix) => {
+                    self.goal_free = false;
+                    prefix
+                }
+                None => return Err(format!("path blocked on the way to the door: {e}")),
+            },
         };
         self.path = path;
         self.next = 1;
