@@ -19,8 +19,11 @@ use std::sync::Arc;
 /// Arguments of `doorstep bench`.
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Which suite.
-    #[arg(long, value_enum, default_value_t = Suite::Empirical)]
+    /// Which suite: paper-20 (the paper's experiment: one start over each
+    /// house), empirical, edge80, osm, dev, fresh, tune, holdout, or
+    /// seeds:A..B (the empirical layout on generator seeds A to B, both
+    /// included); docs/EVALUATION.md defines each.
+    #[arg(long, default_value = "empirical", value_parser = str::parse::<Suite>)]
     pub suite: Suite,
     /// Targets, comma-separated.
     #[arg(long, default_value = "front-paved,front-yard,back-yard")]
@@ -285,7 +288,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
 
     println!(
-        "suite {:?}, segmenter {}{}, {} episodes in {:.0} s wall ({} threads)",
+        "suite {}, segmenter {}{}, {} episodes in {:.0} s wall ({} threads)",
         args.suite,
         results.first().map(|r| r.segmenter.as_str()).unwrap_or("-"),
         if args.noiseless { ", noiseless" } else { "" },
