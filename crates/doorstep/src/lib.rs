@@ -1,9 +1,10 @@
 //! # doorstep (library half of the binary)
 //!
 //! Wires the autonomy to the simulator: scene selection, one delivery episode,
-//! the result schema shared by `deliver` and `bench`, and the pictures a person
-//! wants to look at. The command-line front end is `src/main.rs`.
+//! the result schema shared by `deliver` and `bench`, `bench`'s files and
+//! figures, and the pictures a person wants to look at. The command-line front end is `src/main.rs`.
 
+pub mod bench;
 pub mod door_pictures;
 pub mod draw;
 pub mod episode;

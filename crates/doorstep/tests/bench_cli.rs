@@ -37,9 +37,11 @@ fn the_bench_summary_accounts_for_every_episode() {
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
             .unwrap();
     assert_eq!(summary["oracle_used"], true);
-    let t = &summary["per_target"]["back-yard"];
+    let t = &summary["per_method"]["doorstep"]["back-yard"];
     let n = |k: &str| t[k].as_u64().unwrap_or_else(|| panic!("{k} missing: {t}"));
     assert_eq!(n("episodes"), 1);
+    let rate = t["success_rate"].as_f64().unwrap();
+    assert_eq!(rate, n("successes") as f64);
     assert_eq!(n("houses"), 1);
     assert_eq!(
         n("successes") + n("wrong_releases") + n("holds"),

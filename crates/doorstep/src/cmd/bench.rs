@@ -1,19 +1,22 @@
-//! `doorstep bench`: run a whole suite of deliveries and report the figures of
-//! `EVALUATION.md` (success rate per target, mean/std/median time).
+//! `doorstep bench`: fly a whole suite of deliveries with one or more
+//! methods and report the figures of `EVALUATION.md`.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
-use doorstep::episode::{EpisodeResult, EpisodeSpec, SegmenterKind, run_episode};
-use doorstep::suites::{Suite, episodes};
+use doorstep::bench::summary::{Summary, report_lines};
+use doorstep::bench::{
+    FlownConfig, REVISION, ReadLine, ResultLine, RunMeta, config_hash, fingerprint, write_run,
+};
+use doorstep::episode::{EpisodeSpec, Method, SegmenterKind, run_episode};
+use doorstep::suites::{Suite, SuiteEpisode, episodes};
 use doorstep_core::DeliveryTarget;
 use doorstep_sim::flight::FlightConfig;
 use doorstep_sim::generate::{GeneratorParams, generate};
-use doorstep_sim::scoring::LotRelation;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Arguments of `doorstep bench`.
@@ -28,6 +31,12 @@ pub struct BenchArgs {
     /// Targets, comma-separated.
     #[arg(long, default_value = "front-paved,front-yard,back-yard")]
     pub targets: String,
+    /// How the front door is found, comma-separated: every episode is flown
+    /// by each, through the same simulator, segmenter and detector.
+    /// Frontier and the oracle fly the front door only; their other targets
+    /// are skipped.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "doorstep")]
+    pub methods: Vec<Method>,
     /// Which segmenter the autonomy sees through: the learned U-Net by default;
     /// `oracle` reads the simulator's ground-truth labels (reports say so).
     #[arg(long, value_enum, default_value_t = SegmenterKind::Unet)]
@@ -35,7 +44,7 @@ pub struct BenchArgs {
     /// Fly the U-Net weights in this directory (what `doorstep train segmenter
     /// --out` wrote) instead of the shipped ones; reports name it `unet:DIR`.
     #[arg(long, value_name = "DIR")]
-    pub segmenter_model: Option<std::path::PathBuf>,
+    pub segmenter_model: Option<PathBuf>,
     /// The front-door stage.
     #[command(flatten)]
     pub door: super::DoorArgs,
@@ -45,7 +54,8 @@ pub struct BenchArgs {
     /// Seed of the suite's starts and of every episode's noise.
     #[arg(long, default_value_t = 0)]
     pub suite_seed: u64,
-    /// Run only the first N episodes (for a quick look).
+    /// Run only the first N episodes (for a quick look); each is flown by
+    /// every method.
     #[arg(long)]
     pub limit: Option<usize>,
     /// Run only these houses of the suite (comma-separated: generator seeds,
@@ -62,10 +72,19 @@ pub struct BenchArgs {
     /// paper's defaults), e.g. to compare a planner setting across a suite.
     #[arg(long)]
     pub mission_config: Option<PathBuf>,
-    /// Output folder (results.jsonl, results.csv, summary.json; while the
-    /// run is going, partial.jsonl holds the episodes finished so far).
+    /// Output folder (results.jsonl, results.csv, summary.json, the
+    /// pictures; while the run is going, partial.jsonl holds the flights
+    /// finished so far).
     #[arg(long, default_value = "out/bench")]
     pub out: PathBuf,
+}
+
+/// One episode flown by one method.
+struct Flight<'a> {
+    /// The episode's place in the run's list.
+    index: usize,
+    episode: &'a SuiteEpisode,
+    method: Method,
 }
 
 /// The `doorstep deliver` command line that flies one episode of the suite
@@ -74,6 +93,7 @@ fn reproduce_command(
     args: &BenchArgs,
     house: u64,
     target: DeliveryTarget,
+    method: Method,
     episode_seed: u64,
     offset: doorstep_core::Vec2,
     height_m: f32,
@@ -82,11 +102,15 @@ fn reproduce_command(
         Some(p) => format!("--osm {} --house {house} --seed {house}", p.display()),
         None => format!("--seed {house}"),
     };
+    let method = match method {
+        Method::Doorstep => String::new(),
+        m => format!(" --method {}", m.cli_name()),
+    };
     // `{}` prints the shortest decimal that parses back to the same f32, so
     // the rerun starts exactly where the episode did (with three decimals a
     // fragile episode could come out differently).
     format!(
-        "doorstep deliver {scene} --target {target} --start={},{} --height {} --episode-seed {episode_seed} --segmenter {}{}{}{}{}",
+        "doorstep deliver {scene} --target {target}{method} --start={},{} --height {} --episode-seed {episode_seed} --segmenter {}{}{}{}{}",
         offset.x,
         offset.y,
         height_m,
@@ -104,18 +128,58 @@ fn reproduce_command(
     )
 }
 
-/// Runs `doorstep bench`.
+/// The targets of `--targets`, each once, in the order given.
+fn parse_targets(text: &str) -> Result<Vec<DeliveryTarget>> {
+    let mut targets: Vec<DeliveryTarget> = Vec::new();
+    for t in text.split(',') {
+        let t: DeliveryTarget = t.parse().context("--targets")?;
+        if !targets.contains(&t) {
+            targets.push(t);
+        }
+    }
+    Ok(targets)
+}
+
+/// The one note on the (method, target) pairs that are not flown, or an
+/// error when nothing is left to fly.
+fn skipped_pairs(methods: &[Method], targets: &[DeliveryTarget]) -> Result<Option<String>> {
+    let mut skipped = Vec::new();
+    for m in methods {
+        let not: Vec<&str> = targets
+            .iter()
+            .filter(|t| !m.flies(**t))
+            .map(|t| t.name())
+            .collect();
+        if !not.is_empty() {
+            skipped.push(format!("{} on {}", m.cli_name(), not.join(", ")));
+        }
+    }
+    if !methods.iter().any(|m| targets.iter().any(|t| m.flies(*t))) {
+        bail!(
+            "no method asked for flies these targets ({}): frontier and oracle find a front \
+             door only; add front-door to --targets or doorstep to --methods",
+            skipped.join("; ")
+        );
+    }
+    Ok((!skipped.is_empty()).then(|| {
+        format!(
+            "note: not flown, as frontier and the oracle find a front door only: {}",
+            skipped.join("; ")
+        )
+    }))
+}
+
+/// Runs `doorstep bench`: flies the suite and writes its folder.
 pub fn run(args: &BenchArgs) -> Result<()> {
-    let targets: Vec<DeliveryTarget> = args
-        .targets
-        .split(',')
-        .map(|t| t.parse().map_err(anyhow::Error::from))
-        .collect::<Result<_>>()
-        .context("--targets")?;
+    let targets = parse_targets(&args.targets)?;
+    let mut methods = args.methods.clone();
+    methods.sort();
+    methods.dedup();
+    let skipped_note = skipped_pairs(&methods, &targets)?;
     let osm_map = match (&args.osm, args.suite) {
         (Some(p), Suite::Osm) => Some(doorstep::scenes::load_map(p)?),
-        (None, Suite::Osm) => anyhow::bail!("--suite osm needs --osm FILE (an .osm.pbf extract)"),
-        (Some(_), _) => anyhow::bail!("--osm is only used by --suite osm"),
+        (None, Suite::Osm) => bail!("--suite osm needs --osm FILE (an .osm.pbf extract)"),
+        (Some(_), _) => bail!("--osm is only used by --suite osm"),
         (None, _) => None,
     };
     let osm_houses = osm_map
@@ -126,7 +190,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if !args.only.is_empty() {
         eps.retain(|e| args.only.contains(&e.house_seed));
         if eps.is_empty() {
-            anyhow::bail!(
+            bail!(
                 "--only {:?}: none of these houses is in the suite",
                 args.only
             );
@@ -136,24 +200,86 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         eps.truncate(n);
     }
     let mission = doorstep::episode::load_mission_config(args.mission_config.as_deref())?;
-    if let Some(dir) = &args.segmenter_model {
-        // Fail before the suite starts, not once per episode.
-        anyhow::ensure!(
-            args.segmenter == SegmenterKind::Unet,
+    let segmenter_weights = match (&args.segmenter_model, args.segmenter) {
+        (Some(dir), SegmenterKind::Unet) => {
+            // Fail before the suite starts, not once per episode.
+            doorstep::episode::load_unet(Some(dir))?;
+            doorstep_perception::segment::dir_fingerprint(dir)
+        }
+        (Some(_), other) => bail!(
             "--segmenter-model applies to the U-Net only, not --segmenter {}",
-            args.segmenter.cli_name()
-        );
-        doorstep::episode::load_unet(Some(dir))?;
-    }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("could not create {}", args.out.display()))?;
+            other.cli_name()
+        ),
+        (None, SegmenterKind::Unet) => Some(doorstep_perception::segment::shipped_fingerprint()),
+        (None, _) => None,
+    };
     let flight = if args.noiseless {
         FlightConfig::noiseless()
     } else {
         FlightConfig::default()
     };
-    // Scenes are built once per house and shared by that house's episodes.
-    let mut houses: Vec<u64> = eps.iter().map(|e| e.house_seed).collect();
+    let osm_extract = match &args.osm {
+        Some(p) => {
+            Some(fingerprint(&std::fs::read(p).with_context(|| {
+                format!("could not read {}", p.display())
+            })?))
+        }
+        None => None,
+    };
+    let hash = config_hash(&FlownConfig {
+        mission: &mission,
+        flight: &flight,
+        segmenter: args.segmenter,
+        segmenter_weights: segmenter_weights.clone(),
+        door_detector: args.door.door_detector,
+        depth: args.door.depth,
+        obstacle_after_photo: args.door.obstacle_after_photo,
+        osm_extract,
+    })?;
+    let flights: Vec<Flight> = eps
+        .iter()
+        .enumerate()
+        .flat_map(|(index, episode)| {
+            methods
+                .iter()
+                .filter(|m| m.flies(episode.target))
+                .map(move |&method| Flight {
+                    index,
+                    episode,
+                    method,
+                })
+        })
+        .collect();
+    let meta = RunMeta {
+        suite: args.suite,
+        suite_seed: args.suite_seed,
+        targets: targets.clone(),
+        methods: methods.clone(),
+        only: args.only.clone(),
+        limit: args.limit,
+        osm_houses: (args.suite == Suite::Osm).then_some(args.houses),
+        segmenter: args.segmenter,
+        segmenter_weights,
+        oracle_used: args.segmenter.is_oracle(),
+        noiseless: args.noiseless,
+        door_detector: args.door.door_detector,
+        depth: args.door.depth,
+        mission_clearance_m: mission.descent.clearance_m,
+        config_hash: hash.clone(),
+        revision: REVISION.to_string(),
+        run_episodes: eps.len(),
+        run_flights: flights.len(),
+    };
+    // The summary is computed from the run as its summary.json will say it.
+    let meta: RunMeta = serde_json::from_str(&serde_json::to_string(&meta)?)
+        .context("internal: the run's description does not read back")?;
+    if let Some(note) = skipped_note {
+        println!("{note}");
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("could not create {}", args.out.display()))?;
+    // Scenes are built once per house and shared by that house's flights.
+    let mut houses: Vec<u64> = flights.iter().map(|f| f.episode.house_seed).collect();
     houses.dedup();
     let scenes: BTreeMap<u64, Arc<doorstep_sim::world::Scene>> = houses
         .par_iter()
@@ -172,25 +298,28 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         _ => format!("seed-{house}"),
     };
 
-    let bar = ProgressBar::new(eps.len() as u64);
+    let bar = ProgressBar::new(flights.len() as u64);
     bar.set_style(
         ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} episodes  {elapsed} elapsed, ~{eta} left  {msg}",
+            "{bar:40} {pos}/{len} flights  {elapsed} elapsed, ~{eta} left  {msg}",
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let started = std::time::Instant::now();
-    // Each finished episode is appended to partial.jsonl at once, so a run
-    // stopped before its end keeps what it flew (in the order the episodes
+    // Each finished flight is appended to partial.jsonl at once, so a run
+    // stopped before its end keeps what it flew (in the order the flights
     // finished); the complete, ordered results.jsonl replaces it at the end.
     let partial_path = args.out.join("partial.jsonl");
     let partial = std::sync::Mutex::new(
         std::fs::File::create(&partial_path)
             .with_context(|| format!("could not create {}", partial_path.display()))?,
     );
-    let results: Vec<Result<(EpisodeResult, String)>> = eps
+    // Collected in the flights' order (suite order, then method), whatever
+    // order they finish in; the first error stops the run.
+    let lines: Vec<ReadLine> = flights
         .par_iter()
-        .map(|ep| {
+        .map(|f| {
+            let ep = f.episode;
             let scene = scenes
                 .get(&ep.house_seed)
                 .context("internal: scene not built")?
@@ -203,10 +332,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 .house_half_size(recipient)
                 .context("the recipient's house has no size")?;
             let offset = ep.start.offset_m(front, side, half);
-            let repro = reproduce_command(
+            let rerun = reproduce_command(
                 args,
                 ep.house_seed,
                 ep.target,
+                f.method,
                 ep.episode_seed,
                 offset,
                 ep.start.height_m,
@@ -221,87 +351,61 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 start_yaw_rad: std::f32::consts::FRAC_PI_2,
                 flight,
                 mission: mission.clone(),
-                method: doorstep::episode::Method::Doorstep,
+                method: f.method,
                 segmenter: args.segmenter,
                 segmenter_model: args.segmenter_model.clone(),
                 door_detector: args.door.door_detector,
                 depth: args.door.depth,
                 obstacle_after_photo: args.door.obstacle_after_photo,
             };
-            let r = run_episode(&spec).map(|e| (e.result, repro));
-            if let (Ok((result, _)), Ok(mut f)) = (&r, partial.lock())
-                && let Ok(line) = serde_json::to_string(result)
-            {
+            let episode = run_episode(&spec).with_context(|| {
+                format!(
+                    "{} {} start {} flown by the {} method failed to run (rerun: {rerun})",
+                    spec.scene_label,
+                    ep.target,
+                    ep.start.index,
+                    f.method.cli_name()
+                )
+            })?;
+            let line = ResultLine {
+                episode_index: f.index,
+                result: episode.result,
+                rerun,
+                config_hash: hash.clone(),
+                revision: REVISION.to_string(),
+            };
+            let text = serde_json::to_string(&line).context("internal: a result as JSON")?;
+            if let Ok(mut p) = partial.lock() {
                 // A failed write loses only the partial copy.
-                let _ = writeln!(f, "{line}").and_then(|_| f.flush());
+                let _ = writeln!(p, "{text}").and_then(|_| p.flush());
             }
             bar.inc(1);
-            r
+            // Read back: the figures are those of the file.
+            ReadLine::parse(text, "internal: a result just written")
         })
-        .collect();
+        .collect::<Result<_>>()?;
     bar.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
-    let (results, repros): (Vec<EpisodeResult>, Vec<String>) = results
-        .into_iter()
-        .collect::<Result<Vec<_>>>()?
-        .into_iter()
-        .unzip();
-
-    let jsonl = args.out.join("results.jsonl");
-    let mut f = std::fs::File::create(&jsonl)
-        .with_context(|| format!("could not create {}", jsonl.display()))?;
-    for r in &results {
-        writeln!(f, "{}", serde_json::to_string(r)?)?;
-    }
     drop(partial);
+
+    let (summary, pictures) = write_run(&args.out, &meta, &lines, wall_s)?;
     // The complete results are written: the partial copy is no longer needed.
     let _ = std::fs::remove_file(&partial_path);
-    let csv = args.out.join("results.csv");
-    let mut c = std::fs::File::create(&csv)
-        .with_context(|| format!("could not create {}", csv.display()))?;
-    writeln!(
-        c,
-        "scene,target,segmenter,seed,success,time_s,lot,region,release_clearance_m,min_clearance_m,collision,roof_on_recipient,failure"
-    )?;
-    for r in &results {
-        writeln!(
-            c,
-            "{},{},{},{},{},{:.2},{},{},{},{:.3},{},{},\"{}\"",
-            r.scene,
-            r.target,
-            r.segmenter,
-            r.seed,
-            r.success,
-            r.time_s,
-            r.lot.map(|l| format!("{l:?}")).unwrap_or_default(),
-            r.region.map(|g| format!("{g:?}")).unwrap_or_default(),
-            r.release_clearance_m
-                .map(|x| format!("{x:.3}"))
-                .unwrap_or_default(),
-            r.min_clearance_m,
-            r.collision,
-            r.roof_lot
-                .map(|l| (l == LotRelation::Recipient).to_string())
-                .unwrap_or_default(),
-            r.failure.clone().unwrap_or_default().replace('"', "'"),
-        )?;
-    }
-
     println!(
-        "suite {}, segmenter {}{}, {} episodes in {:.0} s wall ({} threads)",
+        "suite {}, segmenter {}{}, {} flights in {:.0} s wall ({} threads), revision {REVISION}, config {hash}",
         args.suite,
-        results.first().map(|r| r.segmenter.as_str()).unwrap_or("-"),
+        args.segmenter.cli_name(),
         if args.noiseless { ", noiseless" } else { "" },
-        results.len(),
+        lines.len(),
         wall_s,
         rayon::current_num_threads()
     );
-    if results.first().is_some_and(|r| r.segmenter == "unet") {
+    if args.segmenter == SegmenterKind::Unet && args.segmenter_model.is_none() {
         let built_in = doorstep_perception::segment::shipped_fingerprint();
         println!("segmenter weights built into this binary: fingerprint {built_in}");
         // A binary built before `train calibrate` rewrote the sidecar flies the
         // old one: say so when the files here differ.
-        let here = std::path::Path::new("models/segmenter");
+        let here = Path::new("models/segmenter");
         if let Some(on_disk) = doorstep_perception::segment::dir_fingerprint(here)
             && on_disk != built_in
         {
@@ -312,151 +416,36 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             );
         }
     }
-    println!(
-        "{:<12} {:>8} {:>9} {:>8} {:>8} {:>8} {:>10} {:>10}",
-        "target", "success", "rate", "mean s", "std s", "median", "collisions", "roof ok"
-    );
-    let mut summary = serde_json::Map::new();
-    let needed_room_m = mission.descent.clearance_m;
-    let mut no_room_lines = Vec::new();
-    let mut failure_lines = Vec::new();
-    let mut close_lines = Vec::new();
-    for t in &targets {
-        let rs: Vec<&EpisodeResult> = results.iter().filter(|r| r.target == *t).collect();
-        let n = rs.len();
-        let ok = rs.iter().filter(|r| r.success).count();
-        let mut times: Vec<f64> = rs.iter().map(|r| r.time_s).collect();
-        times.sort_by(f64::total_cmp);
-        let mean = times.iter().sum::<f64>() / n.max(1) as f64;
-        let std = (times.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n.max(1) as f64).sqrt();
-        let median = times.get(n / 2).copied().unwrap_or(f64::NAN);
-        let coll = rs.iter().filter(|r| r.collision).count();
-        let roof_ok = rs
-            .iter()
-            .filter(|r| r.roof_lot == Some(LotRelation::Recipient))
-            .count();
-        println!(
-            "{:<12} {:>4}/{:<3} {:>8.1}% {:>8.1} {:>8.1} {:>8.1} {:>10} {:>6}/{}",
-            t.name(),
-            ok,
-            n,
-            100.0 * ok as f64 / n.max(1) as f64,
-            mean,
-            std,
-            median,
-            coll,
-            roof_ok,
-            n
-        );
-        // Ground truth: episodes whose requested region has no spot with the
-        // mission's clearance, where holding (no release) is the right outcome.
-        let no_room: Vec<&&EpisodeResult> = rs
-            .iter()
-            .filter(|r| r.target_room_m.is_some_and(|m| m < needed_room_m))
-            .collect();
-        let held = no_room.iter().filter(|r| r.release_point.is_none()).count();
-        let ok_with_room = ok - no_room.iter().filter(|r| r.success).count();
-        // The two failures are not alike: a hold keeps the parcel and reports,
-        // a wrong release leaves it somewhere it was not asked to go.
-        let failed: Vec<&&EpisodeResult> = rs.iter().filter(|r| !r.success).collect();
-        let wrong_releases = failed.iter().filter(|r| r.release_point.is_some()).count();
-        let holds = failed.len() - wrong_releases;
-        // Episodes of one house share its hard parts; counting houses shows
-        // how many different places the failures come from.
-        let houses: std::collections::BTreeSet<&str> =
-            rs.iter().map(|r| r.scene.as_str()).collect();
-        let failed_houses: std::collections::BTreeSet<&str> =
-            failed.iter().map(|r| r.scene.as_str()).collect();
-        // The scoring accepts a release 1.0 m from an obstacle; the mission
-        // asks for `clearance_m` (2.5 m). Count the releases that broke the
-        // mission's own rule by ground truth, scored successes included.
-        let clearances: Vec<f32> = rs.iter().filter_map(|r| r.release_clearance_m).collect();
-        let too_close = clearances.iter().filter(|&&c| c < needed_room_m).count();
-        let closest = clearances.iter().copied().reduce(f32::min);
-        // What those releases came closest to, most frequent first.
-        let mut by_kind: std::collections::BTreeMap<&str, usize> = Default::default();
-        for r in &rs {
-            if let (Some(c), Some(k)) = (r.release_clearance_m, r.release_nearest)
-                && c < needed_room_m
-            {
-                *by_kind.entry(k.name()).or_default() += 1;
-            }
-        }
-        let mut kinds: Vec<(&str, usize)> = by_kind.into_iter().collect();
-        kinds.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
-        if let Some(closest) = closest {
-            let what = if kinds.is_empty() {
-                String::new()
-            } else {
-                let list: Vec<String> = kinds.iter().map(|(k, n)| format!("{k} {n}")).collect();
-                format!(" (nearest: {})", list.join(", "))
-            };
-            close_lines.push(format!(
-                "{:<12} releases under the mission's {needed_room_m} m from an obstacle (ground truth): {too_close} of {}{what}, the closest {closest:.2} m",
-                t.name(),
-                clearances.len(),
-            ));
-        }
-        if !failed.is_empty() {
-            failure_lines.push(format!(
-                "{:<12} failures: {wrong_releases} released in the wrong place, {holds} held or aborted; from {} of {} houses ({})",
-                t.name(),
-                failed_houses.len(),
-                houses.len(),
-                failed_houses.iter().copied().collect::<Vec<_>>().join(", ")
-            ));
-        }
-        summary.insert(
-            t.name().into(),
-            serde_json::json!({"episodes": n, "successes": ok, "mean_time_s": mean, "std_time_s": std,
-                "median_time_s": median, "collisions": coll, "roof_on_recipient": roof_ok,
-                "no_room": no_room.len(), "no_room_held": held,
-                "successes_where_room": ok_with_room,
-                "wrong_releases": wrong_releases, "holds": holds,
-                "houses": houses.len(), "houses_with_a_failure": failed_houses,
-                "releases": clearances.len(), "releases_under_mission_clearance": too_close,
-                "closest_release_m": closest,
-                "under_mission_clearance_nearest": kinds.iter().map(|(k, n)| (k.to_string(), serde_json::json!(n))).collect::<serde_json::Map<String, serde_json::Value>>()}),
-        );
-        if !no_room.is_empty() {
-            no_room_lines.push(format!(
-                "{:<12} {} of {n} have no spot {needed_room_m} m from everything in the region (ground truth): held in {held}, released in {}; {ok_with_room}/{} delivered where there is room",
-                t.name(),
-                no_room.len(),
-                no_room.len() - held,
-                n - no_room.len(),
-            ));
-        }
-    }
-    for line in failure_lines
-        .iter()
-        .chain(&close_lines)
-        .chain(&no_room_lines)
-    {
+    print_report(&summary, &lines, &args.out, &pictures);
+    Ok(())
+}
+
+/// Prints the summary's table and notes, each failure with its rerun line,
+/// and what was written.
+fn print_report(summary: &Summary, lines: &[ReadLine], out: &Path, pictures: &[PathBuf]) {
+    for line in report_lines(summary) {
         println!("{line}");
     }
-    for (r, repro) in results.iter().zip(&repros).filter(|(r, _)| !r.success) {
+    for l in lines.iter().filter(|l| !l.line.result.success) {
+        let r = &l.line.result;
         println!(
-            "  failed: {} {} seed {}: {}\n    rerun: {repro}",
+            "  failed: {} {} {} seed {}: {}\n    rerun: {}",
+            r.method,
             r.scene,
             r.target,
             r.seed,
-            r.failure.as_deref().unwrap_or("?")
+            r.failure.as_deref().unwrap_or("?"),
+            l.line.rerun
         );
     }
-    let sum_path = args.out.join("summary.json");
-    let doc = serde_json::json!({
-        "suite": args.suite, "segmenter": results.first().map(|r| r.segmenter.clone()),
-        "oracle_used": args.segmenter.is_oracle(), "noiseless": args.noiseless,
-        "suite_seed": args.suite_seed, "episodes": results.len(), "wall_s": wall_s,
-        "per_target": summary,
-    });
-    std::fs::write(&sum_path, serde_json::to_string_pretty(&doc)?)?;
-    println!(
-        "wrote {}, {}, {}",
-        jsonl.display(),
-        csv.display(),
-        sum_path.display()
-    );
-    Ok(())
+    let mut written: Vec<String> = [
+        doorstep::bench::RESULTS_FILE,
+        doorstep::bench::CSV_FILE,
+        doorstep::bench::SUMMARY_FILE,
+    ]
+    .iter()
+    .map(|f| out.join(f).display().to_string())
+    .collect();
+    written.extend(pictures.iter().map(|p| p.display().to_string()));
+    println!("wrote {}", written.join(", "));
 }
