@@ -1,13 +1,17 @@
-//! What `doorstep bench` writes, and the one path from results to figures.
+//! What `doorstep bench` writes, and the one path from results to figures
+//! shared by a whole run, each shard of a campaign and their merge.
 //!
 //! A run's folder holds `results.jsonl` (one [`ResultLine`] per flight: an
 //! episode flown by one method), `results.csv` (the same, flat),
 //! `summary.json` (a [`summary::Summary`]: the run's [`RunMeta`] and its
-//! figures per method and target) and the pictures of [`plots`].
-//! [`write_run`] writes all of them from the lines' text as read back, so
-//! the figures are those of the files.
+//! figures per method and target) and, for a whole run or a merge, the
+//! pictures of [`plots`]. [`write_run`] writes all of them from the lines'
+//! text, so a merge, which reads the shards' lines, writes byte for byte what
+//! the whole run wrote, wall-clock times apart.
 
+pub mod merge;
 pub mod plots;
+pub mod shard;
 pub mod summary;
 #[cfg(test)]
 mod test_data;
@@ -20,6 +24,7 @@ use doorstep_core::DeliveryTarget;
 use doorstep_sim::flight::FlightConfig;
 use doorstep_sim::scoring::LotRelation;
 use serde::{Deserialize, Serialize};
+use shard::Shard;
 use std::io::Write;
 use std::path::Path;
 
@@ -81,7 +86,8 @@ pub fn config_hash(config: &FlownConfig<'_>) -> Result<String> {
     Ok(fingerprint(value.to_string().as_bytes()))
 }
 
-/// What defines a run besides its results.
+/// What defines a run besides its results: the same in every shard of a
+/// campaign but [`RunMeta::shard`], which `bench merge` checks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunMeta {
     /// The suite.
@@ -117,18 +123,20 @@ pub struct RunMeta {
     pub config_hash: String,
     /// [`REVISION`] of the binary that flew it.
     pub revision: String,
-    /// Episodes of the run.
+    /// Episodes of the whole run, all shards together.
     pub run_episodes: usize,
-    /// Flights (an episode flown by one method) of the run.
+    /// Flights (an episode flown by one method) of the whole run.
     pub run_flights: usize,
+    /// The slice this folder holds, `None` for a whole run or a merge.
+    pub shard: Option<Shard>,
 }
 
 /// One line of `results.jsonl`: the `deliver --json` object of one flight
 /// and where it belongs in the run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ResultLine {
-    /// The episode's place in the run's list (suite order, from 0); its
-    /// methods share it.
+    /// The episode's place in the run's list (suite order, from 0), the same
+    /// in a shard as in the whole run; its methods share it.
     pub episode_index: usize,
     /// The flight, as `deliver --json` prints it.
     #[serde(flatten)]
@@ -144,7 +152,7 @@ pub struct ResultLine {
 /// A line of `results.jsonl` as written, and what it says.
 #[derive(Debug, Clone)]
 pub struct ReadLine {
-    /// The text, as written.
+    /// The text, copied unchanged into a merge.
     pub text: String,
     /// The text parsed.
     pub line: ResultLine,
@@ -178,8 +186,8 @@ pub fn read_results(dir: &Path) -> Result<Vec<ReadLine>> {
 }
 
 /// Writes a run's folder from its lines in the run's order: results.jsonl,
-/// results.csv, summary.json and the pictures. Returns the summary and the
-/// pictures' paths.
+/// results.csv, summary.json, and, for a whole run (not a shard), the
+/// pictures. Returns the summary and the pictures' paths.
 pub fn write_run(
     dir: &Path,
     meta: &RunMeta,
@@ -201,7 +209,12 @@ pub fn write_run(
     let doc = serde_json::to_string_pretty(&summary).context("internal: the summary as JSON")?;
     std::fs::write(&sum_path, doc + "\n")
         .with_context(|| format!("could not write {}", sum_path.display()))?;
-    let pictures = plots::draw_all(dir, meta, &results)?;
+    // A shard's pictures would show a slice of the houses: the merge draws
+    // the campaign's.
+    let pictures = match meta.shard {
+        Some(_) => Vec::new(),
+        None => plots::draw_all(dir, meta, &results)?,
+    };
     Ok((summary, pictures))
 }
 

@@ -3,7 +3,7 @@
 //! deviation and median time (an episode without a release counts the 180 s
 //! cap), the failures split by kind and by house, and over all the speed-up
 //! over frontier and the optimality against the oracle. [`summarize`] is the
-//! only place they are computed.
+//! only place they are computed; `bench` and `bench merge` both call it.
 
 use super::RunMeta;
 use crate::episode::{EpisodeResult, Method};
@@ -63,9 +63,9 @@ pub struct Summary {
     /// The run.
     #[serde(flatten)]
     pub run: RunMeta,
-    /// Flights in this folder.
+    /// Flights in this folder (a shard's: its slice's).
     pub episodes: usize,
-    /// Wall-clock seconds the flights took.
+    /// Wall-clock seconds the flights took (a merge: its shards' sum).
     pub wall_s: f64,
     /// Mean frontier time / mean doorstep time to the front door (the paper:
     /// 144 / 89.45 = 1.61); `None` without both methods' front-door flights.
@@ -160,7 +160,7 @@ fn ratio_of_means(
     Some(mean(a)? / mean(b)?)
 }
 
-/// The summary of a run's results; `wall_s` is the only
+/// The summary of a run's (or a shard's) results; `wall_s` is the only
 /// input that is not in the results or the run's description.
 pub fn summarize(run: &RunMeta, results: &[&EpisodeResult], wall_s: f64) -> Summary {
     let mut groups: BTreeMap<String, BTreeMap<String, Vec<&EpisodeResult>>> = BTreeMap::new();

@@ -34,6 +34,7 @@ pub fn meta(methods: Vec<Method>) -> RunMeta {
         "segmenter_weights": null, "oracle_used": true, "noiseless": true,
         "door_detector": "oracle", "depth": "stereo", "mission_clearance_m": 2.5,
         "config_hash": "0", "revision": "test", "run_episodes": 2, "run_flights": 6,
+        "shard": null,
     }))
     .unwrap()
 }

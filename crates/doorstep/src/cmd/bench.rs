@@ -1,8 +1,10 @@
 //! `doorstep bench`: fly a whole suite of deliveries with one or more
-//! methods and report the figures of `EVALUATION.md`.
+//! methods and report the figures of `EVALUATION.md`; `--shard K/N` flies
+//! one slice of it, and `bench merge` joins the slices (docs/campaigns.md).
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
+use clap::{Args, Subcommand};
+use doorstep::bench::shard::Shard;
 use doorstep::bench::summary::{Summary, report_lines};
 use doorstep::bench::{
     FlownConfig, REVISION, ReadLine, ResultLine, RunMeta, config_hash, fingerprint, write_run,
@@ -21,7 +23,11 @@ use std::sync::Arc;
 
 /// Arguments of `doorstep bench`.
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct BenchArgs {
+    /// `merge`: join the folders of `--shard` runs.
+    #[command(subcommand)]
+    pub action: Option<BenchAction>,
     /// Which suite: paper-20 (the paper's experiment: one start over each
     /// house), empirical, edge80, osm, dev, fresh, tune, holdout, or
     /// seeds:A..B (the empirical layout on generator seeds A to B, both
@@ -62,6 +68,11 @@ pub struct BenchArgs {
     /// or with `--suite osm` the house indices), e.g. to rerun its failures.
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<u64>,
+    /// Fly only slice K of N of the episodes (K from 1; every N-th episode
+    /// from the K-th), for a campaign over several machines: `bench merge`
+    /// joins the slices' folders. A shard draws no pictures.
+    #[arg(long, value_name = "K/N", value_parser = str::parse::<Shard>)]
+    pub shard: Option<Shard>,
     /// The OpenStreetMap extract for `--suite osm`.
     #[arg(long)]
     pub osm: Option<PathBuf>,
@@ -76,6 +87,26 @@ pub struct BenchArgs {
     /// pictures; while the run is going, partial.jsonl holds the flights
     /// finished so far).
     #[arg(long, default_value = "out/bench")]
+    pub out: PathBuf,
+}
+
+/// What `doorstep bench` does besides flying a suite.
+#[derive(Subcommand, Debug)]
+pub enum BenchAction {
+    /// Join the folders of a campaign's `--shard` runs into the run they are
+    /// slices of: the same results.jsonl, summary.json and pictures as one
+    /// unsharded run (its wall-clock times apart).
+    Merge(MergeArgs),
+}
+
+/// Arguments of `doorstep bench merge`.
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// The shards' `--out` folders: all N slices of one run, in any order.
+    #[arg(required = true, value_name = "DIR")]
+    pub shards: Vec<PathBuf>,
+    /// Where the merged run goes (not one of the shards' folders).
+    #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
 }
 
@@ -128,6 +159,14 @@ fn reproduce_command(
     )
 }
 
+/// Runs `doorstep bench` or `doorstep bench merge`.
+pub fn run(args: &BenchArgs) -> Result<()> {
+    match &args.action {
+        Some(BenchAction::Merge(m)) => merge(m),
+        None => fly(args),
+    }
+}
+
 /// The targets of `--targets`, each once, in the order given.
 fn parse_targets(text: &str) -> Result<Vec<DeliveryTarget>> {
     let mut targets: Vec<DeliveryTarget> = Vec::new();
@@ -169,8 +208,8 @@ fn skipped_pairs(methods: &[Method], targets: &[DeliveryTarget]) -> Result<Optio
     }))
 }
 
-/// Runs `doorstep bench`: flies the suite and writes its folder.
-pub fn run(args: &BenchArgs) -> Result<()> {
+/// Flies the suite (or `--shard`'s slice of it) and writes its folder.
+fn fly(args: &BenchArgs) -> Result<()> {
     let targets = parse_targets(&args.targets)?;
     let mut methods = args.methods.clone();
     methods.sort();
@@ -236,7 +275,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         obstacle_after_photo: args.door.obstacle_after_photo,
         osm_extract,
     })?;
-    let flights: Vec<Flight> = eps
+    let all: Vec<Flight> = eps
         .iter()
         .enumerate()
         .flat_map(|(index, episode)| {
@@ -268,13 +307,28 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         config_hash: hash.clone(),
         revision: REVISION.to_string(),
         run_episodes: eps.len(),
-        run_flights: flights.len(),
+        run_flights: all.len(),
+        shard: args.shard,
     };
-    // The summary is computed from the run as its summary.json will say it.
+    // The summary is computed from the run as its summary.json will say it,
+    // as a merge reads it back, so that both come out alike to the bit.
     let meta: RunMeta = serde_json::from_str(&serde_json::to_string(&meta)?)
         .context("internal: the run's description does not read back")?;
+    let flights: Vec<Flight> = all
+        .into_iter()
+        .filter(|f| args.shard.is_none_or(|s| s.takes(f.index)))
+        .collect();
     if let Some(note) = skipped_note {
         println!("{note}");
+    }
+    if let Some(s) = args.shard
+        && flights.is_empty()
+    {
+        println!(
+            "note: shard {s} has no episodes (the run has {} for {} shards); it writes empty results",
+            eps.len(),
+            s.count()
+        );
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("could not create {}", args.out.display()))?;
@@ -380,7 +434,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 let _ = writeln!(p, "{text}").and_then(|_| p.flush());
             }
             bar.inc(1);
-            // Read back: the figures are those of the file.
+            // Read back, as a merge reads it from the shard's file.
             ReadLine::parse(text, "internal: a result just written")
         })
         .collect::<Result<_>>()?;
@@ -392,8 +446,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     // The complete results are written: the partial copy is no longer needed.
     let _ = std::fs::remove_file(&partial_path);
     println!(
-        "suite {}, segmenter {}{}, {} flights in {:.0} s wall ({} threads), revision {REVISION}, config {hash}",
+        "suite {}{}, segmenter {}{}, {} flights in {:.0} s wall ({} threads), revision {REVISION}, config {hash}",
         args.suite,
+        args.shard
+            .map(|s| format!(" shard {s}"))
+            .unwrap_or_default(),
         args.segmenter.cli_name(),
         if args.noiseless { ", noiseless" } else { "" },
         lines.len(),
@@ -448,4 +505,34 @@ fn print_report(summary: &Summary, lines: &[ReadLine], out: &Path, pictures: &[P
     .collect();
     written.extend(pictures.iter().map(|p| p.display().to_string()));
     println!("wrote {}", written.join(", "));
+}
+
+/// Runs `doorstep bench merge`.
+fn merge(args: &MergeArgs) -> Result<()> {
+    // Writing into a shard's folder would replace the results being merged.
+    let out = std::fs::canonicalize(&args.out).ok();
+    if let Some(clash) = args
+        .shards
+        .iter()
+        .find(|d| out.is_some() && std::fs::canonicalize(d).ok() == out)
+    {
+        bail!(
+            "--out {} is one of the shards' folders ({}): give the merge a folder of its own",
+            args.out.display(),
+            clash.display()
+        );
+    }
+    let merged = doorstep::bench::merge::merge(&args.shards)?;
+    let (summary, pictures) = write_run(&args.out, &merged.run, &merged.lines, merged.wall_s)?;
+    println!(
+        "merged {} shards of suite {}: {} flights ({:.0} s wall in all), revision {}, config {}",
+        args.shards.len(),
+        merged.run.suite,
+        merged.lines.len(),
+        merged.wall_s,
+        merged.run.revision,
+        merged.run.config_hash
+    );
+    print_report(&summary, &merged.lines, &args.out, &pictures);
+    Ok(())
 }
