@@ -108,7 +108,8 @@ pub struct RunMeta {
     pub segmenter: SegmenterKind,
     /// The U-Net's weights' fingerprint, when the U-Net flies.
     pub segmenter_weights: Option<String>,
-    /// Whether the segmenter reads ground truth.
+    /// Whether any oracle flies: the segmenter, the front door's detector
+    /// or depth, or the oracle method.
     pub oracle_used: bool,
     /// No sensor noise, GPS error, drift or wind.
     pub noiseless: bool,

@@ -9,7 +9,7 @@ use doorstep::bench::summary::{Summary, report_lines};
 use doorstep::bench::{
     FlownConfig, REVISION, ReadLine, ResultLine, RunMeta, config_hash, fingerprint, write_run,
 };
-use doorstep::episode::{EpisodeSpec, Method, SegmenterKind, run_episode};
+use doorstep::episode::{DepthKind, EpisodeSpec, Method, SegmenterKind, run_episode};
 use doorstep::suites::{Suite, SuiteEpisode, episodes};
 use doorstep_core::DeliveryTarget;
 use doorstep_sim::flight::FlightConfig;
@@ -299,7 +299,11 @@ fn fly(args: &BenchArgs) -> Result<()> {
         osm_houses: (args.suite == Suite::Osm).then_some(args.houses),
         segmenter: args.segmenter,
         segmenter_weights,
-        oracle_used: args.segmenter.is_oracle(),
+        // As each flight's `oracle_used` counts them, and the oracle method.
+        oracle_used: args.segmenter.is_oracle()
+            || methods.contains(&Method::Oracle)
+            || (targets.contains(&DeliveryTarget::FrontDoor)
+                && (args.door.door_detector.is_some() || args.door.depth == DepthKind::Oracle)),
         noiseless: args.noiseless,
         door_detector: args.door.door_detector,
         depth: args.door.depth,
