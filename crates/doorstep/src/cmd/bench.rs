@@ -11,9 +11,11 @@ use doorstep::bench::{
 };
 use doorstep::episode::{DepthKind, EpisodeSpec, Method, SegmenterKind, run_episode};
 use doorstep::suites::{Suite, SuiteEpisode, episodes};
+use doorstep_autonomy::MissionConfig;
 use doorstep_core::DeliveryTarget;
 use doorstep_sim::flight::FlightConfig;
 use doorstep_sim::generate::{GeneratorParams, generate};
+use doorstep_sim::world::Scene;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -239,19 +241,7 @@ fn fly(args: &BenchArgs) -> Result<()> {
         eps.truncate(n);
     }
     let mission = doorstep::episode::load_mission_config(args.mission_config.as_deref())?;
-    let segmenter_weights = match (&args.segmenter_model, args.segmenter) {
-        (Some(dir), SegmenterKind::Unet) => {
-            // Fail before the suite starts, not once per episode.
-            doorstep::episode::load_unet(Some(dir))?;
-            doorstep_perception::segment::dir_fingerprint(dir)
-        }
-        (Some(_), other) => bail!(
-            "--segmenter-model applies to the U-Net only, not --segmenter {}",
-            other.cli_name()
-        ),
-        (None, SegmenterKind::Unet) => Some(doorstep_perception::segment::shipped_fingerprint()),
-        (None, _) => None,
-    };
+    let segmenter_weights = segmenter_weights(args)?;
     let flight = if args.noiseless {
         FlightConfig::noiseless()
     } else {
@@ -339,7 +329,7 @@ fn fly(args: &BenchArgs) -> Result<()> {
     // Scenes are built once per house and shared by that house's flights.
     let mut houses: Vec<u64> = flights.iter().map(|f| f.episode.house_seed).collect();
     houses.dedup();
-    let scenes: BTreeMap<u64, Arc<doorstep_sim::world::Scene>> = houses
+    let scenes: BTreeMap<u64, Arc<Scene>> = houses
         .par_iter()
         .map(|&s| {
             let scene = match &osm_map {
@@ -351,9 +341,12 @@ fn fly(args: &BenchArgs) -> Result<()> {
             Ok((s, Arc::new(scene)))
         })
         .collect::<Result<_>>()?;
-    let label = |house: u64| match args.suite {
-        Suite::Osm => format!("osm-{house}"),
-        _ => format!("seed-{house}"),
+    let shared = Shared {
+        args,
+        scenes,
+        mission,
+        flight,
+        config_hash: hash.clone(),
     };
 
     let bar = ProgressBar::new(flights.len() as u64);
@@ -377,62 +370,7 @@ fn fly(args: &BenchArgs) -> Result<()> {
     let lines: Vec<ReadLine> = flights
         .par_iter()
         .map(|f| {
-            let ep = f.episode;
-            let scene = scenes
-                .get(&ep.house_seed)
-                .context("internal: scene not built")?
-                .clone();
-            let recipient = scene.recipient();
-            let (front, side) = scene
-                .house_axes(recipient)
-                .context("the recipient's house has no axes")?;
-            let half = scene
-                .house_half_size(recipient)
-                .context("the recipient's house has no size")?;
-            let offset = ep.start.offset_m(front, side, half);
-            let rerun = reproduce_command(
-                args,
-                ep.house_seed,
-                ep.target,
-                f.method,
-                ep.episode_seed,
-                offset,
-                ep.start.height_m,
-            );
-            let spec = EpisodeSpec {
-                scene,
-                scene_label: label(ep.house_seed),
-                seed: ep.episode_seed,
-                target: ep.target,
-                start_offset_m: offset,
-                start_height_m: ep.start.height_m,
-                start_yaw_rad: std::f32::consts::FRAC_PI_2,
-                flight,
-                mission: mission.clone(),
-                method: f.method,
-                segmenter: args.segmenter,
-                segmenter_model: args.segmenter_model.clone(),
-                door_detector: args.door.door_detector,
-                depth: args.door.depth,
-                obstacle_after_photo: args.door.obstacle_after_photo,
-            };
-            let episode = run_episode(&spec).with_context(|| {
-                format!(
-                    "{} {} start {} flown by the {} method failed to run (rerun: {rerun})",
-                    spec.scene_label,
-                    ep.target,
-                    ep.start.index,
-                    f.method.cli_name()
-                )
-            })?;
-            let line = ResultLine {
-                episode_index: f.index,
-                result: episode.result,
-                rerun,
-                config_hash: hash.clone(),
-                revision: REVISION.to_string(),
-            };
-            let text = serde_json::to_string(&line).context("internal: a result as JSON")?;
+            let text = fly_one(&shared, f)?;
             if let Ok(mut p) = partial.lock() {
                 // A failed write loses only the partial copy.
                 let _ = writeln!(p, "{text}").and_then(|_| p.flush());
@@ -479,6 +417,100 @@ fn fly(args: &BenchArgs) -> Result<()> {
     }
     print_report(&summary, &lines, &args.out, &pictures);
     Ok(())
+}
+
+/// What every flight of a run shares.
+struct Shared<'a> {
+    args: &'a BenchArgs,
+    /// The houses' scenes, built once each.
+    scenes: BTreeMap<u64, Arc<Scene>>,
+    mission: MissionConfig,
+    flight: FlightConfig,
+    config_hash: String,
+}
+
+/// Flies one episode with one method; returns its results line as text.
+fn fly_one(shared: &Shared<'_>, f: &Flight<'_>) -> Result<String> {
+    let (args, ep) = (shared.args, f.episode);
+    let scene = shared
+        .scenes
+        .get(&ep.house_seed)
+        .context("internal: scene not built")?
+        .clone();
+    let recipient = scene.recipient();
+    let (front, side) = scene
+        .house_axes(recipient)
+        .context("the recipient's house has no axes")?;
+    let half = scene
+        .house_half_size(recipient)
+        .context("the recipient's house has no size")?;
+    let offset = ep.start.offset_m(front, side, half);
+    let rerun = reproduce_command(
+        args,
+        ep.house_seed,
+        ep.target,
+        f.method,
+        ep.episode_seed,
+        offset,
+        ep.start.height_m,
+    );
+    let spec = EpisodeSpec {
+        scene,
+        scene_label: match args.suite {
+            Suite::Osm => format!("osm-{}", ep.house_seed),
+            _ => format!("seed-{}", ep.house_seed),
+        },
+        seed: ep.episode_seed,
+        target: ep.target,
+        start_offset_m: offset,
+        start_height_m: ep.start.height_m,
+        start_yaw_rad: std::f32::consts::FRAC_PI_2,
+        flight: shared.flight,
+        mission: shared.mission.clone(),
+        method: f.method,
+        segmenter: args.segmenter,
+        segmenter_model: args.segmenter_model.clone(),
+        door_detector: args.door.door_detector,
+        depth: args.door.depth,
+        obstacle_after_photo: args.door.obstacle_after_photo,
+    };
+    let episode = run_episode(&spec).with_context(|| {
+        format!(
+            "{} {} start {} flown by the {} method failed to run (rerun: {rerun})",
+            spec.scene_label,
+            ep.target,
+            ep.start.index,
+            f.method.cli_name()
+        )
+    })?;
+    let line = ResultLine {
+        episode_index: f.index,
+        result: episode.result,
+        rerun,
+        config_hash: shared.config_hash.clone(),
+        revision: REVISION.to_string(),
+    };
+    serde_json::to_string(&line).context("internal: a result as JSON")
+}
+
+/// The fingerprint of the U-Net weights the run flies (`None` for the
+/// oracles), after checking that a `--segmenter-model` loads.
+fn segmenter_weights(args: &BenchArgs) -> Result<Option<String>> {
+    match (&args.segmenter_model, args.segmenter) {
+        (Some(dir), SegmenterKind::Unet) => {
+            // Fail before the suite starts, not once per episode.
+            doorstep::episode::load_unet(Some(dir))?;
+            Ok(doorstep_perception::segment::dir_fingerprint(dir))
+        }
+        (Some(_), other) => bail!(
+            "--segmenter-model applies to the U-Net only, not --segmenter {}",
+            other.cli_name()
+        ),
+        (None, SegmenterKind::Unet) => {
+            Ok(Some(doorstep_perception::segment::shipped_fingerprint()))
+        }
+        (None, _) => Ok(None),
+    }
 }
 
 /// Prints the summary's table and notes, each failure with its rerun line,
