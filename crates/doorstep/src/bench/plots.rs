@@ -26,6 +26,8 @@ const WIDTH_PX: std::ops::RangeInclusive<u32> = 900..=6000;
 const BAR_PX: u32 = 14;
 /// Room between two houses' groups (px).
 const GROUP_GAP_PX: u32 = 12;
+/// Room the time axis and the margins take across (px).
+const AXES_PX: u32 = 120;
 /// Share of a house's (or target's) slot its bars fill together.
 const GROUP_FILL: f64 = 0.8;
 /// The time axis' top (s): the cap and some room above it for its label.
@@ -139,7 +141,7 @@ fn house_times(
         }
     }
     let slot_px = methods.len() as u32 * BAR_PX + GROUP_GAP_PX;
-    let width = (120 + houses.len() as u32 * slot_px).clamp(*WIDTH_PX.start(), *WIDTH_PX.end());
+    let width = (AXES_PX + houses.len() as u32 * slot_px).clamp(*WIDTH_PX.start(), *WIDTH_PX.end());
     let root = BitMapBackend::new(path, (width, HEIGHT_PX)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
     let mut chart = ChartBuilder::on(&root)
@@ -219,7 +221,9 @@ fn house_times(
         .draw()
         .map_err(|e| plot_err(path, e))?;
     let names: Vec<&str> = houses.iter().map(|h| house_label(h)).collect();
-    let step = (LABEL_PX as usize).div_ceil(slot_px.max(1) as usize);
+    // The slots are narrower than asked for when the width is capped.
+    let drawn_slot_px = (width.saturating_sub(AXES_PX) / houses.len().max(1) as u32).max(1);
+    let step = LABEL_PX.div_ceil(drawn_slot_px) as usize;
     slot_labels(&root, &chart, &names, step, path)?;
     root.present().map_err(|e| plot_err(path, e))
 }
