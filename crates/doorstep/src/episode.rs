@@ -2,8 +2,8 @@
 //! scores it. This is the only place the two meet (besides the benchmark).
 
 use anyhow::{Context, Result, bail};
-use doorstep_autonomy::mission::door::{DoorSenses, FrontDepth, KnownDoor};
 use doorstep_autonomy::mission::DoorExploration;
+use doorstep_autonomy::mission::door::{DoorSenses, FrontDepth, KnownDoor};
 use doorstep_autonomy::{Mission, MissionConfig, MissionOutcome, MissionTrace, Phase};
 use doorstep_core::{
     CameraFrame, Command, DeliveryTarget, LabelMap, Pose, T_BODY_DOWNCAM, Vec2, Vec3, Vehicle,
@@ -55,7 +55,20 @@ impl SegmenterKind {
 
 /// How the front door is found (EVALUATION.md, "Methods"). The yards and the
 /// paved area are flown by doorstep's descent whatever the method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Default,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// The paper's method as built here: the descent nearest the door prior,
@@ -512,8 +525,8 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         mission_config.door.random_spot_seed =
             doorstep_core::rng::derive_seed(spec.seed, "frontier-spot");
     }
-    let mut mission = Mission::new(spec.target, mission_config, segmenter)
-        .context("mission configuration")?;
+    let mut mission =
+        Mission::new(spec.target, mission_config, segmenter).context("mission configuration")?;
     let true_pose = Arc::new(std::sync::Mutex::new(drone.true_pose()));
     let known_door: Option<Box<dyn KnownDoor + Send>> = match spec.method {
         Method::Oracle => {

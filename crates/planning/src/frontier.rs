@@ -256,8 +256,8 @@ pub fn frontiers(
                     }
                 }
             }
-            let centroid = cells.iter().map(|&q| grid.cell_center(q)).sum::<Vec2>()
-                / cells.len() as f32;
+            let centroid =
+                cells.iter().map(|&q| grid.cell_center(q)).sum::<Vec2>() / cells.len() as f32;
             // The reachable cell nearest the centroid; a cluster no cell of
             // which is reachable is not a goal.
             let goal = cells
@@ -412,7 +412,11 @@ impl Explorer {
     /// sphere stood there: an occupied voxel there is stereo's noise), and
     /// `aerial` (the planning grid from above) with the map's occupied
     /// columns added and inflated: what the explorer searches and plans on.
-    pub fn prepare(&self, map: &ProjectedMap, aerial: &PlanningGrid) -> (ProjectedMap, PlanningGrid) {
+    pub fn prepare(
+        &self,
+        map: &ProjectedMap,
+        aerial: &PlanningGrid,
+    ) -> (ProjectedMap, PlanningGrid) {
         let mut map = map.clone();
         for &p in &self.flown {
             if let Some(c) = aerial.cell_of(p) {
@@ -431,7 +435,12 @@ impl Explorer {
 
     /// The goal to fly to from `here`, given the map so far and the
     /// planning grid from above.
-    pub fn next_goal(&mut self, map: &ProjectedMap, aerial: &PlanningGrid, here: Vec2) -> ExploreStep {
+    pub fn next_goal(
+        &mut self,
+        map: &ProjectedMap,
+        aerial: &PlanningGrid,
+        here: Vec2,
+    ) -> ExploreStep {
         let (map, grid) = self.prepare(map, aerial);
         let grid = &grid;
         let Some(all) = frontiers(&map, grid, here, self.center, &self.config) else {

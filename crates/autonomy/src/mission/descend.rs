@@ -11,8 +11,8 @@
 //! A look that fails (a sensor, the segmenter) leaves the spot as it was:
 //! the descent goes on, as the paper's does.
 
-use super::context::MissionContext;
 use super::config::DoorExploration;
+use super::context::MissionContext;
 use super::land::Land;
 use super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use crate::trace::TraceEvent;

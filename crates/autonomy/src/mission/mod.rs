@@ -38,8 +38,8 @@ mod testing;
 mod transit;
 
 pub use config::{
-    ConfirmConfig, DescendConfig, DoorConfig, DoorExploration, LandConfig, MissionConfig, MissionError,
-    SafeSpotConfig, TransitConfig,
+    ConfirmConfig, DescendConfig, DoorConfig, DoorExploration, LandConfig, MissionConfig,
+    MissionError, SafeSpotConfig, TransitConfig,
 };
 pub use context::{MissionContext, Spot};
 

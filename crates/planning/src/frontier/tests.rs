@@ -83,8 +83,8 @@ fn lot() -> Vec<Block> {
 
 /// The planning grid with the blocks as obstacles seen from above.
 fn grid_of(blocks: &[Block]) -> PlanningGrid {
-    let open = PlanningGrid::open(Vec2::new(-13.0, -12.0), 130, 120, GridConfig::default())
-        .expect("grid");
+    let open =
+        PlanningGrid::open(Vec2::new(-13.0, -12.0), 130, 120, GridConfig::default()).expect("grid");
     let mut points = Vec::new();
     for b in blocks {
         let mut x = b.lo.x;
@@ -114,7 +114,12 @@ fn explore(start: Vec2, watch: Vec3, max_goals: usize) -> (Vec<Vec2>, Option<usi
     let mut explorer = Explorer::new(start, FrontierConfig::default()).expect("config");
     let mut here = start;
     for k in 0..4 {
-        look(&mut map, &blocks, here, k as f32 * std::f32::consts::FRAC_PI_2);
+        look(
+            &mut map,
+            &blocks,
+            here,
+            k as f32 * std::f32::consts::FRAC_PI_2,
+        );
     }
     let mut goals = Vec::new();
     let mut seen_at = None;
@@ -203,7 +208,14 @@ fn a_goal_is_kept_while_another_frontier_comes_nearer() {
             let pocket = (p - Vec2::new(4.5, 0.0)).length() < 1.0
                 || (p - Vec2::new(-4.5, 0.0)).length() < 1.0;
             if p.length() < 6.0 {
-                projected.set(c, if pocket { Column::Unknown } else { Column::Free });
+                projected.set(
+                    c,
+                    if pocket {
+                        Column::Unknown
+                    } else {
+                        Column::Free
+                    },
+                );
             }
         }
     }
@@ -246,7 +258,10 @@ fn a_drone_walled_in_by_the_map_is_stuck_not_done() {
     explorer.flown(here);
     map.set(grid.cell_of(here).expect("in the grid"), Column::Occupied);
     let (prepared, _) = explorer.prepare(&map, &grid);
-    assert_eq!(prepared.get(grid.cell_of(here).expect("in the grid")), Column::Free);
+    assert_eq!(
+        prepared.get(grid.cell_of(here).expect("in the grid")),
+        Column::Free
+    );
 }
 
 #[test]
