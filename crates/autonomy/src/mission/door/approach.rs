@@ -331,3 +331,49 @@ impl PhaseBehaviour for DoorApproach {
         Step::stay(Command::Position { p_world: goal, yaw })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use doorstep_mapping::{VoxelMap, VoxelMapConfig};
+
+    /// A map with a wall of occupied voxels across x = 3 m at 1-2 m up.
+    fn wall_at_x3() -> VoxelMap {
+        let mut map = VoxelMap::new(VoxelMapConfig::default()).unwrap_or_else(|e| panic!("{e}"));
+        let cloud: Vec<Vec3> = (0..40)
+            .flat_map(|j| {
+                (0..10).map(move |k| Vec3::new(3.0, -2.0 + 0.1 * j as f32, 1.0 + 0.1 * k as f32))
+            })
+            .collect();
+        // Two clouds: a voxel is occupied from two hits on.
+        for _ in 0..2 {
+            map.insert_point_cloud(Vec3::new(0.0, 0.0, 1.5), &cloud, 0.0);
+        }
+        map
+    }
+
+    #[test]
+    fn a_blocked_path_is_flown_to_short_of_the_first_blocked_point() {
+        let map = wall_at_x3();
+        let path = [
+            Vec3::new(0.0, 0.0, 1.5),
+            Vec3::new(1.0, 0.0, 1.5),
+            Vec3::new(6.0, 0.0, 1.5),
+        ];
+        let prefix = clear_prefix(&path, &map).unwrap_or_else(|| panic!("0 m flown"));
+        let end = prefix[prefix.len() - 1];
+        // The sphere (0.4 m) touches the wall's voxels from about x = 2.6 m;
+        // the prefix stops the margin short of that, on the path.
+        assert!(end.x > 1.8 && end.x < 2.4, "{end}");
+        assert!(end.y.abs() < 1e-5 && prefix[1] == path[1], "{prefix:?}");
+    }
+
+    #[test]
+    fn a_clear_path_is_kept_whole_and_one_blocked_at_once_is_not_flown() {
+        let map = wall_at_x3();
+        let clear = [Vec3::new(0.0, 0.0, 1.5), Vec3::new(0.0, 5.0, 1.5)];
+        assert_eq!(clear_prefix(&clear, &map), Some(clear.to_vec()));
+        let at_once = [Vec3::new(2.3, 0.0, 1.5), Vec3::new(6.0, 0.0, 1.5)];
+        assert_eq!(clear_prefix(&at_once, &map), None);
+    }
+}
