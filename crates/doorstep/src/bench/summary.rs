@@ -230,7 +230,11 @@ pub fn report_lines(s: &Summary) -> Vec<String> {
                     t.houses_with_a_failure.join(", ")
                 ));
             }
-            if let Some(closest) = t.closest_release_m {
+            // A front door's drop point is 1 m from the house by design: the
+            // descent's clearance says nothing about its release.
+            if let Some(closest) = t.closest_release_m
+                && *target != doorstep_core::DeliveryTarget::FrontDoor
+            {
                 let mut kinds: Vec<(&String, &usize)> =
                     t.under_mission_clearance_nearest.iter().collect();
                 kinds.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
