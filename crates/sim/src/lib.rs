@@ -7,6 +7,7 @@
 //! sensors ([`vehicle`]), oracles, and the ground-truth scoring ([`scoring`]).
 
 pub mod dataset;
+pub mod door_dataset;
 pub mod flight;
 pub mod generate;
 pub mod geometry;

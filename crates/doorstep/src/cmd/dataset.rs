@@ -1,4 +1,6 @@
-//! `doorstep dataset aerial`: render a labelled aerial dataset for the segmenter.
+//! `doorstep dataset aerial`: render a labelled aerial dataset for the
+//! segmenter; `doorstep dataset doors`: front-camera images with door boxes
+//! for the door detector.
 
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
@@ -19,6 +21,33 @@ pub struct DatasetArgs {
 pub enum DatasetKind {
     /// Aerial images of generated neighborhoods with per-pixel labels and roof shadow masks.
     Aerial(AerialArgs),
+    /// Front-camera images round generated houses with the box of every door
+    /// seen whole, YOLO layout (class 0 door, 1 garage door).
+    Doors(DoorsArgs),
+}
+
+/// Arguments of `doorstep dataset doors`.
+#[derive(Args, Debug)]
+pub struct DoorsArgs {
+    /// Scene seeds `A..B` (both ends included), split contiguously into
+    /// train, val and test; must not touch any benchmark suite's houses.
+    #[arg(long, default_value = "3001..3400")]
+    pub seeds: String,
+    /// Output directory.
+    #[arg(long, default_value = "data/doors")]
+    pub out: PathBuf,
+    /// Fraction of the seeds used for validation.
+    #[arg(long, default_value_t = 0.05)]
+    pub val_fraction: f64,
+    /// Fraction of the seeds held out for testing.
+    #[arg(long, default_value_t = 0.1)]
+    pub test_fraction: f64,
+    /// Sun positions per house.
+    #[arg(long, default_value_t = 2)]
+    pub suns: usize,
+    /// Views per sun.
+    #[arg(long, default_value_t = 6)]
+    pub views: usize,
 }
 
 /// Arguments of `doorstep dataset aerial`.
@@ -81,7 +110,44 @@ pub fn parse_seed_range(text: &str) -> anyhow::Result<(u64, u64)> {
 pub fn run(args: &DatasetArgs) -> anyhow::Result<()> {
     match &args.kind {
         DatasetKind::Aerial(a) => run_aerial(a),
+        DatasetKind::Doors(a) => run_doors(a),
     }
+}
+
+fn run_doors(a: &DoorsArgs) -> anyhow::Result<()> {
+    use doorstep_sim::door_dataset::{DoorDatasetParams, write_door_dataset};
+    let (first, last) = parse_seed_range(&a.seeds)?;
+    let seeds = split_seeds(first, last, a.val_fraction, a.test_fraction)?;
+    let params = DoorDatasetParams {
+        suns_per_scene: a.suns,
+        views_per_sun: a.views,
+        ..DoorDatasetParams::default()
+    };
+    let command = format!(
+        "{} (doorstep {})",
+        std::env::args().collect::<Vec<_>>().join(" "),
+        env!("CARGO_PKG_VERSION")
+    );
+    let bar = ProgressBar::new(seeds.train.len() + seeds.val.len() + seeds.test.len());
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{wide_bar}] {pos}/{len} houses eta {eta_precise}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let manifest = write_door_dataset(&a.out, seeds, &params, &command, |done, _| {
+        bar.set_position(done)
+    })
+    .with_context(|| format!("writing the door dataset to {}", a.out.display()))?;
+    bar.finish();
+    for (split, c) in &manifest.counts {
+        println!(
+            "{split:<5} {} images: {} doors, {} garage doors, {} images with no box",
+            c.images, c.doors, c.garage_doors, c.without_boxes
+        );
+    }
+    println!("wrote {} (YOLO layout; manifest.json)", a.out.display());
+    Ok(())
 }
 
 fn run_aerial(a: &AerialArgs) -> anyhow::Result<()> {
