@@ -34,6 +34,7 @@
 //! ```
 
 pub mod error;
+pub mod metrics;
 pub mod plane;
 pub mod pose;
 #[cfg(test)]
