@@ -160,14 +160,19 @@ impl PlanningGrid {
     /// a door lie under eaves or a porch roof that the aerial image calls
     /// roof, and are planned on the voxel map instead.
     pub fn without_obstacles_near(&self, center: Vec2, radius_m: f32) -> Self {
-        let mut out = self.clone();
         if !(center.is_finite() && radius_m > 0.0) {
-            return out;
+            return self.clone();
         }
+        self.without_obstacles_where(|c| c.distance(center) <= radius_m)
+    }
+
+    /// The same grid with the obstacles whose cell centre (world x, y)
+    /// `open` accepts taken out, and the inflation redone once.
+    pub fn without_obstacles_where(&self, open: impl Fn(Vec2) -> bool) -> Self {
+        let mut out = self.clone();
         for j in 0..self.height {
             for i in 0..self.width {
-                let c = self.cell_center(GridCell::new(i as u32, j as u32));
-                if c.distance(center) <= radius_m {
+                if open(self.cell_center(GridCell::new(i as u32, j as u32))) {
                     out.occupied.set(i, j, false);
                 }
             }

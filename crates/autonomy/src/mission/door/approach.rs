@@ -22,6 +22,28 @@ const REPLAN_ON_MOVE_M: f32 = 0.3;
 /// the front camera has been filling while looking at the door, guards it.
 const OPEN_NEAR_DOOR_M: f32 = 3.5;
 
+/// And the way out from the door along its normal, this far (m) and this
+/// wide either side of the normal (m): where people walk to a door is open,
+/// whatever the aerial image calls it (a porch roof 2-3 m deep over the
+/// door and its steps reaches past [`OPEN_NEAR_DOOR_M`]'s circle, whose
+/// edge then lies in the porch roof's inflated rim, an island with no way
+/// in). The voxel map guards what is really there.
+const WALK_OUT_M: f32 = 6.0;
+
+/// See [`WALK_OUT_M`] (m): the drone's 0.4 m, its margin and as much again.
+const WALK_HALF_WIDTH_M: f32 = 0.9;
+
+/// Distance from `p` to the segment `a`-`b` (m).
+fn distance_to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
+    let ab = b - a;
+    let t = if ab.length_squared() > 0.0 {
+        ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    p.distance(a + ab * t)
+}
+
 /// When the voxel map shows something within the drone's radius of the
 /// point above the drop point (a plant pot by the door, or stereo's noise
 /// on the wall beside a door in a corner), the hover point is the free one
@@ -156,9 +178,11 @@ impl DoorApproach {
             (Some(g), Some(at)) if at.distance(door.truncate()) <= REPLAN_ON_MOVE_M => *g,
             _ => {
                 self.opened_at = Some(door.truncate());
-                stage
-                    .approach_grid
-                    .without_obstacles_near(door.truncate(), OPEN_NEAR_DOOR_M)
+                let (d, out) = (door.truncate(), door.truncate() + n * WALK_OUT_M);
+                stage.approach_grid.without_obstacles_where(|c| {
+                    c.distance(d) <= OPEN_NEAR_DOOR_M
+                        || distance_to_segment(c, d, out) <= WALK_HALF_WIDTH_M
+                })
             }
         };
         let hits = |p: Vec3| stage.voxels.segment_collides(p, p, DRONE_RADIUS_M);
