@@ -395,6 +395,28 @@ mod tests {
     }
 
     #[test]
+    fn a_strip_opened_through_a_block_is_a_way_through_it() {
+        // A 4 m wide block across the grid; a strip 0.9 m either side of
+        // x = 5 opened through it (the door approach's grid: 0.1 m margin).
+        let config = GridConfig {
+            inflation_margin_m: 0.1,
+            ..GridConfig::default()
+        };
+        let g = PlanningGrid::open(Vec2::ZERO, 50, 50, config).unwrap();
+        let block: Vec<Vec2> = (0..50)
+            .flat_map(|i| (20..40).map(move |j| Vec2::new(i as f32 * 0.2, j as f32 * 0.2)))
+            .collect();
+        let walled = g.with_obstacles(block, 0.1);
+        let (a, b) = (Vec2::new(5.0, 1.0), Vec2::new(5.0, 9.0));
+        assert!(crate::route::find_path(&walled, a, b, 0.5).is_err());
+        let opened = walled.without_obstacles_where(|c| (c.x - 5.0).abs() <= 0.9);
+        let path = crate::route::find_path(&opened, a, b, 0.5).unwrap();
+        assert!(path.iter().all(|p| (p.x - 5.0).abs() < 0.3), "{path:?}");
+        // Beside the strip the block still stands, inflated.
+        assert!(!opened.is_free_at(Vec2::new(3.0, 6.0)));
+    }
+
+    #[test]
     fn added_obstacles_and_nearest_free() {
         let g = PlanningGrid::open(Vec2::ZERO, 50, 50, GridConfig::default()).unwrap();
         assert!(g.segment_is_free(Vec2::new(1.0, 5.0), Vec2::new(9.0, 5.0)));
