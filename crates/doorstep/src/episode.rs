@@ -1,19 +1,15 @@
 //! One delivery episode: the autonomy flies the simulated drone, the simulator
 //! scores it. This is the only place the two meet (besides the benchmark).
 
+use crate::oracles::{DoorOracleAdapter, OracleAdapter, OracleDepth, TrueDoor};
 use anyhow::{Context, Result, bail};
 use doorstep_autonomy::mission::DoorExploration;
 use doorstep_autonomy::mission::door::{DoorSenses, FrontDepth, KnownDoor};
 use doorstep_autonomy::{Mission, MissionConfig, MissionOutcome, MissionTrace, Phase};
-use doorstep_core::{
-    CameraFrame, Command, DeliveryTarget, LabelMap, Pose, T_BODY_DOWNCAM, Vec2, Vec3, Vehicle,
-};
-use doorstep_core::{DepthImage, StereoFrame};
-use doorstep_perception::door::{DoorDetection, DoorDetector, DoorKind, ImageBox};
-use doorstep_perception::{PerceptionError, Segmenter, UnetSegmenter};
-use doorstep_sim::flight::GroundTruthFrames;
+use doorstep_core::{Command, DeliveryTarget, Pose, T_BODY_DOWNCAM, Vec2, Vec3, Vehicle};
+use doorstep_perception::{Segmenter, UnetSegmenter};
 use doorstep_sim::flight::{FlightConfig, SimDrone, TrajectorySample};
-use doorstep_sim::oracle::doors::{DoorClass, DoorOracle, DoorOracleConfig};
+use doorstep_sim::oracle::doors::{DoorOracle, DoorOracleConfig};
 use doorstep_sim::oracle::{ConfusionModel, OracleSegmenter};
 use doorstep_sim::render::{CameraView, Renderer};
 use doorstep_sim::scoring::{
@@ -145,54 +141,6 @@ pub enum DepthKind {
     Oracle,
 }
 
-/// The simulator's door oracle, seen through the autonomy's `DoorDetector`.
-struct DoorOracleAdapter(DoorOracle);
-
-impl DoorDetector for DoorOracleAdapter {
-    fn detect(&mut self, frame: &StereoFrame) -> Result<Vec<DoorDetection>, PerceptionError> {
-        let boxes = self
-            .0
-            .detect(frame.id)
-            .map_err(|e| PerceptionError::BadFrame(e.to_string()))?;
-        Ok(boxes
-            .into_iter()
-            .map(|b| DoorDetection {
-                bbox: ImageBox {
-                    u_min: b.u_min as f32,
-                    v_min: b.v_min as f32,
-                    u_max: (b.u_max + 1) as f32,
-                    v_max: (b.v_max + 1) as f32,
-                },
-                kind: match b.class {
-                    DoorClass::Door => DoorKind::Door,
-                    DoorClass::GarageDoor => DoorKind::GarageDoor,
-                },
-                score: 1.0,
-            })
-            .collect())
-    }
-
-    fn name(&self) -> &str {
-        "oracle"
-    }
-}
-
-/// The renderer's depth of the left view, seen through `FrontDepth`.
-struct OracleDepth(GroundTruthFrames);
-
-impl FrontDepth for OracleDepth {
-    fn depth(&mut self, frame: &StereoFrame) -> Result<DepthImage, String> {
-        self.0
-            .stereo(frame.id)
-            .map(|t| t.depth.clone())
-            .ok_or_else(|| format!("no ground truth kept for stereo capture {}", frame.id))
-    }
-
-    fn name(&self) -> &str {
-        "oracle-depth"
-    }
-}
-
 /// Reads a mission configuration (JSON, nested by phase or in the flat form
 /// of earlier versions; missing fields take the paper's defaults), or the
 /// defaults when `path` is `None`.
@@ -204,44 +152,6 @@ pub fn load_mission_config(path: Option<&std::path::Path>) -> Result<MissionConf
         std::fs::read_to_string(p).with_context(|| format!("could not read {}", p.display()))?;
     MissionConfig::from_json(&text)
         .with_context(|| format!("{}: not a valid mission configuration", p.display()))
-}
-
-/// The simulator's oracle, seen through the autonomy's `Segmenter` trait.
-struct OracleAdapter(OracleSegmenter);
-
-impl Segmenter for OracleAdapter {
-    fn segment(&mut self, frame: &CameraFrame) -> Result<LabelMap, PerceptionError> {
-        self.0
-            .segment(frame)
-            .map_err(|e| PerceptionError::BadFrame(e.to_string()))
-    }
-
-    fn name(&self) -> &str {
-        self.0.name()
-    }
-}
-
-/// The recipient's true front door, given to the oracle method in the
-/// mission's estimated frame: the truth seen from the drone's true pose,
-/// re-expressed from its estimated one, as a perfect relative sensor
-/// would report it. The episode loop writes the true pose each step.
-struct TrueDoor {
-    center: Vec3,
-    normal: Vec3,
-    true_pose: Arc<std::sync::Mutex<Pose>>,
-}
-
-impl KnownDoor for TrueDoor {
-    fn door(&mut self, pose_est: &Pose) -> Option<(Vec3, Vec3)> {
-        let truth = *self.true_pose.lock().ok()?;
-        let est_from_true = pose_est
-            .to_transform()
-            .compose(&truth.to_transform().inverse());
-        Some((
-            est_from_true.transform_point(self.center),
-            est_from_true.transform_vector(self.normal),
-        ))
-    }
 }
 
 /// Everything that defines one episode: (scene, seed, config).

@@ -8,6 +8,7 @@ pub mod bench;
 pub mod door_pictures;
 pub mod draw;
 pub mod episode;
+mod oracles;
 pub mod pictures;
 pub mod scenes;
 pub mod suites;
