@@ -31,6 +31,7 @@
 //!   blacklisted (`blacklist_radius_m`), so the drone never turns back
 //!   toward a frontier it has already served.
 
+use crate::descent::components::Connectivity;
 use crate::route::grid::{GridCell, PlanningGrid};
 use crate::route::search::successors;
 use doorstep_mapping::{VoxelMap, VoxelState};
@@ -219,7 +220,7 @@ pub fn frontiers(
         map.get(c) == Column::Free
             && !grid.is_blocked(c)
             && grid.cell_center(c).distance(center) <= config.radius_m
-            && neighbours4(c, w, h).any(|n| map.get(n) == Column::Unknown)
+            && neighbours(c, Connectivity::Four, w, h).any(|n| map.get(n) == Column::Unknown)
     };
     // Path lengths from the drone over the grid's free cells.
     let start = grid
@@ -248,7 +249,7 @@ pub fn frontiers(
             seen[j as usize * w + i as usize] = true;
             while let Some(q) = stack.pop() {
                 cells.push(q);
-                for n in neighbours8(q, w, h) {
+                for n in neighbours(q, Connectivity::Eight, w, h) {
                     let k = n.j as usize * w + n.i as usize;
                     if !seen[k] && is_frontier(n) {
                         seen[k] = true;
@@ -274,7 +275,7 @@ pub fn frontiers(
                 let outward: Vec2 = cells
                     .iter()
                     .flat_map(|&q| {
-                        neighbours4(q, w, h)
+                        neighbours(q, Connectivity::Four, w, h)
                             .filter(|&n| map.get(n) == Column::Unknown)
                             .map(move |n| grid.cell_center(n) - grid.cell_center(q))
                     })
@@ -303,31 +304,33 @@ pub fn frontiers(
     Some(out)
 }
 
-fn neighbours4(c: GridCell, w: usize, h: usize) -> impl Iterator<Item = GridCell> {
-    [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)]
-        .into_iter()
-        .filter_map(move |d| offset(c, d, w, h))
-}
-
-fn neighbours8(c: GridCell, w: usize, h: usize) -> impl Iterator<Item = GridCell> {
-    [
-        (1i64, 0i64),
-        (-1, 0),
-        (0, 1),
-        (0, -1),
-        (1, 1),
-        (1, -1),
-        (-1, 1),
-        (-1, -1),
-    ]
-    .into_iter()
-    .filter_map(move |d| offset(c, d, w, h))
+/// The cells next to `c` inside a `w` x `h` grid, under `connectivity`
+/// (the descent's segment neighbours).
+fn neighbours(
+    c: GridCell,
+    connectivity: Connectivity,
+    w: usize,
+    h: usize,
+) -> impl Iterator<Item = GridCell> {
+    crate::descent::components::neighbours(connectivity)
+        .iter()
+        .filter_map(move |&(di, dj)| offset(c, (di as i64, dj as i64), w, h))
 }
 
 fn offset(c: GridCell, (di, dj): (i64, i64), w: usize, h: usize) -> Option<GridCell> {
     let (i, j) = (i64::from(c.i) + di, i64::from(c.j) + dj);
     (i >= 0 && j >= 0 && (i as usize) < w && (j as usize) < h)
         .then(|| GridCell::new(i as u32, j as u32))
+}
+
+/// What [`Explorer::prepare`] makes: the map with the flown columns free,
+/// and the planning grid with its occupied columns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prepared {
+    /// The projected map, the drone's flown columns free.
+    pub map: ProjectedMap,
+    /// The planning grid with the map's occupied columns, inflated.
+    pub grid: PlanningGrid,
 }
 
 /// What the explorer asks for next.
@@ -412,11 +415,7 @@ impl Explorer {
     /// sphere stood there: an occupied voxel there is stereo's noise), and
     /// `aerial` (the planning grid from above) with the map's occupied
     /// columns added and inflated: what the explorer searches and plans on.
-    pub fn prepare(
-        &self,
-        map: &ProjectedMap,
-        aerial: &PlanningGrid,
-    ) -> (ProjectedMap, PlanningGrid) {
+    pub fn prepare(&self, map: &ProjectedMap, aerial: &PlanningGrid) -> Prepared {
         let mut map = map.clone();
         for &p in &self.flown {
             if let Some(c) = aerial.cell_of(p) {
@@ -430,7 +429,7 @@ impl Explorer {
             .collect();
         // Just under half a cell: the column's own cell, not its neighbours.
         let grid = aerial.with_obstacles(occupied, 0.45 * aerial.resolution_m());
-        (map, grid)
+        Prepared { map, grid }
     }
 
     /// The goal to fly to from `here`, given the map so far and the
@@ -441,9 +440,16 @@ impl Explorer {
         aerial: &PlanningGrid,
         here: Vec2,
     ) -> ExploreStep {
-        let (map, grid) = self.prepare(map, aerial);
-        let grid = &grid;
-        let Some(all) = frontiers(&map, grid, here, self.center, &self.config) else {
+        let prepared = self.prepare(map, aerial);
+        self.next_goal_on(&prepared, here)
+    }
+
+    /// [`Explorer::next_goal`] on a map and grid [`Explorer::prepare`] made
+    /// (since the drone last flew): a caller that plans on the same grid,
+    /// or asks again after giving a goal up, prepares once.
+    pub fn next_goal_on(&mut self, prepared: &Prepared, here: Vec2) -> ExploreStep {
+        let (map, grid) = (&prepared.map, &prepared.grid);
+        let Some(all) = frontiers(map, grid, here, self.center, &self.config) else {
             return ExploreStep::Stuck;
         };
         if let Some((g, _)) = self.goal {

@@ -286,7 +286,8 @@ pub fn split_at_necks(
     Components::from_segments(w, h, segments)
 }
 
-fn neighbours(connectivity: Connectivity) -> &'static [(isize, isize)] {
+/// The neighbour offsets `(du, dv)` of a pixel under `connectivity`.
+pub(crate) fn neighbours(connectivity: Connectivity) -> &'static [(isize, isize)] {
     const FOUR: [(isize, isize); 4] = [(1, 0), (-1, 0), (0, 1), (0, -1)];
     const EIGHT: [(isize, isize); 8] = [
         (1, 0),

@@ -257,7 +257,7 @@ fn a_drone_walled_in_by_the_map_is_stuck_not_done() {
     // The drone's own column is never an obstacle: once flown, it is free.
     explorer.flown(here);
     map.set(grid.cell_of(here).expect("in the grid"), Column::Occupied);
-    let (prepared, _) = explorer.prepare(&map, &grid);
+    let prepared = explorer.prepare(&map, &grid).map;
     assert_eq!(
         prepared.get(grid.cell_of(here).expect("in the grid")),
         Column::Free

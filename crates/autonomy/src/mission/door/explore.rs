@@ -85,9 +85,9 @@ impl DoorExplore {
         let cfg = &ctx.config.door;
         let z = stage.ground_z + cfg.final_height_m;
         let map = project(&stage.voxels, &stage.grid, stage.ground_z, &cfg.frontier);
-        let (_, grid) = explorer.prepare(&map, &stage.grid);
+        let prepared = explorer.prepare(&map, &stage.grid);
         loop {
-            match explorer.next_goal(&map, &stage.grid, here.truncate()) {
+            match explorer.next_goal_on(&prepared, here.truncate()) {
                 // The map closes round the drone: the goal and path stay,
                 // and the next look decides, a few times.
                 ExploreStep::Stuck => {
@@ -115,7 +115,7 @@ impl DoorExplore {
                     if self.goal.is_some_and(|(g, _)| g == point) {
                         return Ok(());
                     }
-                    match find_path(&grid, here.truncate(), point, SNAP_M) {
+                    match find_path(&prepared.grid, here.truncate(), point, SNAP_M) {
                         Ok(points) => {
                             let length: f32 = points.windows(2).map(|w| w[0].distance(w[1])).sum();
                             self.goal = Some((point, facing));
