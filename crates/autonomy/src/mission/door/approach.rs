@@ -9,7 +9,7 @@
 use super::super::context::MissionContext;
 use super::super::land::Land;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
-use super::trace_path;
+use super::{no_stage, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{DRONE_RADIUS_M, PlanningGrid, Replan, find_path, replan_path};
 
@@ -261,10 +261,7 @@ impl PhaseBehaviour for DoorApproach {
         let cfg = ctx.config.door.clone();
         let here = tick.p();
         let Some(ground_z) = ctx.door.as_ref().map(|s| s.ground_z) else {
-            return Step::then(
-                Command::Hover,
-                Transition::Fail("no door stage (internal)".into()),
-            );
+            return no_stage();
         };
         let z = ground_z + cfg.final_height_m;
         let looking = self
@@ -291,10 +288,7 @@ impl PhaseBehaviour for DoorApproach {
             }
         } else if looking && self.next < self.path.len() {
             let (Some(stage), Some(grid)) = (ctx.door.as_ref(), self.grid.as_ref()) else {
-                return Step::then(
-                    Command::Hover,
-                    Transition::Fail("no door stage (internal)".into()),
-                );
+                return no_stage();
             };
             match stage.replan_rest(
                 grid,

@@ -17,7 +17,7 @@ use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::approach::DoorApproach;
 use super::search::yaw_error;
-use super::trace_path;
+use super::{no_stage, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::frontier::{ExploreStep, Explorer, project};
 use doorstep_planning::route::{find_path, to_flight_height};
@@ -187,10 +187,7 @@ impl PhaseBehaviour for DoorExplore {
         let here = tick.p();
         let hold = *self.hold.get_or_insert(here);
         let Some(stage) = ctx.door.as_ref() else {
-            return Step::then(
-                Command::Hover,
-                Transition::Fail("no door stage (internal)".into()),
-            );
+            return no_stage();
         };
         if stage.door_found(&cfg) {
             return Step::then(

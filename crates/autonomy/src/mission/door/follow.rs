@@ -5,7 +5,7 @@
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::approach::DoorApproach;
-use super::trace_path;
+use super::{no_stage, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{
     FootprintRoute, RouteLeg, footprint_route, plan_route_path, to_flight_height,
@@ -66,10 +66,7 @@ impl PhaseBehaviour for DoorFollow {
         let cfg = ctx.config.door.clone();
         let here = tick.p();
         let Some(stage) = ctx.door.as_ref() else {
-            return Step::then(
-                Command::Hover,
-                Transition::Fail("no door stage (internal)".into()),
-            );
+            return no_stage();
         };
         // At the approach's height, not the hover height: a garage's eaves
         // can hang to about 2.2 m (2.6 m walls, a 0.7 m overhang pitched
@@ -109,10 +106,7 @@ impl PhaseBehaviour for DoorFollow {
             self.last_look_s = Some(tick.now);
             ctx.door_look(tick.now, tick.sensors);
             let Some(stage) = ctx.door.as_ref() else {
-                return Step::then(
-                    Command::Hover,
-                    Transition::Fail("no door stage (internal)".into()),
-                );
+                return no_stage();
             };
             if stage.door_found(&cfg) {
                 return Step::then(
@@ -150,10 +144,7 @@ impl PhaseBehaviour for DoorFollow {
             }
         }
         let Some(stage) = ctx.door.as_ref() else {
-            return Step::then(
-                Command::Hover,
-                Transition::Fail("no door stage (internal)".into()),
-            );
+            return no_stage();
         };
         let Some(&goal) = self.path.get(self.next) else {
             let reason = format!(

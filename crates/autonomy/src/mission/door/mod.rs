@@ -174,6 +174,15 @@ fn median_depth(depth: &DepthImage, bbox: &doorstep_perception::door::ImageBox) 
     Some(*m)
 }
 
+/// What a door phase does when the stage it should have is missing: a bug,
+/// not something a sensor can cause; it hovers and fails, saying so.
+pub(crate) fn no_stage() -> super::Step {
+    super::Step::then(
+        doorstep_core::Command::Hover,
+        super::Transition::Fail("no door stage (internal)".into()),
+    )
+}
+
 /// Writes a path the stage flies to the trace (`TraceEvent::DoorPath`).
 pub(crate) fn trace_path(
     trace: &mut crate::trace::MissionTrace,

@@ -6,6 +6,7 @@ use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::approach::DoorApproach;
 use super::follow::DoorFollow;
+use super::no_stage;
 use doorstep_core::{Command, Vec3};
 
 /// The DoorSearch phase: where it holds, and the next heading to look at.
@@ -39,10 +40,7 @@ impl PhaseBehaviour for DoorSearch {
         }
         let hold = *self.hold.get_or_insert(tick.p());
         let Some(stage) = ctx.door.as_ref() else {
-            return Step::then(
-                Command::Hover,
-                Transition::Fail("no door stage (internal)".into()),
-            );
+            return no_stage();
         };
         // Facing the door prior when there is one (the walkway's end, seen
         // from above), else the house's centre.
