@@ -10,8 +10,10 @@ use crate::trace::{MissionTrace, Snapshot, TraceEvent};
 use doorstep_core::{CameraFrame, DeliveryTarget, LabelMap, Sensors, Transform, Vec3};
 use doorstep_perception::Segmenter;
 use doorstep_planning::descent::{
-    AerialView, DescentConfig, DescentError, DescentPlan, DescentPlanner, DoorSpot, RoofTracker,
+    AerialView, DescentConfig, DescentError, DescentPlan, DescentPlanner, DoorSpot, PriorRule,
+    RoofTracker,
 };
+use glam::Vec2;
 
 /// The spot the mission is flying to or descending at.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,6 +61,10 @@ pub struct MissionContext {
     /// the ground): the front-door stage adds what it shows to the maps
     /// from the spot's view, taken before most of the wind's push.
     pub low_look: Option<(CameraFrame, LabelMap, f32)>,
+    /// Every door prior seen from above so far (the rule that found it, and
+    /// the point in estimated world x, y), in the order seen: the view the
+    /// spot is chosen in may not show the walkway that an earlier one did.
+    pub door_priors: Vec<(PriorRule, Vec2)>,
 }
 
 impl MissionContext {
@@ -105,6 +111,7 @@ impl MissionContext {
             door: None,
             low_look: None,
             near_miss_looks: 0,
+            door_priors: Vec::new(),
         })
     }
 
@@ -143,6 +150,21 @@ impl MissionContext {
             spot.ground.z,
             &self.config.door,
         )?;
+        // The door prior from every view so far, not the spot's alone: the
+        // median of those the strongest rule found (one misread view cannot
+        // place it; a walkway seen meeting the front outweighs a strip seen
+        // at the side in other views).
+        if let Some(best) = self.door_priors.iter().map(|(rule, _)| *rule).min() {
+            let points: Vec<Vec2> = self
+                .door_priors
+                .iter()
+                .filter(|(rule, _)| *rule == best)
+                .map(|(_, p)| *p)
+                .collect();
+            if let Some(p) = median_point(&points) {
+                stage.door_prior = Some(p);
+            }
+        }
         // A door known from outside is where the search faces.
         if let Some((door, _)) = self.known_door(view.frame.pose_est) {
             stage.door_prior = Some(door.truncate());
@@ -200,6 +222,18 @@ impl MissionContext {
                     height_m,
                     plan: Box::new(plan.summary()),
                 });
+                if let Some(prior) = plan.door_prior {
+                    let k = frame
+                        .intrinsics
+                        .scaled_to(labels.width() as u32, labels.height() as u32);
+                    let c = prior.contact_px;
+                    let p = frame
+                        .t_world_cam_est()
+                        .transform_point(k.back_project(c.x, c.y, height_m));
+                    if p.is_finite() {
+                        self.door_priors.push((prior.rule, p.truncate()));
+                    }
+                }
                 self.last = Some(Snapshot {
                     name: "",
                     frame,
@@ -354,4 +388,17 @@ fn plan_direction(plan: &DescentPlan, t_world_cam: &Transform) -> Vec3 {
     plan.motion
         .map(|m| m.direction_world(t_world_cam).extend(0.0))
         .unwrap_or(Vec3::ZERO)
+}
+
+/// The componentwise median of `points` (the upper middle of an even
+/// count); `None` when there are none.
+fn median_point(points: &[Vec2]) -> Option<Vec2> {
+    let middle = |mut xs: Vec<f32>| {
+        xs.sort_by(f32::total_cmp);
+        xs.get(xs.len() / 2).copied()
+    };
+    Some(Vec2::new(
+        middle(points.iter().map(|p| p.x).collect())?,
+        middle(points.iter().map(|p| p.y).collect())?,
+    ))
 }

@@ -66,7 +66,7 @@ pub use components::{
     Components, Connectivity, PixelBox, Segment, class_segments, connected_components,
 };
 pub use config::{DescentConfig, ObstacleHeights, PAPER_CLEARANCE_M};
-pub use door_prior::DoorPrior;
+pub use door_prior::{DoorPrior, PriorRule};
 pub use edt::{DistanceField, PixelSpacing};
 pub use error::{DescentError, NoSafeSpot};
 pub use look::{

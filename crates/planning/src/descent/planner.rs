@@ -372,7 +372,13 @@ impl DescentPlanner {
             let mut region = region;
             if target == DeliveryTarget::FrontDoor {
                 if kind == RegionKind::FrontPaved {
-                    door = door_prior(&region.mask, &roof_distance_m, &front, m_per_px_mean);
+                    door = door_prior(
+                        &region.mask,
+                        &PixelMask::of_class(labels, AerialClass::Paved),
+                        &roof_distance_m,
+                        &front,
+                        m_per_px_mean,
+                    );
                 }
                 region.spot_rule = match self.door_spot {
                     DoorSpot::NearDoorPrior if kind == RegionKind::FrontPaved => {
