@@ -152,6 +152,9 @@ pub struct MissionTrace {
     pub door_shots: Vec<DoorShot>,
     /// The stage's latest front frame.
     pub last_door_shot: Option<DoorShot>,
+    /// The front camera's left image at release (time, image): the
+    /// delivery photo a courier takes.
+    pub delivery_photo: Option<(f64, RgbImage)>,
 }
 
 impl MissionTrace {

@@ -338,6 +338,9 @@ pub fn episode_pictures(
         out.push(("trajectory.png".into(), map));
     }
     out.extend(crate::door_pictures::door_pictures(scene, episode));
+    if let Some((_, photo)) = &episode.trace.delivery_photo {
+        out.push(("delivery-photo.png".into(), photo.clone()));
+    }
     out
 }
 

@@ -13,7 +13,7 @@ use super::config::MissionConfig;
 use super::context::MissionContext;
 use doorstep_core::{
     AerialClass, CameraFrame, DeliveryTarget, Intrinsics, LabelMap, Odometry, Pose, RangeReading,
-    RgbImage, SensorError, Sensors, T_BODY_DOWNCAM, Vec2, Vec3,
+    RgbImage, SensorError, Sensors, StereoFrame, T_BODY_DOWNCAM, T_BODY_FRONTCAM, Vec2, Vec3,
 };
 use doorstep_perception::{PerceptionError, Segmenter};
 
@@ -101,6 +101,8 @@ pub struct FakeSensors {
     pub velocity: Vec3,
     /// Whether the range finder answers.
     pub range_ok: bool,
+    /// Whether there is a front stereo camera (blank images).
+    pub front_camera: bool,
     frames: u64,
 }
 
@@ -116,6 +118,7 @@ impl FakeSensors {
             pose: Pose::new(p, std::f32::consts::FRAC_PI_2),
             velocity: Vec3::ZERO,
             range_ok: true,
+            front_camera: false,
             frames: 0,
         }
     }
@@ -166,4 +169,24 @@ impl Sensors for FakeSensors {
             distance_m: self.pose.position.z,
         })
     }
+
+    fn capture_front_stereo(&mut self) -> Result<StereoFrame, SensorError> {
+        if !self.front_camera {
+            return Err(SensorError::Unavailable("front stereo camera"));
+        }
+        self.frames += 1;
+        Ok(StereoFrame {
+            id: self.frames,
+            stamp_s: 0.0,
+            intrinsics: Intrinsics::from_hfov(FRONT_PX.0, FRONT_PX.1, 90f32.to_radians()),
+            baseline_m: 0.12,
+            t_body_left: T_BODY_FRONTCAM,
+            pose_est: self.pose,
+            left: RgbImage::new(FRONT_PX.0, FRONT_PX.1),
+            right: RgbImage::new(FRONT_PX.0, FRONT_PX.1),
+        })
+    }
 }
+
+/// The fake front camera's image size (px).
+const FRONT_PX: (u32, u32) = (32, 24);
