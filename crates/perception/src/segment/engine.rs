@@ -104,7 +104,7 @@ impl FoldedConv {
     }
 
     /// Applies the convolution; `cols` is scratch space for the im2col matrix.
-    fn forward(&self, x: &FeatureMap, cols: &mut Vec<f32>) -> FeatureMap {
+    pub(crate) fn forward(&self, x: &FeatureMap, cols: &mut Vec<f32>) -> FeatureMap {
         self.forward_blocked(x, cols, MAX_IM2COL_VALUES)
     }
 

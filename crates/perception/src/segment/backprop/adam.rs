@@ -1,6 +1,6 @@
 //! Adam, the optimiser of the training loop.
 
-use super::TrainNet;
+use super::{Param, TrainNet};
 
 /// Adam (Kingma & Ba, 2015) with burn's defaults: `beta1 = 0.9`,
 /// `beta2 = 0.999`, `epsilon = 1e-5`, no weight decay.
@@ -26,12 +26,18 @@ impl Default for Adam {
 impl Adam {
     /// Moves every parameter against its gradient: `p -= lr m_hat / (sqrt(v_hat) + eps)`.
     pub fn step(&mut self, net: &mut TrainNet, lr: f64) {
+        self.step_params(net.params_mut(), lr);
+    }
+
+    /// [`Self::step`] for any network's parameters, given in the same order
+    /// at every step (the moments live in each [`Param`]).
+    pub fn step_params(&mut self, params: Vec<&mut Param>, lr: f64) {
         self.t += 1;
         let (b1, b2, eps) = (self.beta1, self.beta2, self.epsilon);
         let c1 = 1.0 - b1.powi(self.t);
         let c2 = 1.0 - b2.powi(self.t);
         let lr = lr as f32;
-        for p in net.params_mut() {
+        for p in params {
             for (((x, &g), m), v) in p.value.iter_mut().zip(&p.grad).zip(&mut p.m).zip(&mut p.v) {
                 *m = b1 * *m + (1.0 - b1) * g;
                 *v = b2 * *v + (1.0 - b2) * g * g;
@@ -44,7 +50,7 @@ impl Adam {
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
-    use super::super::{ConvBnLayer, Dense1x1, Param};
+    use super::super::{ConvBnLayer, Dense1x1};
     use super::*;
 
     #[test]

@@ -159,7 +159,7 @@ pub struct ConvBnLayer {
 }
 
 /// What a [`ConvBnLayer`]'s backward pass needs from its forward pass.
-struct ConvBnTape {
+pub(crate) struct ConvBnTape {
     in_shape: (usize, usize),
     out_shape: (usize, usize),
     /// Per crop, what the weight gradient reads the input from.
@@ -191,7 +191,7 @@ impl ConvBnLayer {
     }
 
     /// Forward with the batch's statistics; updates the running statistics.
-    fn forward(&mut self, xs: &[FeatureMap]) -> (Vec<FeatureMap>, ConvBnTape) {
+    pub(crate) fn forward(&mut self, xs: &[FeatureMap]) -> (Vec<FeatureMap>, ConvBnTape) {
         let (h, w) = (xs[0].height, xs[0].width);
         let (ho, wo) = (self.out_side(h), self.out_side(w));
         let (n, k, c_out) = (ho * wo, self.c_in * 9, self.c_out);
@@ -287,7 +287,7 @@ impl ConvBnLayer {
 
     /// Gradients of the parameters (stored in them) and, when `need_input`,
     /// of the input.
-    fn backward(
+    pub(crate) fn backward(
         &mut self,
         tape: ConvBnTape,
         dys: Vec<FeatureMap>,
@@ -421,13 +421,13 @@ pub struct Dense1x1 {
     pub relu: bool,
 }
 
-struct DenseTape {
+pub(crate) struct DenseTape {
     inputs: Vec<FeatureMap>,
     outputs_positive: Vec<Vec<bool>>,
 }
 
 impl Dense1x1 {
-    fn forward(&self, xs: Vec<FeatureMap>) -> (Vec<FeatureMap>, DenseTape) {
+    pub(crate) fn forward(&self, xs: Vec<FeatureMap>) -> (Vec<FeatureMap>, DenseTape) {
         let (c_in, c_out) = (self.c_in, self.c_out);
         let ys: Vec<FeatureMap> = xs
             .par_iter()
@@ -477,7 +477,7 @@ impl Dense1x1 {
         )
     }
 
-    fn backward(&mut self, tape: DenseTape, dys: Vec<FeatureMap>) -> Vec<FeatureMap> {
+    pub(crate) fn backward(&mut self, tape: DenseTape, dys: Vec<FeatureMap>) -> Vec<FeatureMap> {
         let (c_in, c_out) = (self.c_in, self.c_out);
         let relu = self.relu;
         let weight = &self.weight.value;
@@ -587,7 +587,7 @@ fn maxpool_backward(
 
 /// The transpose of [`upsample_bilinear`]: spreads each output gradient back
 /// onto the (up to four) inputs it was blended from; `h x w` is the input's size.
-fn upsample_backward(dy: &FeatureMap, h: usize, w: usize) -> FeatureMap {
+pub(crate) fn upsample_backward(dy: &FeatureMap, h: usize, w: usize) -> FeatureMap {
     let ys = bilinear_taps(h, dy.height);
     let xs = bilinear_taps(w, dy.width);
     let (oh, ow) = (dy.height, dy.width);
@@ -619,7 +619,7 @@ fn upsample_backward(dy: &FeatureMap, h: usize, w: usize) -> FeatureMap {
 }
 
 /// Splits a channel-concatenated gradient into its first `first` channels and the rest.
-fn split_channels(d: FeatureMap, first: usize) -> (FeatureMap, FeatureMap) {
+pub(crate) fn split_channels(d: FeatureMap, first: usize) -> (FeatureMap, FeatureMap) {
     let plane = d.plane();
     let mut a = d.data;
     let b = a.split_off(first * plane);
