@@ -167,8 +167,26 @@ fn area_under(curve: &[(f32, f32)]) -> f32 {
 /// door; other classes (DoorDetect's handles, cabinet and refrigerator
 /// doors) are left out. The message names the line that is wrong.
 pub fn read_yolo_labels(text: &str, width: u32, height: u32) -> Result<TrueBoxes, String> {
-    let (w, h) = (width as f32, height as f32);
     let mut out = TrueBoxes::default();
+    for (class, b) in read_yolo_boxes(text, width, height)? {
+        match class {
+            0 => out.doors.push(b),
+            1 => out.garage_doors.push(b),
+            _ => {}
+        }
+    }
+    Ok(out)
+}
+
+/// Every box of a YOLO label file's text with its class index, in pixels
+/// of an image `width` x `height`, in file order (see [`read_yolo_labels`]).
+pub fn read_yolo_boxes(
+    text: &str,
+    width: u32,
+    height: u32,
+) -> Result<Vec<(i64, ImageBox)>, String> {
+    let (w, h) = (width as f32, height as f32);
+    let mut out = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();
         if line.is_empty() {
@@ -197,11 +215,7 @@ pub fn read_yolo_labels(text: &str, width: u32, height: u32) -> Result<TrueBoxes
             u_max: (v[1] + 0.5 * v[3]) * w,
             v_max: (v[2] + 0.5 * v[4]) * h,
         };
-        match v[0] as i64 {
-            0 => out.doors.push(b),
-            1 => out.garage_doors.push(b),
-            _ => {}
-        }
+        out.push((v[0] as i64, b));
     }
     Ok(out)
 }
