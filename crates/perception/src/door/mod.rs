@@ -33,6 +33,7 @@
 //! assert!((drop.x - (pose.point_world.x - 1.0)).abs() < 1e-3 && drop.z == 0.0);
 //! ```
 
+pub mod detector;
 pub mod error;
 pub mod metrics;
 pub mod plane;
