@@ -7,6 +7,8 @@ use doorstep_autonomy::mission::DoorExploration;
 use doorstep_autonomy::mission::door::{DoorSenses, FrontDepth, KnownDoor};
 use doorstep_autonomy::{Mission, MissionConfig, MissionOutcome, MissionTrace, Phase};
 use doorstep_core::{Command, DeliveryTarget, Pose, T_BODY_DOWNCAM, Vec2, Vec3, Vehicle};
+use doorstep_perception::door::DoorDetector;
+use doorstep_perception::door::detector::LearnedDoorDetector;
 use doorstep_perception::{Segmenter, UnetSegmenter};
 use doorstep_sim::flight::{FlightConfig, SimDrone, TrajectorySample};
 use doorstep_sim::oracle::doors::{DoorOracle, DoorOracleConfig};
@@ -118,6 +120,9 @@ pub enum DoorDetectorKind {
     /// The simulator's truth: the box of every door seen whole in the left
     /// image, door or garage door (an oracle: reports say so).
     Oracle,
+    /// The learned detector (`perception::door::detector`) on each front
+    /// frame's left image, from [`door_detector_dir`].
+    Learned,
 }
 
 impl DoorDetectorKind {
@@ -125,6 +130,7 @@ impl DoorDetectorKind {
     pub fn cli_name(self) -> &'static str {
         match self {
             DoorDetectorKind::Oracle => "oracle",
+            DoorDetectorKind::Learned => "learned",
         }
     }
 }
@@ -192,6 +198,28 @@ pub struct EpisodeSpec {
     /// at the hover height, after every aerial image: something only the
     /// front stereo camera can see.
     pub obstacle_after_photo: bool,
+}
+
+/// Where the learned door detector's files are: `models/door-detector`
+/// under the working directory when it is there (a checkout's root),
+/// otherwise the one in the source tree this binary was built from.
+pub fn door_detector_dir() -> std::path::PathBuf {
+    let here = std::path::PathBuf::from("models/door-detector");
+    if here
+        .join(doorstep_perception::door::detector::DETECTOR_SPEC_FILE)
+        .exists()
+    {
+        here
+    } else {
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/door-detector")
+    }
+}
+
+/// Loads the learned door detector from `dir`, or from [`door_detector_dir`].
+pub fn load_door_detector(dir: Option<&std::path::Path>) -> Result<LearnedDoorDetector> {
+    let dir = dir.map_or_else(door_detector_dir, std::path::Path::to_path_buf);
+    LearnedDoorDetector::load(&dir)
+        .with_context(|| format!("loading the learned door detector from {}", dir.display()))
 }
 
 /// Loads the U-Net the autonomy flies: `dir`'s weights, or the shipped ones.
@@ -457,18 +485,22 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         (Method::Oracle, None) => Some(DoorDetectorKind::Oracle),
         (_, d) => d,
     };
-    if let Some(DoorDetectorKind::Oracle) = door_detector {
-        let oracle = DoorOracle::new(
+    let detector: Option<Box<dyn DoorDetector + Send>> = match door_detector {
+        Some(DoorDetectorKind::Oracle) => Some(Box::new(DoorOracleAdapter(DoorOracle::new(
             drone.ground_truth(),
             spec.scene.clone(),
             DoorOracleConfig::default(),
-        );
+        )))),
+        Some(DoorDetectorKind::Learned) => Some(Box::new(load_door_detector(None)?)),
+        None => None,
+    };
+    if let Some(detector) = detector {
         let depth: Option<Box<dyn FrontDepth + Send>> = match spec.depth {
             DepthKind::Stereo => None,
             DepthKind::Oracle => Some(Box::new(OracleDepth(drone.ground_truth()))),
         };
         mission = mission.with_door_senses(DoorSenses {
-            detector: Box::new(DoorOracleAdapter(oracle)),
+            detector,
             depth,
             known_door,
         });
@@ -532,7 +564,8 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         oracle_used: spec.segmenter.is_oracle()
             || spec.method == Method::Oracle
             || (spec.target == DeliveryTarget::FrontDoor
-                && (door_detector.is_some() || spec.depth == DepthKind::Oracle)),
+                && (door_detector == Some(DoorDetectorKind::Oracle)
+                    || spec.depth == DepthKind::Oracle)),
         door_perception: mission.door_senses_name(),
         scene: spec.scene_label.clone(),
         seed: spec.seed,

@@ -24,10 +24,12 @@ enum Commands {
     Bench(cmd::bench::BenchArgs),
     /// Render a dataset (`dataset aerial`: labelled aerial images for the segmenter).
     Dataset(cmd::dataset::DatasetArgs),
-    /// Train a model (`train segmenter`: the aerial U-Net).
+    /// Train a model (`train segmenter`: the aerial U-Net; `train door-detector`).
     Train(cmd::train::TrainArgs),
-    /// Evaluate a model (`eval segmenter`: Table I on held-out test scenes).
+    /// Evaluate a model (`eval segmenter`: Table I on held-out test scenes; `eval doors`).
     Eval(cmd::eval::EvalArgs),
+    /// Find doors in a photo with the learned detector and draw their boxes.
+    DetectDoor(cmd::detect_door::DetectDoorArgs),
     /// Segment an aerial photo with the learned segmenter.
     Segment(cmd::segment::SegmentArgs),
     /// Match a rectified stereo pair (SGM): disparity PFM and PNG, scores against a truth, clouds and voxels.
@@ -66,6 +68,7 @@ fn main() {
         Commands::Dataset(a) => cmd::dataset::run(a),
         Commands::Train(a) => cmd::train::run(a),
         Commands::Eval(a) => cmd::eval::run(a),
+        Commands::DetectDoor(a) => cmd::detect_door::run(a),
         Commands::Segment(a) => cmd::segment::run(a),
         Commands::Stereo(a) => cmd::stereo::run(a),
         Commands::Osm(a) => cmd::osm::run(a),

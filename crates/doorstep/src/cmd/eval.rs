@@ -5,6 +5,9 @@ use clap::{Args, Subcommand};
 use doorstep_core::dataset::Split;
 use doorstep_perception::UnetSegmenter;
 use doorstep_perception::data::Dataset;
+use doorstep_perception::door::detector::{
+    LabelScheme, LearnedDoorDetector, evaluate_samples, load_yolo_folder,
+};
 use doorstep_perception::eval::{EvalMode, evaluate_with};
 use doorstep_perception::plots::{plot_confusion, save_png, triptych};
 use std::path::PathBuf;
@@ -22,6 +25,38 @@ pub struct EvalArgs {
 pub enum EvalWhat {
     /// The aerial segmenter, on a dataset split.
     Segmenter(EvalSegmenterArgs),
+    /// The learned door detector: AP50, precision and recall at its
+    /// operating threshold, and doors found on garage doors, on held-out
+    /// simulated houses or any YOLO folder.
+    Doors(EvalDoorsArgs),
+}
+
+/// Arguments of `doorstep eval doors`.
+#[derive(Args, Debug)]
+pub struct EvalDoorsArgs {
+    /// A `doorstep dataset doors` directory. Its `test` houses are never
+    /// trained on; the held-out set of docs/door-detector.md is a dataset of
+    /// its own, `dataset doors --seeds 3401..3450 --out data/doors-test`,
+    /// scored with `--split all`.
+    #[arg(long, default_value = "data/doors")]
+    pub data: PathBuf,
+    /// Split of `--data` to score: test, val, train, or all three.
+    #[arg(long, default_value = "test")]
+    pub split: String,
+    /// Score any folder of YOLO images and labels instead (`images/` and
+    /// `labels/`, class 0 = door, other classes ignored), such as
+    /// DoorDetect's `val/` or your own photos.
+    #[arg(long)]
+    pub yolo: Option<PathBuf>,
+    /// Model directory (default: the shipped models/door-detector).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Threads for inference (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Print one JSON object: ap50, precision, recall, garage_false_positives, images.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `doorstep eval segmenter`.
@@ -71,7 +106,75 @@ pub struct EvalSegmenterArgs {
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     match &args.what {
         EvalWhat::Segmenter(a) => run_segmenter(a),
+        EvalWhat::Doors(a) => run_doors(a),
     }
+}
+
+fn run_doors(a: &EvalDoorsArgs) -> anyhow::Result<()> {
+    super::train::set_threads(a.threads)?;
+    let model = a
+        .model
+        .clone()
+        .unwrap_or_else(doorstep::episode::door_detector_dir);
+    let det = LearnedDoorDetector::load(&model)
+        .with_context(|| format!("loading the door detector in {}", model.display()))?;
+    let spec = det.spec();
+    let (w, h) = (spec.input_width, spec.input_height);
+    let (what, samples) =
+        match &a.yolo {
+            Some(dir) => (
+                format!("YOLO folder {} (class 0 = door)", dir.display()),
+                load_yolo_folder(dir, LabelScheme::DoorOnly, w, h)?,
+            ),
+            None => {
+                let splits: &[&str] = match a.split.as_str() {
+                    "all" => &["train", "val", "test"],
+                    "test" => &["test"],
+                    "val" => &["val"],
+                    "train" => &["train"],
+                    other => anyhow::bail!("unknown split {other:?}: use all, test, val or train"),
+                };
+                let mut samples = Vec::new();
+                for s in splits {
+                    let dir = a.data.join(s);
+                    samples.extend(
+                    load_yolo_folder(&dir, LabelScheme::DoorAndGarage, w, h).with_context(|| {
+                        format!(
+                            "reading {} (make the held-out houses with `doorstep dataset doors \
+                             --seeds 3401..3450 --out data/doors-test`)",
+                            dir.display()
+                        )
+                    })?,
+                );
+                }
+                (
+                    format!("simulated houses {} ({})", a.data.display(), a.split),
+                    samples,
+                )
+            }
+        };
+    let s = evaluate_samples(&det, &samples, spec.score_threshold);
+    if a.json {
+        let v = serde_json::json!({
+            "ap50": s.ap50,
+            "precision": s.precision,
+            "recall": s.recall,
+            "garage_false_positives": s.garage_false_positives,
+            "images": s.images,
+        });
+        println!("{v}");
+    } else {
+        println!("door detector `learned` ({}) on {what}", model.display());
+        println!(
+            "  AP50 {:.3}; at the operating threshold {:.2}: precision {:.3}, recall {:.3}",
+            s.ap50, spec.score_threshold, s.precision, s.recall
+        );
+        println!(
+            "  doors found on a garage door: {}; images {}, true doors {}",
+            s.garage_false_positives, s.images, s.true_doors
+        );
+    }
+    Ok(())
 }
 
 fn run_segmenter(a: &EvalSegmenterArgs) -> anyhow::Result<()> {

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod dataset;
 pub mod deliver;
+pub mod detect_door;
 pub mod eval;
 pub mod osm;
 pub mod scene;
@@ -16,8 +17,8 @@ use doorstep::episode::{DepthKind, DoorDetectorKind};
 #[derive(Debug, Clone, clap::Args)]
 pub struct DoorArgs {
     /// The front door's detector (`--target front-door` needs one): `oracle`
-    /// reads the simulator's truth (reports say so). The learned detector
-    /// is not built yet.
+    /// reads the simulator's truth (reports say so); `learned` runs the
+    /// trained detector in models/door-detector on the left image.
     #[arg(long, value_enum)]
     pub door_detector: Option<DoorDetectorKind>,
     /// The front-door stage's depth: `stereo` (semi-global matching of the

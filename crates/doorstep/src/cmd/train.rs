@@ -7,6 +7,8 @@ use doorstep_core::dataset::Split;
 use doorstep_perception::UnetSegmenter;
 use doorstep_perception::calibrate::{CalibrateConfig, fit_class_bias};
 use doorstep_perception::data::Dataset;
+use doorstep_perception::door::detector::train::DetectorData;
+use doorstep_perception::door::detector::{DetectorTrainConfig, train_detector};
 use doorstep_perception::train::{TrainConfig, train_on_dataset};
 use std::path::PathBuf;
 
@@ -23,9 +25,46 @@ pub struct TrainArgs {
 pub enum TrainWhat {
     /// The aerial segmentation U-Net (reads a `doorstep dataset aerial` directory).
     Segmenter(TrainSegmenterArgs),
+    /// The learned door detector, on simulated houses (`doorstep dataset
+    /// doors`) and, with `--doordetect`, DoorDetect's photographs.
+    DoorDetector(TrainDoorDetectorArgs),
     /// Refit the class offsets (logit bias) of trained weights on a dataset's
     /// validation split; `train segmenter` already does this at its end.
     Calibrate(TrainCalibrateArgs),
+}
+
+/// Arguments of `doorstep train door-detector`.
+#[derive(Args, Debug)]
+pub struct TrainDoorDetectorArgs {
+    /// The simulated dataset (`doorstep dataset doors`): its train and val splits.
+    #[arg(long, default_value = "data/doors")]
+    pub sim: PathBuf,
+    /// DoorDetect laid out as `DIR/train/{images,labels}` and
+    /// `DIR/val/{images,labels}` (download: docs/door-detector.md, "Data").
+    #[arg(long)]
+    pub doordetect: Option<PathBuf>,
+    /// Where the best weights, sidecar, history and curves go.
+    #[arg(long, default_value = "models/door-detector")]
+    pub out: PathBuf,
+    /// Optimiser steps (the learning-rate schedule's length).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Stop after this many minutes (after a last validation) even if
+    /// steps remain; a run cut short is no longer a function of the seed alone.
+    #[arg(long)]
+    pub minutes: Option<f64>,
+    /// Views per step.
+    #[arg(long)]
+    pub batch_size: Option<usize>,
+    /// Peak learning rate.
+    #[arg(long)]
+    pub lr: Option<f64>,
+    /// Base seed of every random stream.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// Arguments of `doorstep train calibrate`.
@@ -105,7 +144,73 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     match &args.what {
         TrainWhat::Segmenter(a) => run_segmenter(a),
         TrainWhat::Calibrate(a) => run_calibrate(a),
+        TrainWhat::DoorDetector(a) => run_door_detector(a),
     }
+}
+
+fn run_door_detector(a: &TrainDoorDetectorArgs) -> anyhow::Result<()> {
+    let mut cfg = DetectorTrainConfig::default();
+    if let Some(v) = a.steps {
+        cfg.steps = v;
+    }
+    if let Some(v) = a.batch_size {
+        cfg.batch_size = v;
+    }
+    if let Some(v) = a.lr {
+        cfg.learning_rate = v;
+    }
+    if let Some(v) = a.seed {
+        cfg.seed = v;
+    }
+    cfg.time_budget_s = a.minutes.map(|m| m * 60.0);
+    cfg.validate()?;
+    set_threads(a.threads)?;
+    let started = std::time::Instant::now();
+    let data =
+        DetectorData::load(&a.sim, a.doordetect.as_deref(), &cfg.spec).with_context(|| {
+            format!(
+                "reading the training images (simulated: make {} with `doorstep dataset doors`; \
+             DoorDetect: DIR/train and DIR/val, see docs/door-detector.md)",
+                a.sim.display()
+            )
+        })?;
+    eprintln!(
+        "door detector: {} simulated training images ({} val), {} photographs ({} val), read in \
+         {:.0} s; {} steps of {} views; output in {}",
+        data.sim_train.len(),
+        data.sim_val.len(),
+        data.real_train.len(),
+        data.real_val.len(),
+        started.elapsed().as_secs_f64(),
+        cfg.steps,
+        cfg.batch_size,
+        a.out.display()
+    );
+    let command: Vec<String> = std::env::args().collect();
+    let provenance = format!("trained by `{}`", command.join(" "));
+    let report = train_detector(&cfg, &data, &a.out, &provenance, true)?;
+    let best = report
+        .best
+        .as_ref()
+        .map(|b| {
+            format!(
+                "sim val AP50 {:.3}{} at threshold {:.2}",
+                b.sim_ap50,
+                b.real_ap50
+                    .map(|r| format!(", DoorDetect val AP50 {r:.3}"))
+                    .unwrap_or_default(),
+                b.threshold
+            )
+        })
+        .unwrap_or_default();
+    println!(
+        "done: {} steps in {:.1} min; kept step {} ({best}); weights in {}",
+        report.steps_done,
+        report.elapsed_s / 60.0,
+        report.best_step,
+        a.out.display()
+    );
+    Ok(())
 }
 
 fn run_calibrate(a: &TrainCalibrateArgs) -> anyhow::Result<()> {
