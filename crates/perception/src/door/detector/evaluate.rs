@@ -7,7 +7,7 @@
 use super::data::DetectorSample;
 use super::{LearnedDoorDetector, kind_of};
 use crate::door::DoorDetection;
-use crate::door::metrics::{DetectionScores, TrueBoxes, score_detections};
+use crate::door::metrics::{DetectionScores, TrueBoxes, iou, score_detections};
 use rayon::prelude::*;
 
 /// The lowest score kept for the precision-recall curve.
@@ -16,7 +16,10 @@ pub const AP_SCORE_FLOOR: f32 = 0.02;
 pub const MATCH_IOU: f32 = 0.5;
 
 /// Every detection down to [`AP_SCORE_FLOOR`] on each sample (in parallel,
-/// in sample order).
+/// in sample order), less those on an ignored box: a detection that
+/// matches a box of an ignored class (DoorDetect's cabinet and refrigerator
+/// doors, handles) by [`MATCH_IOU`] and no true door is neither a hit nor a
+/// false positive, as PASCAL VOC treats its "difficult" objects.
 pub fn detect_samples(
     det: &LearnedDoorDetector,
     samples: &[DetectorSample],
@@ -31,9 +34,16 @@ pub fn detect_samples(
                     kind: kind_of(p.class),
                     score: p.score,
                 })
+                .filter(|d| !on_ignored_box(d, s))
                 .collect()
         })
         .collect()
+}
+
+/// Whether `d` lies on one of the sample's ignored boxes and on none of its doors.
+fn on_ignored_box(d: &DoorDetection, s: &DetectorSample) -> bool {
+    let hits = |b: &crate::door::ImageBox| iou(&d.bbox, b) >= MATCH_IOU;
+    s.ignored.iter().any(hits) && !s.boxes.iter().any(|t| t.class == 0 && hits(&t.bbox))
 }
 
 /// The detector's scores on `samples` at `threshold`.
@@ -80,4 +90,41 @@ pub fn pick_threshold(dets: &[Vec<DoorDetection>], truth: &[TrueBoxes]) -> f32 {
         }
     }
     best.1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::door::detector::loss::TargetBox;
+    use crate::door::{DoorKind, ImageBox};
+
+    fn bx(u: f32, w: f32) -> ImageBox {
+        ImageBox {
+            u_min: u,
+            v_min: 0.0,
+            u_max: u + w,
+            v_max: 20.0,
+        }
+    }
+
+    #[test]
+    fn a_detection_on_an_ignored_box_is_neither_hit_nor_miss_unless_it_is_on_a_door() {
+        let s = DetectorSample {
+            path: "x".into(),
+            image: doorstep_core::RgbImage::new(1, 1),
+            boxes: vec![TargetBox {
+                class: 0,
+                bbox: bx(50.0, 10.0),
+            }],
+            ignored: vec![bx(0.0, 10.0), bx(49.0, 10.0)],
+        };
+        let d = |b| DoorDetection {
+            bbox: b,
+            kind: DoorKind::Door,
+            score: 0.9,
+        };
+        assert!(on_ignored_box(&d(bx(0.5, 10.0)), &s), "a cabinet door");
+        assert!(!on_ignored_box(&d(bx(50.0, 10.0)), &s), "the door itself");
+        assert!(!on_ignored_box(&d(bx(25.0, 10.0)), &s), "plain wall");
+    }
 }
