@@ -9,7 +9,8 @@
 //! reference the engine is tested against ([`segment`]).
 //! And the front camera's dense stereo ([`stereo`]): semi-global matching of
 //! the rectified pair into a disparity map and a point cloud for the voxel map.
-//! And doors ([`door`]): the [`door::DoorDetector`] trait, a door's point and
+//! And doors ([`door`]): the [`door::DoorDetector`] trait, the learned
+//! detector that implements it ([`door::detector`]), a door's point and
 //! outward normal from its box and the stereo depth (RANSAC plane), fused
 //! over frames into the drop point 1 m in front of it.
 //!

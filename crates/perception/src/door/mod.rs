@@ -5,6 +5,7 @@
 //! | step | module |
 //! |---|---|
 //! | a box per door in the left image ([`DoorDetector`]) | here |
+//! | ... by a learned network ([`detector::LearnedDoorDetector`]) | [`detector`] |
 //! | the plane of the wall round the box, robustly | [`plane`] |
 //! | the door's point and outward normal, world | [`pose`] |
 //! | fused over frames, the drop point 1 m out | [`track`] |
