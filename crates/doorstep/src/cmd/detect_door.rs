@@ -118,14 +118,16 @@ fn draw_detections(
             let label = format!("{} {:.2}", kind_name(d.kind), d.score);
             let ty = (y0 - LABEL_PX as i32 - 2).max(0);
             let width_px = (label.len() as u32 * LABEL_PX * 6 / 10 + 4) as i32;
+            // Kept inside the photo: a box at the right edge has its label to its left.
+            let lx = x0.min(w as i32 - width_px).max(0);
             root.draw(&Rectangle::new(
-                [(x0, ty), (x0 + width_px, ty + LABEL_PX as i32 + 2)],
+                [(lx, ty), (lx + width_px, ty + LABEL_PX as i32 + 2)],
                 color.filled(),
             ))
             .map_err(|e| anyhow::anyhow!("drawing a label: {e}"))?;
             root.draw(&Text::new(
                 label,
-                (x0 + 2, ty + 1),
+                (lx + 2, ty + 1),
                 ("sans-serif", LABEL_PX).into_font().color(&BLACK),
             ))
             .map_err(|e| {

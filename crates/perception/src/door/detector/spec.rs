@@ -108,8 +108,8 @@ impl DetectorSpec {
             || self.input_height < min
             || self.input_width > 4096
             || self.input_height > 4096
-            || self.input_width % OUTPUT_STRIDE != 0
-            || self.input_height % OUTPUT_STRIDE != 0
+            || !self.input_width.is_multiple_of(OUTPUT_STRIDE)
+            || !self.input_height.is_multiple_of(OUTPUT_STRIDE)
         {
             return Err(bad_spec(
                 path,
