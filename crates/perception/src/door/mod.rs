@@ -5,6 +5,7 @@
 //! | step | module |
 //! |---|---|
 //! | a box per door in the left image ([`DoorDetector`]) | here |
+//! | ... by a learned network ([`detector::LearnedDoorDetector`]) | [`detector`] |
 //! | the plane of the wall round the box, robustly | [`plane`] |
 //! | the door's point and outward normal, world | [`pose`] |
 //! | fused over frames, the drop point 1 m out | [`track`] |
@@ -33,6 +34,7 @@
 //! assert!((drop.x - (pose.point_world.x - 1.0)).abs() < 1e-3 && drop.z == 0.0);
 //! ```
 
+pub mod detector;
 pub mod error;
 pub mod metrics;
 pub mod plane;
