@@ -479,9 +479,11 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         }
         Method::Doorstep | Method::Frontier => None,
     };
-    // The oracle method finds the door by knowing it; its stage still
-    // needs a detector to exist, and the simulator's is the one at hand.
+    // Only the front door has a door stage. The oracle method finds the
+    // door by knowing it; its stage still needs a detector to exist, and
+    // the simulator's is the one at hand.
     let door_detector = match (spec.method, spec.door_detector) {
+        _ if spec.target != DeliveryTarget::FrontDoor => None,
         (Method::Oracle, None) => Some(DoorDetectorKind::Oracle),
         (_, d) => d,
     };

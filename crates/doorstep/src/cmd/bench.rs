@@ -9,7 +9,9 @@ use doorstep::bench::summary::{Summary, report_lines};
 use doorstep::bench::{
     FlownConfig, REVISION, ReadLine, ResultLine, RunMeta, config_hash, fingerprint, write_run,
 };
-use doorstep::episode::{DepthKind, EpisodeSpec, Method, SegmenterKind, run_episode};
+use doorstep::episode::{
+    DepthKind, DoorDetectorKind, EpisodeSpec, Method, SegmenterKind, run_episode,
+};
 use doorstep::suites::{Suite, SuiteEpisode, episodes};
 use doorstep_autonomy::MissionConfig;
 use doorstep_core::DeliveryTarget;
@@ -260,7 +262,7 @@ fn fly(args: &BenchArgs) -> Result<()> {
         flight: &flight,
         segmenter: args.segmenter,
         segmenter_weights: segmenter_weights.clone(),
-        door_detector: args.door.door_detector,
+        door_detector: Some(args.door.door_detector),
         depth: args.door.depth,
         obstacle_after_photo: args.door.obstacle_after_photo,
         osm_extract,
@@ -293,9 +295,10 @@ fn fly(args: &BenchArgs) -> Result<()> {
         oracle_used: args.segmenter.is_oracle()
             || methods.contains(&Method::Oracle)
             || (targets.contains(&DeliveryTarget::FrontDoor)
-                && (args.door.door_detector.is_some() || args.door.depth == DepthKind::Oracle)),
+                && (args.door.door_detector == DoorDetectorKind::Oracle
+                    || args.door.depth == DepthKind::Oracle)),
         noiseless: args.noiseless,
-        door_detector: args.door.door_detector,
+        door_detector: Some(args.door.door_detector),
         depth: args.door.depth,
         mission_clearance_m: mission.descent.clearance_m,
         config_hash: hash.clone(),
@@ -470,7 +473,7 @@ fn fly_one(shared: &Shared<'_>, f: &Flight<'_>) -> Result<String> {
         method: f.method,
         segmenter: args.segmenter,
         segmenter_model: args.segmenter_model.clone(),
-        door_detector: args.door.door_detector,
+        door_detector: Some(args.door.door_detector),
         depth: args.door.depth,
         obstacle_after_photo: args.door.obstacle_after_photo,
     };

@@ -127,7 +127,7 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
         method: args.method,
         segmenter: args.segmenter,
         segmenter_model: args.segmenter_model.clone(),
-        door_detector: args.door.door_detector,
+        door_detector: Some(args.door.door_detector),
         depth: args.door.depth,
         obstacle_after_photo: args.door.obstacle_after_photo,
     };

@@ -16,11 +16,11 @@ use doorstep::episode::{DepthKind, DoorDetectorKind};
 /// The front-door stage's options, shared by `deliver` and `bench`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct DoorArgs {
-    /// The front door's detector (`--target front-door` needs one): `oracle`
-    /// reads the simulator's truth (reports say so); `learned` runs the
-    /// trained detector in models/door-detector on the left image.
-    #[arg(long, value_enum)]
-    pub door_detector: Option<DoorDetectorKind>,
+    /// The front door's detector: `learned` (the default) runs the trained
+    /// detector in models/door-detector on the left image; `oracle` reads
+    /// the simulator's truth, for ablations (reports say so).
+    #[arg(long, value_enum, default_value = "learned")]
+    pub door_detector: DoorDetectorKind,
     /// The front-door stage's depth: `stereo` (semi-global matching of the
     /// front pair) or `oracle` (the renderer's true depth, for ablations).
     #[arg(long, value_enum, default_value = "stereo")]
@@ -36,8 +36,11 @@ impl DoorArgs {
     /// the rerun lines.
     pub fn cli_flags(&self) -> String {
         let mut out = String::new();
-        if let Some(d) = self.door_detector {
-            out.push_str(&format!(" --door-detector {}", d.cli_name()));
+        if self.door_detector != DoorDetectorKind::Learned {
+            out.push_str(&format!(
+                " --door-detector {}",
+                self.door_detector.cli_name()
+            ));
         }
         if self.depth == DepthKind::Oracle {
             out.push_str(" --depth oracle");

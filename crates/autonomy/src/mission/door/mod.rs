@@ -31,6 +31,7 @@ pub mod approach;
 pub mod explore;
 pub mod follow;
 pub mod search;
+pub mod shape;
 
 use super::config::DoorConfig;
 use crate::trace::{DoorShot, Snapshot, TraceEvent};
@@ -554,10 +555,20 @@ impl DoorStage {
             // door's range (`sigma_z = z^2 sigma_d / (f B)`): 0.06 m is right
             // at 2 m and ten times too tight at 6 m.
             let mut pose_config = config.pose;
-            if let Some(z) = median_depth(&depth, &det.bbox) {
+            let z_box = median_depth(&depth, &det.bbox);
+            if let Some(z) = z_box {
                 let sigma_z = z * z * config.disparity_sigma_px / (k.fx * frame.baseline_m);
                 pose_config.ransac.inlier_distance_m =
                     pose_config.ransac.inlier_distance_m.max(2.0 * sigma_z);
+            }
+            // A box of a window's size and place is no door, whatever the
+            // detector's score (`shape`).
+            if let Some(why) = z_box
+                .and_then(|z| shape::not_a_door(&det.bbox, z, &k, &t_world_left, self.ground_z))
+            {
+                boxes.push((det.bbox, false));
+                seen.push(why);
+                continue;
             }
             let fitted = estimate_door_pose(&det.bbox, &depth, &k, &t_world_left, &pose_config)
                 .map(|pose| (pose.point_world, pose.normal_world));
