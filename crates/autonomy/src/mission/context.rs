@@ -134,7 +134,7 @@ impl MissionContext {
         if self.door_senses.is_none() {
             return Err(
                 "no door detector given for the front-door stage: fly with one \
-                        (`--door-detector oracle`)"
+                        (`--door-detector learned` or `oracle`)"
                     .into(),
             );
         }
