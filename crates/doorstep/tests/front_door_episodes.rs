@@ -48,6 +48,19 @@ fn the_door_is_found_and_the_package_lands_a_metre_in_front_of_it() {
 }
 
 #[test]
+fn the_learned_detector_finds_the_door_with_no_oracle_anywhere() {
+    // The shipped models/door-detector on the left image, stereo depth.
+    let spec = front_door(101, Some(DoorDetectorKind::Learned), DepthKind::Stereo);
+    let r = run_episode(&spec).unwrap().result;
+    assert!(!r.oracle_used, "{r:#?}");
+    assert_eq!(r.door_perception.as_deref(), Some("learned+stereo"));
+    assert!(r.success, "{r:#?}");
+    assert!(!r.collision);
+    let err = r.drop_error_m.unwrap();
+    assert!(err < 0.5, "drop error {err} m");
+}
+
+#[test]
 fn without_a_door_detector_the_mission_stops_after_the_descent_and_says_why() {
     let spec = front_door(101, None, DepthKind::Stereo);
     let r = run_episode(&spec).unwrap().result;
