@@ -135,29 +135,42 @@ pub fn load_net(
 /// The safetensors bytes of `net`, with `spec`'s JSON in the metadata.
 pub fn net_to_bytes(net: &TrainNet, spec: &ModelSpec) -> Result<Vec<u8>, PerceptionError> {
     let mut net = net.clone();
-    let tensors: Vec<(String, Vec<usize>, Vec<u8>)> = named(&mut net)
+    let tensors: Vec<(String, Vec<usize>, Vec<f32>)> = named(&mut net)
         .into_iter()
-        .map(|t| {
-            let bytes = t.values.iter().flat_map(|v| v.to_le_bytes()).collect();
-            (t.name, t.shape, bytes)
-        })
+        .map(|t| (t.name, t.shape, t.values.to_vec()))
         .collect();
+    let metadata = (SPEC_METADATA_KEY, spec.to_json_pretty());
+    f32_tensors_to_bytes(&tensors, Some(metadata), Path::new(WEIGHTS_FILE))
+}
+
+/// Named `f32` tensors (name, shape, values) as safetensors bytes, little
+/// endian, with one metadata entry (key, value) if given; an error names
+/// `path` (where they were going).
+/// Shared by the segmenter's and the door detector's stores.
+pub(crate) fn f32_tensors_to_bytes(
+    tensors: &[(String, Vec<usize>, Vec<f32>)],
+    metadata: Option<(&str, String)>,
+    path: &Path,
+) -> Result<Vec<u8>, PerceptionError> {
     let bad = |message: String| PerceptionError::SaveWeights {
-        path: WEIGHTS_FILE.into(),
+        path: path.to_path_buf(),
         message,
     };
+    let bytes: Vec<Vec<u8>> = tensors
+        .iter()
+        .map(|(_, _, v)| v.iter().flat_map(|x| x.to_le_bytes()).collect())
+        .collect();
     let views = tensors
         .iter()
-        .map(|(name, shape, bytes)| {
-            TensorView::new(Dtype::F32, shape.clone(), bytes)
+        .zip(&bytes)
+        .map(|((name, shape, _), b)| {
+            TensorView::new(Dtype::F32, shape.clone(), b)
                 .map(|v| (name.as_str(), v))
                 .map_err(|e| bad(format!("tensor '{name}': {e}")))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let metadata = [(SPEC_METADATA_KEY.to_string(), spec.to_json_pretty())]
-        .into_iter()
-        .collect();
-    safetensors::serialize(views, Some(metadata)).map_err(|e| bad(e.to_string()))
+    let metadata = metadata.map(|(k, v)| [(k.to_string(), v)].into_iter().collect());
+    safetensors::serialize(views, metadata).map_err(|e| bad(e.to_string()))
 }
 
 /// Saves a network and its sidecar into `dir` ([`SPEC_FILE`], [`WEIGHTS_FILE`]),

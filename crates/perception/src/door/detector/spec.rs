@@ -8,7 +8,8 @@
 
 use super::net::{CONV_LAYERS, DetectorNet, HEAD_LAYER, OUTPUT_STRIDE};
 use crate::PerceptionError;
-use safetensors::{Dtype, SafeTensors, tensor::TensorView};
+use crate::segment::weights::f32_tensors_to_bytes;
+use safetensors::{Dtype, SafeTensors};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -256,29 +257,15 @@ pub fn save_detector(
     std::fs::create_dir_all(dir).map_err(|e| PerceptionError::io(dir, e))?;
     let weights_path: PathBuf = dir.join(DETECTOR_WEIGHTS_FILE);
     let mut net = net.clone();
-    let tensors: Vec<(String, Vec<usize>, Vec<u8>)> = named(&mut net)
+    let tensors: Vec<(String, Vec<usize>, Vec<f32>)> = named(&mut net)
         .into_iter()
-        .map(|(name, shape, v)| {
-            (
-                name,
-                shape,
-                v.iter().flat_map(|x| x.to_le_bytes()).collect(),
-            )
-        })
+        .map(|(name, shape, v)| (name, shape, v.clone()))
         .collect();
+    let bytes = f32_tensors_to_bytes(&tensors, None, &weights_path)?;
     let bad = |message: String| PerceptionError::SaveWeights {
         path: weights_path.clone(),
         message,
     };
-    let views = tensors
-        .iter()
-        .map(|(name, shape, bytes)| {
-            TensorView::new(Dtype::F32, shape.clone(), bytes)
-                .map(|v| (name.as_str(), v))
-                .map_err(|e| bad(format!("tensor '{name}': {e}")))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let bytes = safetensors::serialize(views, None).map_err(|e| bad(e.to_string()))?;
     std::fs::write(&weights_path, bytes).map_err(|e| PerceptionError::io(&weights_path, e))?;
     let spec_path = dir.join(DETECTOR_SPEC_FILE);
     let json = serde_json::to_string_pretty(spec).map_err(|e| bad(e.to_string()))?;
