@@ -117,7 +117,9 @@ pub fn door_prior(
         paved.get(u, v)
             || (all_paved.get(u, v) && roof_distance_m.get(u, v).is_some_and(|d| d <= SIDE_BAND_M))
     });
-    let share = |p: Vec2| depth_share(p, roof_distance_m, front);
+    // The roof's extent along the front, once: every candidate is placed in it.
+    let extent = roof_extent(roof_distance_m, front);
+    let share = |p: Vec2| depth_share(p, extent, front);
     let not_back = |p: Vec2| share(p).is_some_and(|t| t >= BACK_SHARE);
     let at_side = |p: Vec2| share(p).is_some_and(|t| (BACK_SHARE..=1.0 - BACK_SHARE).contains(&t));
     narrowest_contact(paved, roof_distance_m, m_per_px, in_front).or_else(|| {
@@ -209,10 +211,9 @@ fn narrowest_contact(
         })
 }
 
-/// Where image point `p` lies along the chosen roof's depth (its pixels at
-/// distance 0), measured along the front direction: 0 at the back, 1 at
-/// the front; `None` without a roof.
-fn depth_share(p: Vec2, roof_distance_m: &DistanceField, front: &FrontEstimate) -> Option<f32> {
+/// The chosen roof's pixels (at distance 0) projected on the front
+/// direction: their least and greatest projection, `None` without a roof.
+fn roof_extent(roof_distance_m: &DistanceField, front: &FrontEstimate) -> Option<(f32, f32)> {
     let dir = front.front_px.normalize_or_zero();
     let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
     for v in 0..roof_distance_m.height() {
@@ -223,7 +224,16 @@ fn depth_share(p: Vec2, roof_distance_m: &DistanceField, front: &FrontEstimate) 
             }
         }
     }
-    (hi > lo).then(|| (p.dot(dir) - lo) / (hi - lo))
+    (hi > lo).then_some((lo, hi))
+}
+
+/// Where image point `p` lies along the roof's depth (`extent`, from
+/// [`roof_extent`]), measured along the front direction: 0 at the back, 1
+/// at the front; `None` without a roof.
+fn depth_share(p: Vec2, extent: Option<(f32, f32)>, front: &FrontEstimate) -> Option<f32> {
+    let (lo, hi) = extent?;
+    let dir = front.front_px.normalize_or_zero();
+    Some((p.dot(dir) - lo) / (hi - lo))
 }
 
 /// The paved area split into wide ground and narrow strips (the module
