@@ -46,6 +46,26 @@ pub enum TraceEvent {
         /// Its clearance (m).
         clearance_m: f32,
     },
+    /// The land check's look round at the hover height
+    /// (`mission::land_check`).
+    LandCheck {
+        /// Time of the round's last frame (s).
+        time_s: f64,
+        /// Which round: 1, then 2 after a slide to room.
+        round: usize,
+        /// Frames of the round that gave depth.
+        frames: usize,
+        /// Stereo points from those frames.
+        points: usize,
+        /// Of them, those standing in the way down near the axis.
+        standing_points: usize,
+        /// The nearest obstacle's distance from the axis (m; none seen: null).
+        nearest_m: Option<f32>,
+        /// `clear`, `slide` or `blocked`.
+        verdict: String,
+        /// How far it slides (m; 0 unless `slide`).
+        slide_m: f32,
+    },
     /// A look down on the way down (see `MissionConfig::descent_look_heights_m`).
     DescentLook {
         /// Time of the image (s).

@@ -468,15 +468,12 @@ fn a_spot_rejected_from_above_is_not_swapped_for_one_off_the_lot() {
 }
 
 /// A black car parked beside a driveway spot, with the default sensor
-/// noise: the drone touches its end 1.3 m above the driveway (the segmenter
-/// draws the car short from 25 m and misses it from 4 m, and the estimate
-/// has drifted 0.97 m; issue 27, open). The guard of the last metres that
-/// held here lost its judging run on `holdout` and is out
-/// (docs/mission.md). What this pins: the scoring names what was touched,
-/// as the scene file holds it, and the case still touches it; a fix turns
-/// this into a test that it does not.
-#[test]
-fn the_black_car_beside_a_driveway_spot_is_touched_and_named() {
+/// noise (issue 27): the segmenter draws the car short from 25 m and misses
+/// it from 4 m, the estimate has drifted 0.97 m, and the spot it flies to
+/// is 0.8 m from the car's roof. The land check's look round with the front
+/// stereo pair sees the roof, finds no room in the driveway within its
+/// slide, and holds: a failed delivery, never a touch.
+fn black_car_episode(check: bool) -> doorstep::episode::EpisodeResult {
     let seed = 90028;
     let mut s = spec(
         generate(seed, &GeneratorParams::default()),
@@ -487,7 +484,28 @@ fn the_black_car_beside_a_driveway_spot_is_touched_and_named() {
     );
     s.flight = FlightConfig::default();
     s.segmenter = SegmenterKind::Unet;
-    let r = run_episode(&s).unwrap().result;
+    s.mission.land.check = check;
+    run_episode(&s).unwrap().result
+}
+
+#[test]
+fn the_land_check_holds_beside_the_black_car_it_sees() {
+    let r = black_car_episode(true);
+    assert!(!r.collision, "{r:#?}");
+    match &r.mission_outcome {
+        Some(MissionOutcome::NoSafeSpot { detail }) => {
+            assert!(detail.contains("the land check"), "{detail}");
+            assert!(r.release_point.is_none(), "{r:#?}");
+        }
+        _ => assert!(r.success, "neither a hold nor a delivery: {r:#?}"),
+    }
+}
+
+/// The same flight without the check touches the car, and the report
+/// names it as the scene file holds it, not "the ground" it stands on.
+#[test]
+fn without_the_land_check_the_black_car_is_touched_and_named() {
+    let r = black_car_episode(false);
     assert!(r.collision, "the case no longer touches the car: {r:#?}");
     let failure = r.failure.clone().unwrap_or_default();
     assert!(

@@ -9,8 +9,10 @@
 //! grid, A* on a 2D grid, replanning against the stereo voxel map, and the
 //! checks that a seen door is the recipient's front door. And [`frontier`],
 //! the paper's baseline: frontier exploration (Yamauchi 1997) on the voxel
-//! map projected to 2D.
+//! map projected to 2D. And [`landing`], the last metres: whether the way
+//! down from the hover is clear of what the front stereo pair saw.
 
 pub mod descent;
 pub mod frontier;
+pub mod landing;
 pub mod route;

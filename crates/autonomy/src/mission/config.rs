@@ -12,6 +12,7 @@ use doorstep_perception::door::{DoorPoseConfig, DoorTrackConfig};
 use doorstep_perception::stereo::SgmConfig;
 use doorstep_planning::descent::DescentConfig;
 use doorstep_planning::frontier::FrontierConfig;
+use doorstep_planning::landing::ColumnConfig;
 use doorstep_planning::route::{DoorCheckConfig, GridConfig, ReplanConfig, RouteConfig};
 use serde::{Deserialize, Serialize};
 
@@ -310,6 +311,20 @@ pub struct DescendConfig {
 pub struct LandConfig {
     /// Range below which the vehicle counts as landed (m).
     pub landed_range_m: f32,
+    /// Before landing on a yard or the paved area, look round with the
+    /// front stereo pair at the hover height and land only where nothing
+    /// stands in the way down ([`super::land_check`]).
+    pub check: bool,
+    /// The look round's headings, evenly spaced over the full turn: the
+    /// front camera's 90 deg, less the matcher's blind left edge, needs 6.
+    pub check_headings: usize,
+    /// Every this many pixels of the left image is a point (both axes).
+    pub check_stride_px: usize,
+    /// Looks round at most this many times (the first, and one after each
+    /// slide to room): a second obstacle after a slide holds.
+    pub check_rounds: usize,
+    /// What stands in the way down, and how far the drone slides to room.
+    pub column: ColumnConfig,
 }
 
 impl Default for MissionConfig {
@@ -378,6 +393,11 @@ impl Default for LandConfig {
     fn default() -> Self {
         Self {
             landed_range_m: 0.2,
+            check: true,
+            check_headings: 6,
+            check_stride_px: 2,
+            check_rounds: 2,
+            column: ColumnConfig::default(),
         }
     }
 }
@@ -453,6 +473,21 @@ impl MissionConfig {
         self.descent
             .validate()
             .map_err(|e| MissionError::InvalidConfig(e.to_string()))?;
+        self.land
+            .column
+            .validate()
+            .map_err(|e| MissionError::InvalidConfig(format!("mission.land.column: {e}")))?;
+        for (name, n) in [
+            ("land.check_headings", self.land.check_headings),
+            ("land.check_stride_px", self.land.check_stride_px),
+            ("land.check_rounds", self.land.check_rounds),
+        ] {
+            if n == 0 {
+                return Err(MissionError::InvalidConfig(format!(
+                    "mission.{name} = 0: must be at least 1"
+                )));
+            }
+        }
         let metres = [
             ("hover_height_m", self.hover_height_m),
             ("cruise_speed_mps", self.cruise_speed_mps),

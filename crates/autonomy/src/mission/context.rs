@@ -65,6 +65,8 @@ pub struct MissionContext {
     /// the point in estimated world x, y), in the order seen: the view the
     /// spot is chosen in may not show the walkway that an earlier one did.
     pub door_priors: Vec<(PriorRule, Vec2)>,
+    /// The land check's stereo matcher, built at its first look.
+    pub land_depth: Option<super::door::StereoDepth>,
 }
 
 impl MissionContext {
@@ -112,6 +114,7 @@ impl MissionContext {
             low_look: None,
             near_miss_looks: 0,
             door_priors: Vec::new(),
+            land_depth: None,
         })
     }
 
@@ -188,6 +191,28 @@ impl MissionContext {
     pub fn door_look(&mut self, now: f64, sensors: &mut dyn Sensors) {
         if let (Some(stage), Some(senses)) = (self.door.as_mut(), self.door_senses.as_mut()) {
             stage.look(now, sensors, senses, &self.config.door, &mut self.trace);
+        }
+    }
+
+    /// Whether the ground point `g` (estimated world frame) lies in the
+    /// descent region as planned in the latest perception that has one (the
+    /// image the spot was confirmed in, else the one it was chosen in);
+    /// false when none has.
+    pub fn in_planned_region(&self, g: Vec3) -> bool {
+        let Some(s) = [self.last.as_ref(), self.spot_view.as_ref()]
+            .into_iter()
+            .flatten()
+            .find(|s| s.plan.region.area_px > 0)
+        else {
+            return false;
+        };
+        let k = s
+            .frame
+            .intrinsics
+            .scaled_to(s.labels.width() as u32, s.labels.height() as u32);
+        match k.project(s.frame.t_world_cam_est().inverse().transform_point(g)) {
+            Some((x, y)) if x >= 0.0 && y >= 0.0 => s.plan.region.mask.get(x as usize, y as usize),
+            _ => false,
         }
     }
 

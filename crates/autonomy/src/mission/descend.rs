@@ -92,6 +92,10 @@ impl PhaseBehaviour for Descend {
                     DoorExploration::Frontier => ActivePhase::DoorExplore(Default::default()),
                 }),
             ),
+            _ if ctx.config.land.check => Step::then(
+                command,
+                Transition::To(ActivePhase::LandCheck(Default::default())),
+            ),
             _ => Step::then(command, Transition::To(ActivePhase::Land(Land))),
         }
     }
@@ -210,7 +214,7 @@ mod tests {
     }
 
     #[test]
-    fn it_descends_over_the_spot_and_lands_at_the_hover_height() {
+    fn it_descends_over_the_spot_and_checks_the_way_down_at_the_hover_height() {
         let spot = Vec3::new(0.0, -12.0, 0.0);
         let (mut ctx, mut d) = descending(DeliveryTarget::BackYard, spot);
         assert_eq!(d.looks, vec![15.0, 8.0]);
@@ -233,6 +237,13 @@ mod tests {
         assert_eq!(looks, 1);
         let mut low = FakeSensors::at(Vec3::new(0.0, -12.0, 2.0));
         let step = d.on_active(&mut ctx, &mut low.tick(30.0));
+        assert_eq!(
+            step.next,
+            Transition::To(ActivePhase::LandCheck(Default::default()))
+        );
+        // Without the land check it lands at once.
+        ctx.config.land.check = false;
+        let step = d.on_active(&mut ctx, &mut low.tick(30.05));
         assert_eq!(step.next, Transition::To(ActivePhase::Land(Land)));
     }
 

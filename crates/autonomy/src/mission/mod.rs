@@ -10,7 +10,7 @@
 //! inputs.
 //!
 //! ```text
-//! Arrive -> Transit -> Settle -> SafeSpot -> MoveToSpot -> Descend -> Land -> Release -> Done
+//! Arrive -> Transit -> Settle -> SafeSpot -> MoveToSpot -> Descend -> LandCheck -> Land -> Release -> Done
 //!                                  |  ^          |
 //!                                  v  |          +-- (re-target: MoveToSpot again)
 //!                               Reposition
@@ -28,6 +28,7 @@ mod descend;
 pub mod door;
 mod hold;
 mod land;
+pub mod land_check;
 mod move_to_spot;
 mod release;
 mod reposition;
@@ -76,6 +77,9 @@ pub enum Phase {
     DoorExplore,
     /// Front door: flying to the drop point in front of the door.
     DoorApproach,
+    /// Looking round at the hover height before landing: nothing may
+    /// stand in the way down.
+    LandCheck,
     /// Landing.
     Land,
     /// Releasing the package.
@@ -198,6 +202,7 @@ pub(crate) enum ActivePhase {
     DoorFollow(door::follow::DoorFollow),
     DoorExplore(Box<door::explore::DoorExplore>),
     DoorApproach(door::approach::DoorApproach),
+    LandCheck(land_check::LandCheck),
     Land(land::Land),
     Release(release::Release),
     Done(hold::Done),
@@ -220,6 +225,7 @@ impl ActivePhase {
             ActivePhase::DoorFollow(_) => Phase::DoorFollow,
             ActivePhase::DoorExplore(_) => Phase::DoorExplore,
             ActivePhase::DoorApproach(_) => Phase::DoorApproach,
+            ActivePhase::LandCheck(_) => Phase::LandCheck,
             ActivePhase::Land(_) => Phase::Land,
             ActivePhase::Release(_) => Phase::Release,
             ActivePhase::Done(_) => Phase::Done,
@@ -241,6 +247,7 @@ impl ActivePhase {
             ActivePhase::DoorFollow(p) => p,
             ActivePhase::DoorExplore(p) => p.as_mut(),
             ActivePhase::DoorApproach(p) => p,
+            ActivePhase::LandCheck(p) => p,
             ActivePhase::Land(p) => p,
             ActivePhase::Release(p) => p,
             ActivePhase::Done(p) => p,

@@ -209,6 +209,34 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
     if !looks.is_empty() {
         println!("  looks down    {}", looks.join("; "));
     }
+    let checks: Vec<String> = episode
+        .trace
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            doorstep_autonomy::TraceEvent::LandCheck {
+                frames,
+                nearest_m,
+                verdict,
+                slide_m,
+                ..
+            } => {
+                let nearest = nearest_m
+                    .map(|n| format!("nearest {n:.2} m"))
+                    .unwrap_or_else(|| "nothing near".into());
+                let slide = if *slide_m > 0.0 {
+                    format!(" {slide_m:.2} m")
+                } else {
+                    String::new()
+                };
+                Some(format!("{frames} views, {nearest}: {verdict}{slide}"))
+            }
+            _ => None,
+        })
+        .collect();
+    if !checks.is_empty() {
+        println!("  land check    {}", checks.join("; "));
+    }
     println!("  path          {:.1} m", r.path_length_m);
     let phases: Vec<String> = r
         .phase_times_s
