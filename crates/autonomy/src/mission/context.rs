@@ -417,7 +417,7 @@ fn plan_direction(plan: &DescentPlan, t_world_cam: &Transform) -> Vec3 {
 
 /// The componentwise median of `points` (the upper middle of an even
 /// count); `None` when there are none.
-fn median_point(points: &[Vec2]) -> Option<Vec2> {
+pub(crate) fn median_point(points: &[Vec2]) -> Option<Vec2> {
     let middle = |mut xs: Vec<f32>| {
         xs.sort_by(f32::total_cmp);
         xs.get(xs.len() / 2).copied()

@@ -19,7 +19,8 @@
 //!
 //! For the front door, `Descend` hands over to the front-door stage
 //! ([`door`]): `DoorSearch -> (DoorFollow ->) DoorApproach -> Land`, or for
-//! the frontier baseline `DoorExplore -> DoorApproach -> Land`.
+//! the frontier baseline `DoorExplore -> DoorApproach -> Land`; a door box
+//! seen too far to fix sends Search or Follow to `DoorCloser` and back.
 
 mod arrive;
 pub mod config;
@@ -75,6 +76,8 @@ pub enum Phase {
     /// Front door, the frontier baseline: exploring frontiers of the voxel
     /// map until the door is seen.
     DoorExplore,
+    /// Front door: flying nearer to a door box seen too far to fix.
+    DoorCloser,
     /// Front door: flying to the drop point in front of the door.
     DoorApproach,
     /// Looking round at the hover height before landing: nothing may
@@ -201,6 +204,7 @@ pub(crate) enum ActivePhase {
     DoorSearch(door::search::DoorSearch),
     DoorFollow(door::follow::DoorFollow),
     DoorExplore(Box<door::explore::DoorExplore>),
+    DoorCloser(door::closer::DoorCloser),
     DoorApproach(door::approach::DoorApproach),
     LandCheck(land_check::LandCheck),
     Land(land::Land),
@@ -224,6 +228,7 @@ impl ActivePhase {
             ActivePhase::DoorSearch(_) => Phase::DoorSearch,
             ActivePhase::DoorFollow(_) => Phase::DoorFollow,
             ActivePhase::DoorExplore(_) => Phase::DoorExplore,
+            ActivePhase::DoorCloser(_) => Phase::DoorCloser,
             ActivePhase::DoorApproach(_) => Phase::DoorApproach,
             ActivePhase::LandCheck(_) => Phase::LandCheck,
             ActivePhase::Land(_) => Phase::Land,
@@ -246,6 +251,7 @@ impl ActivePhase {
             ActivePhase::DoorSearch(p) => p,
             ActivePhase::DoorFollow(p) => p,
             ActivePhase::DoorExplore(p) => p.as_mut(),
+            ActivePhase::DoorCloser(p) => p,
             ActivePhase::DoorApproach(p) => p,
             ActivePhase::LandCheck(p) => p,
             ActivePhase::Land(p) => p,

@@ -102,16 +102,21 @@ pub fn plan_route_path(
     let mut skipped = Vec::new();
     let mut current = start;
     for (k, w) in route.waypoints.iter().enumerate() {
-        let target = match grid.cell_of(w.position) {
-            Some(c) => grid.nearest_free(c, config.snap_radius_m).map(|f| {
-                if f == c {
-                    w.position
-                } else {
-                    grid.cell_center(f)
-                }
-            }),
-            None => None,
+        let snapped = |p: Vec2| {
+            let c = grid.cell_of(p)?;
+            grid.nearest_free(c, config.snap_radius_m)
+                .map(|f| if f == c { p } else { grid.cell_center(f) })
         };
+        // A waypoint with no free cell near it, in a side yard narrower
+        // than the clearance on both sides (the offset outline runs into
+        // the neighbour's house), slides toward the wall until there is
+        // one: the drone passes such a wall nearer than the clearance, as
+        // close as the grid's inflation allows.
+        let target = snapped(w.position).or_else(|| {
+            let step = grid.resolution_m();
+            let steps = (config.clearance_m / step).floor() as usize;
+            (1..=steps).find_map(|k| snapped(w.position + w.toward_wall * (k as f32 * step)))
+        });
         let Some(target) = target else {
             skipped.push(k);
             continue;
@@ -149,4 +154,41 @@ pub fn plan_route_path(
 /// The points at a constant height `z_m` (world).
 pub fn to_flight_height(points: &[Vec2], z_m: f32) -> Vec<Vec3> {
     points.iter().map(|p| p.extend(z_m)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::test_scenes::{roof_mask, scene};
+    use super::*;
+
+    #[test]
+    fn a_side_yard_narrower_than_the_clearance_is_flown_nearer_the_wall() {
+        let (labels, aerial) = scene(0.0);
+        let config = RouteConfig::default();
+        let f = footprint_from_roof_mask(&aerial, &roof_mask(&labels), &config).unwrap();
+        // A neighbour's wall 2.2 m east of the east wing (x = 12): the
+        // offset outline (2.5 m out) lies in it, and the nearest free cell
+        // is more than the snap radius from it.
+        let wall = (0..=50).flat_map(|j| {
+            (0..=5).map(move |i| Vec2::new(14.2 + i as f32 * 0.2, -2.0 + j as f32 * 0.2))
+        });
+        let grid = PlanningGrid::from_aerial(&aerial, GridConfig::default())
+            .unwrap()
+            .with_obstacles(wall, 0.1);
+        let east_side = Vec2::new(14.5, 3.0);
+        let c = grid.cell_of(east_side).unwrap();
+        assert!(grid.nearest_free(c, config.snap_radius_m).is_none());
+        let spot = Vec2::new(3.0, -4.0);
+        let route = footprint_route(&f, spot, Some(Vec2::new(10.0, 0.0)), &config).unwrap();
+        let path = plan_route_path(&grid, spot, &route, &config).unwrap();
+        let in_side_yard = |p: &Vec2| (12.6..13.6).contains(&p.x) && (0.5..5.5).contains(&p.y);
+        assert!(
+            path.points.iter().any(in_side_yard),
+            "the route never passes the east wing: {:?}",
+            path.points
+        );
+        for p in &path.points {
+            assert!(grid.is_free_at(*p), "{p} is not free");
+        }
+    }
 }

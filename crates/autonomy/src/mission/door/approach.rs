@@ -174,15 +174,18 @@ impl DoorApproach {
         };
         // The approach grid opened round the door, again only when the
         // fused door has moved.
+        let (d, out) = (door.truncate(), door.truncate() + n * WALK_OUT_M);
+        let opened = |g: &PlanningGrid| {
+            g.without_obstacles_where(|c| {
+                c.distance(d) <= OPEN_NEAR_DOOR_M
+                    || distance_to_segment(c, d, out) <= WALK_HALF_WIDTH_M
+            })
+        };
         let grid = match (self.grid.take(), self.opened_at) {
-            (Some(g), Some(at)) if at.distance(door.truncate()) <= REPLAN_ON_MOVE_M => *g,
+            (Some(g), Some(at)) if at.distance(d) <= REPLAN_ON_MOVE_M => *g,
             _ => {
-                self.opened_at = Some(door.truncate());
-                let (d, out) = (door.truncate(), door.truncate() + n * WALK_OUT_M);
-                stage.approach_grid.without_obstacles_where(|c| {
-                    c.distance(d) <= OPEN_NEAR_DOOR_M
-                        || distance_to_segment(c, d, out) <= WALK_HALF_WIDTH_M
-                })
+                self.opened_at = Some(d);
+                opened(&stage.approach_grid)
             }
         };
         let hits = |p: Vec3| stage.voxels.segment_collides(p, p, DRONE_RADIUS_M);
@@ -215,18 +218,28 @@ impl DoorApproach {
             }
         };
         self.goal_free = free_goal.is_some();
-        let flat = find_path(
-            &grid,
-            here.truncate(),
-            goal.truncate(),
-            cfg.route.snap_radius_m,
-        )
-        .map_err(|e| {
-            format!(
-                "path blocked: no path to the point above the drop point ({:.1}, {:.1}): {e}",
-                goal.x, goal.y
-            )
-        })?;
+        let search = |g: &PlanningGrid| {
+            find_path(g, here.truncate(), goal.truncate(), cfg.route.snap_radius_m)
+        };
+        // Trees whose canopies close every way on the grid are flown
+        // under (the voxel map, filled by the camera facing the way it
+        // flies, holds their trunks and what hangs low).
+        let (grid, flat, purpose) = match search(&grid) {
+            Ok(flat) => (grid, flat, "approach"),
+            Err(e) => {
+                let under = opened(&stage.canopy_grid);
+                match search(&under) {
+                    Ok(flat) => (under, flat, "approach under the canopies"),
+                    Err(_) => {
+                        return Err(format!(
+                            "path blocked: no path to the point above the drop point \
+                             ({:.1}, {:.1}), not even under the trees' canopies: {e}",
+                            goal.x, goal.y
+                        ));
+                    }
+                }
+            }
+        };
         let mut path = vec![here, here.truncate().extend(z)];
         path.extend(flat.iter().skip(1).map(|p| p.extend(z)));
         if path.last().is_some_and(|l| l.truncate() != goal.truncate()) {
@@ -251,7 +264,7 @@ impl DoorApproach {
         self.path = path;
         self.next = 1;
         self.grid = Some(Box::new(grid));
-        trace_path(&mut ctx.trace, now, "approach", &self.path);
+        trace_path(&mut ctx.trace, now, purpose, &self.path);
         Ok(())
     }
 }

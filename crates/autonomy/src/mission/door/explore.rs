@@ -16,6 +16,7 @@
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::approach::DoorApproach;
+use super::closer::DoorCloser;
 use super::search::yaw_error;
 use super::{no_stage, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
@@ -143,6 +144,19 @@ impl DoorExplore {
             return Some(Step::then(
                 Command::Hover,
                 Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
+            ));
+        }
+        // A door seen too far to fix, as doorstep's route does: nearer, then
+        // on exploring from there (the path to the goal planned again).
+        if stage.far_lead().is_some() {
+            let mut back = self.clone();
+            back.goal = None;
+            back.path.clear();
+            back.next = 0;
+            let back = ActivePhase::DoorExplore(Box::new(back));
+            return Some(Step::then(
+                Command::Hover,
+                Transition::To(ActivePhase::DoorCloser(DoorCloser::then(back))),
             ));
         }
         match self.confirm.as_mut() {

@@ -5,10 +5,12 @@
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::approach::DoorApproach;
+use super::closer::DoorCloser;
 use super::{no_stage, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{
-    FootprintRoute, RouteLeg, footprint_route, plan_route_path, to_flight_height,
+    FootprintRoute, Replan, RouteLeg, find_path, footprint_route, plan_route_path, replan_path,
+    to_flight_height,
 };
 
 /// How far the camera turns from the way ahead toward the house (rad):
@@ -27,9 +29,56 @@ pub struct DoorFollow {
     /// Whether the first leg was found blocked and the route turned back
     /// to go round the other way.
     turned_back: bool,
+    /// Back from elsewhere ([`super::closer::DoorCloser`]): the way to the
+    /// next waypoint is planned again from where the drone is.
+    rejoin: bool,
 }
 
+/// Blocked on the route's second leg, the drone goes on from a point of
+/// the path up to this far ahead (m of path) that the voxel map leaves a
+/// way to, rather than give up the rest of the house.
+const SKIP_AHEAD_M: f32 = 8.0;
+
 impl DoorFollow {
+    /// The way to the next point is blocked, and the route has already
+    /// turned back: the rest of the path from the first point within
+    /// [`SKIP_AHEAD_M`] that a detour on the voxel map reaches, or why not.
+    fn skip_ahead(&mut self, ctx: &MissionContext, here: Vec3) -> Result<(), String> {
+        let Some(stage) = ctx.door.as_ref() else {
+            return Err("no door stage (internal)".into());
+        };
+        let cfg = &ctx.config.door;
+        let mut along = 0.0;
+        for k in self.next + 1..self.path.len() {
+            along += self.path[k].distance(self.path[k - 1]);
+            if along > SKIP_AHEAD_M {
+                break;
+            }
+            let mut rest = vec![here];
+            rest.extend_from_slice(&self.path[k..]);
+            let detoured = match replan_path(&rest, &stage.voxels, &stage.grid, &cfg.replan) {
+                Ok(Replan::Clear) => rest,
+                Ok(Replan::Detoured { path, .. }) => path,
+                Err(_) => continue,
+            };
+            self.path = detoured;
+            self.next = 1.min(self.path.len());
+            return Ok(());
+        }
+        Err(format!(
+            "the route had already turned back, and no point of it within {SKIP_AHEAD_M} m \
+             ahead can be reached"
+        ))
+    }
+
+    /// The same route, to be rejoined from wherever the drone is next.
+    pub(crate) fn rejoining(&self) -> Self {
+        Self {
+            rejoin: true,
+            ..self.clone()
+        }
+    }
+
     /// The first leg is blocked: the path from `here` back to the entry
     /// and round the other way (the route's second leg), or why not.
     fn turn_back(&mut self, ctx: &MissionContext, here: Vec3, z: f32) -> Result<(), String> {
@@ -97,6 +146,24 @@ impl PhaseBehaviour for DoorFollow {
                 }
             }
         }
+        if self.rejoin {
+            self.rejoin = false;
+            if let Some(&target) = self.path.get(self.next)
+                && let Ok(flat) = find_path(
+                    &stage.grid,
+                    here.truncate(),
+                    target.truncate(),
+                    cfg.route.snap_radius_m,
+                )
+            {
+                let mut path = vec![here];
+                path.extend(flat.iter().skip(1).map(|p| p.extend(z)));
+                path.extend_from_slice(self.path.get(self.next + 1..).unwrap_or(&[]));
+                self.path = path;
+                self.next = 1.min(self.path.len());
+                trace_path(&mut ctx.trace, tick.now, "route", &self.path);
+            }
+        }
         // A frame, and the rest of the path checked on the voxel map, at
         // the look rate.
         if self
@@ -114,6 +181,13 @@ impl PhaseBehaviour for DoorFollow {
                     Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
                 );
             }
+            if stage.far_lead().is_some() {
+                let back = ActivePhase::DoorFollow(self.rejoining());
+                return Step::then(
+                    Command::Hover,
+                    Transition::To(ActivePhase::DoorCloser(DoorCloser::then(back))),
+                );
+            }
             if self.next < self.path.len()
                 && let Err(e) = stage.replan_rest(
                     &stage.grid,
@@ -129,7 +203,7 @@ impl PhaseBehaviour for DoorFollow {
                 // (a narrow side yard on one side is common); blocked on
                 // that too, hold.
                 let turned = if self.turned_back {
-                    Err("the route had already turned back".to_string())
+                    self.skip_ahead(ctx, here)
                 } else {
                     self.turn_back(ctx, here, z)
                 };

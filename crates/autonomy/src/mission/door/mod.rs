@@ -28,6 +28,7 @@
 //! chosen roof's footprint, facing the front, joins the track.
 
 pub mod approach;
+pub mod closer;
 pub mod explore;
 pub mod follow;
 pub mod search;
@@ -101,6 +102,25 @@ impl FrontDepth for StereoDepth {
     }
 }
 
+/// A far door box's point this near the roof's outline (m) may be the
+/// recipient's door: the 1.5 m a door may stand off the outline and
+/// stereo's depth error at 10 m.
+const FAR_NEAR_ROOF_M: f32 = 3.0;
+
+/// A far sighting this far behind the house's centre along the front (m)
+/// is still kept: a side door may sit a little behind the middle.
+const FAR_BACK_SLACK_M: f32 = 1.0;
+
+/// Far sightings within this of each other (m) are one lead.
+const LEAD_CLUSTER_M: f32 = 2.5;
+
+/// A lead needs this many sightings: one box in one frame may be anything.
+const LEAD_MIN_SIGHTINGS: usize = 2;
+
+/// A lead this near a place already flown nearer to (m) is not followed
+/// again.
+const LEAD_VISITED_M: f32 = 3.0;
+
 /// A roof outline's edge this near a door (m) may be the door's wall: the
 /// eaves stand out from the wall by up to about a metre.
 const WALL_SEARCH_M: f32 = 1.5;
@@ -137,6 +157,23 @@ fn without_eaves(labels: &LabelMap, fx: f32, height_m: f32) -> LabelMap {
             if labels.get(u, v) == Some(AerialClass::Roof)
                 && d.get(u, v).is_some_and(|x| x <= EAVES_M)
             {
+                out.set(u, v, AerialClass::Grass);
+            }
+        }
+    }
+    out
+}
+
+/// `labels` with every tree relabelled grass: the approach flies at the
+/// final height, under most canopies (their undersides stand 1.8-3.5 m up),
+/// where only the trunk and what hangs low are in the way, and those the
+/// voxel map holds.
+fn under_canopies(labels: &LabelMap) -> LabelMap {
+    use doorstep_core::AerialClass;
+    let mut out = labels.clone();
+    for v in 0..labels.height() {
+        for u in 0..labels.width() {
+            if labels.get(u, v) == Some(AerialClass::Tree) {
                 out.set(u, v, AerialClass::Grass);
             }
         }
@@ -244,6 +281,10 @@ pub struct DoorStage {
     /// stand under the roof's edge, and the approach to a door flies under
     /// the eaves.
     pub approach_grid: PlanningGrid,
+    /// The approach grid with the trees taken out as well
+    /// ([`under_canopies`]): the approach's way when the canopies close
+    /// every other, the voxel map guarding the trunks and low branches.
+    pub canopy_grid: PlanningGrid,
     /// The chosen roof's outline and its offset.
     pub footprint: RoofFootprint,
     /// From the house toward the street (world x, y, unit), when known.
@@ -256,6 +297,14 @@ pub struct DoorStage {
     pub ground_z: f32,
     /// The 3D map from stereo.
     pub voxels: VoxelMap,
+    /// Door boxes seen too far for stereo to fix ([`shape::MAX_RANGE_M`]),
+    /// near the chosen roof and not at its back: the box centre at its
+    /// median depth (estimated world frame). [`closer::DoorCloser`] flies
+    /// nearer to look again.
+    pub far_sightings: Vec<Vec3>,
+    /// Where the drone has already flown nearer to a far sighting (world
+    /// x, y): a lead is followed once.
+    pub closer_visits: Vec<Vec2>,
     /// The recipient's front door's observations.
     pub track: DoorTrack,
     /// Frames looked at.
@@ -303,7 +352,17 @@ impl DoorStage {
         };
         let approach_grid = PlanningGrid::from_aerial(&under_eaves, approach_config)
             .map_err(|e| format!("the approach's planning grid: {e}"))?;
-        let (grid, approach_grid) = match low_look {
+        let under_canopy_labels = under_canopies(&without_eaves(labels, intrinsics.fx, height_m));
+        let under_canopy = AerialOccupancyGrid::from_labels(
+            &under_canopy_labels,
+            intrinsics,
+            height_m,
+            t_world_cam,
+        )
+        .map_err(|e| format!("the aerial occupancy grid under the canopies: {e}"))?;
+        let canopy_grid = PlanningGrid::from_aerial(&under_canopy, approach_config)
+            .map_err(|e| format!("the approach's planning grid under the canopies: {e}"))?;
+        let (grid, approach_grid, canopy_grid) = match low_look {
             Some((frame, labels, height_m)) => {
                 let k = frame
                     .intrinsics
@@ -315,9 +374,14 @@ impl DoorStage {
                     Ok(grid.with_obstacles(occupied_points(&low), 0.5 * low.resolution_m()))
                 };
                 let shrunk = without_eaves(labels, k.fx, *height_m);
-                (add(grid, labels)?, add(approach_grid, &shrunk)?)
+                let open_canopies = under_canopies(&shrunk);
+                (
+                    add(grid, labels)?,
+                    add(approach_grid, &shrunk)?,
+                    add(canopy_grid, &open_canopies)?,
+                )
             }
-            None => (grid, approach_grid),
+            None => (grid, approach_grid, canopy_grid),
         };
         let footprint = footprint_from_roof_mask(&aerial, roof, &config.route)
             .map_err(|e| format!("the roof's footprint: {e}"))?;
@@ -343,11 +407,14 @@ impl DoorStage {
         Ok(Self {
             grid,
             approach_grid,
+            canopy_grid,
             footprint,
             front,
             door_prior,
             ground_z,
             voxels,
+            far_sightings: Vec::new(),
+            closer_visits: Vec::new(),
             track,
             frames: 0,
             stereo: StereoDepth::new(&config.stereo)?,
@@ -461,6 +528,46 @@ impl DoorStage {
         }
     }
 
+    /// Keeps a far door box's point when it may be the recipient's front
+    /// door: within [`FAR_NEAR_ROOF_M`] of the roof's outline (stereo's
+    /// error along the ray at 10 m is about 2 m) and not behind the house's
+    /// centre along the front.
+    fn note_far_sighting(&mut self, p: Vec3) {
+        if !p.is_finite() {
+            return;
+        }
+        let near_roof = self.footprint.outline.distance(p.truncate()) <= FAR_NEAR_ROOF_M;
+        let not_back = self
+            .front
+            .is_none_or(|f| (p.truncate() - self.house_center()).dot(f) >= -FAR_BACK_SLACK_M);
+        if near_roof && not_back {
+            self.far_sightings.push(p);
+        }
+    }
+
+    /// Where to fly nearer to look again, if anywhere: the median (x, y)
+    /// of the far sightings within [`LEAD_CLUSTER_M`] of the latest one,
+    /// when there are at least [`LEAD_MIN_SIGHTINGS`] of them and none lies
+    /// within [`LEAD_VISITED_M`] of a place already flown nearer to.
+    pub fn far_lead(&self) -> Option<Vec2> {
+        let latest = self.far_sightings.last()?.truncate();
+        let cluster: Vec<Vec2> = self
+            .far_sightings
+            .iter()
+            .map(|p| p.truncate())
+            .filter(|p| p.distance(latest) <= LEAD_CLUSTER_M)
+            .collect();
+        if cluster.len() < LEAD_MIN_SIGHTINGS {
+            return None;
+        }
+        let lead = super::context::median_point(&cluster)?;
+        let visited = self
+            .closer_visits
+            .iter()
+            .any(|v| v.distance(lead) <= LEAD_VISITED_M);
+        (!visited).then_some(lead)
+    }
+
     /// Whether the track holds enough agreeing observations to approach.
     pub fn door_found(&self, config: &DoorConfig) -> bool {
         self.track
@@ -566,6 +673,14 @@ impl DoorStage {
             if let Some(why) = z_box
                 .and_then(|z| shape::not_a_door(&det.bbox, z, &k, &t_world_left, self.ground_z))
             {
+                if let Some(z) = z_box.filter(|z| *z > shape::MAX_RANGE_M)
+                    && !shape::cut_by_side(&det.bbox, &k)
+                {
+                    let c = det.bbox.center();
+                    self.note_far_sighting(
+                        t_world_left.transform_point(k.back_project(c.x, c.y, z)),
+                    );
+                }
                 boxes.push((det.bbox, false));
                 seen.push(why);
                 continue;

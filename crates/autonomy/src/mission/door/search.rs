@@ -64,6 +64,9 @@ impl PhaseBehaviour for DoorSearch {
             // approach goes on looking); none, the route round the house.
             let next = if stage.track.estimate().is_some() {
                 ActivePhase::DoorApproach(DoorApproach::default())
+            } else if stage.far_lead().is_some() {
+                let then = ActivePhase::DoorFollow(DoorFollow::default());
+                ActivePhase::DoorCloser(super::closer::DoorCloser::then(then))
             } else {
                 ActivePhase::DoorFollow(DoorFollow::default())
             };

@@ -37,6 +37,11 @@ pub const MAX_RANGE_M: f32 = 7.0;
 /// A box row this near the image's edge (px) is cut by it.
 const EDGE_PX: f32 = 2.0;
 
+/// Whether the box is cut by the image's left or right side.
+pub fn cut_by_side(bbox: &ImageBox, k: &Intrinsics) -> bool {
+    bbox.u_min <= EDGE_PX || bbox.u_max >= k.width as f32 - EDGE_PX
+}
+
 /// Why a box is not a door's, in words for the trace; `None` when it may
 /// be one. `z_m` is the box's median depth, `ground_z` the ground's world
 /// z under the drone.
@@ -47,8 +52,7 @@ pub fn not_a_door(
     t_world_cam: &Transform,
     ground_z: f32,
 ) -> Option<String> {
-    let width = k.width as f32;
-    if bbox.u_min <= EDGE_PX || bbox.u_max >= width - EDGE_PX {
+    if cut_by_side(bbox, k) {
         return Some(
             "the box is cut by the image's side: its centre and depth are not the door's \
              (a door seen whole is fixed, one at the edge is looked at again)"
