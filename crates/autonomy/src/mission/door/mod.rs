@@ -29,78 +29,25 @@
 
 pub mod approach;
 pub mod closer;
+mod depth;
 pub mod explore;
 pub mod follow;
 pub mod search;
 pub mod shape;
 
+pub use depth::{FrontDepth, StereoDepth};
+
 use super::config::DoorConfig;
 use crate::trace::{DoorShot, Snapshot, TraceEvent};
-use doorstep_core::{DepthImage, LabelMap, Sensors, StereoFrame, Transform, Vec2, Vec3};
+use doorstep_core::{DepthImage, LabelMap, Sensors, Transform, Vec2, Vec3};
 use doorstep_mapping::{AerialOccupancyGrid, VoxelMap, VoxelMapConfig};
-use doorstep_perception::door::PixelDepth;
 use doorstep_perception::door::{
-    DisparityDepth, DoorDetector, DoorError, DoorKind, DoorObservation, DoorTrack,
-    estimate_door_pose,
+    DoorDetector, DoorError, DoorKind, DoorObservation, DoorTrack, estimate_door_pose,
 };
-use doorstep_perception::stereo::{SgmConfig, StereoMatcher, to_gray};
 use doorstep_planning::route::{
     GridConfig, PlanningGrid, Replan, RoofFootprint, check_front_door, footprint_from_roof_mask,
     replan_path,
 };
-
-/// Depth of the front camera's left view: stereo matching, or the
-/// simulator's truth for ablations (plugged in from outside; reports name it).
-pub trait FrontDepth {
-    /// Depth along the optical axis per pixel of the left view (m;
-    /// `f32::INFINITY` or 0 where unknown).
-    fn depth(&mut self, frame: &StereoFrame) -> Result<DepthImage, String>;
-
-    /// A short name for reports (`stereo`, `oracle`).
-    fn name(&self) -> &str;
-}
-
-/// Depth from semi-global matching of the pair (`doorstep_perception::stereo`),
-/// with one matcher whose buffers serve every frame of the flight.
-#[derive(Debug, Clone)]
-pub struct StereoDepth {
-    matcher: StereoMatcher,
-}
-
-impl StereoDepth {
-    /// A matcher with `config`; the message says what is wrong with it.
-    pub fn new(config: &SgmConfig) -> Result<Self, String> {
-        let matcher = StereoMatcher::new(config.clone()).map_err(|e| e.to_string())?;
-        Ok(Self { matcher })
-    }
-}
-
-impl FrontDepth for StereoDepth {
-    fn depth(&mut self, frame: &StereoFrame) -> Result<DepthImage, String> {
-        let disparity = self
-            .matcher
-            .match_pair(&to_gray(&frame.left), &to_gray(&frame.right))
-            .map_err(|e| e.to_string())?;
-        let as_depth = DisparityDepth {
-            disparity: &disparity,
-            fx_baseline: frame.intrinsics.fx * frame.baseline_m,
-        };
-        let (w, h) = (disparity.width, disparity.height);
-        let data = (0..h)
-            .flat_map(|v| (0..w).map(move |u| (u, v)))
-            .map(|(u, v)| as_depth.depth_m(u, v).unwrap_or(f32::INFINITY))
-            .collect();
-        Ok(DepthImage {
-            width: w,
-            height: h,
-            data,
-        })
-    }
-
-    fn name(&self) -> &str {
-        "stereo"
-    }
-}
 
 /// A far door box's point this near the roof's outline (m) may be the
 /// recipient's door: the 1.5 m a door may stand off the outline and
