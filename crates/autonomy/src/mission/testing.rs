@@ -190,3 +190,39 @@ impl Sensors for FakeSensors {
 
 /// The fake front camera's image size (px).
 const FRONT_PX: (u32, u32) = (32, 24);
+
+/// A door detector that never sees a door.
+pub struct NoDoors;
+
+impl doorstep_perception::door::DoorDetector for NoDoors {
+    fn detect(
+        &mut self,
+        _: &StereoFrame,
+    ) -> Result<Vec<doorstep_perception::door::DoorDetection>, PerceptionError> {
+        Ok(Vec::new())
+    }
+
+    fn name(&self) -> &str {
+        "none"
+    }
+}
+
+/// A front-door mission over the hand-made house: perceived from 25 m over
+/// its driveway at (3.5, 9), the spot there, and [`NoDoors`] as its
+/// detector; the door stage not begun yet.
+pub fn door_context() -> MissionContext {
+    let mut ctx = context(DeliveryTarget::FrontDoor);
+    let mut high = FakeSensors::at(Vec3::new(3.5, 9.0, 25.0));
+    assert!(ctx.perceive(0.0, &mut high, false).is_some());
+    ctx.spot_view = ctx.last.clone();
+    ctx.spot = Some(super::context::Spot {
+        ground: Vec3::new(3.5, 9.0, 0.0),
+        verified: true,
+    });
+    ctx.door_senses = Some(super::door::DoorSenses {
+        known_door: None,
+        detector: Box::new(NoDoors),
+        depth: None,
+    });
+    ctx
+}

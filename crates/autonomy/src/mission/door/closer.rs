@@ -13,8 +13,7 @@
 
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
-use super::approach::DoorApproach;
-use super::{no_stage, trace_path};
+use super::{no_stage, to_approach, trace_path};
 use crate::trace::TraceEvent;
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::find_path;
@@ -108,10 +107,7 @@ impl PhaseBehaviour for DoorCloser {
                 return no_stage();
             };
             if stage.door_found(&cfg) {
-                return Step::then(
-                    Command::Hover,
-                    Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
-                );
+                return to_approach();
             }
             if self.next < self.path.len()
                 && let Err(e) = stage.replan_rest(
@@ -134,10 +130,7 @@ impl PhaseBehaviour for DoorCloser {
                         .as_ref()
                         .is_some_and(|s| s.track.estimate().is_some());
                     if seen {
-                        return Step::then(
-                            Command::Hover,
-                            Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
-                        );
+                        return to_approach();
                     }
                     return self.give_up(ctx, tick.now, "no front door fixed from near it");
                 }
@@ -163,43 +156,13 @@ impl PhaseBehaviour for DoorCloser {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::context::Spot;
-    use crate::mission::door::DoorSenses;
     use crate::mission::door::follow::DoorFollow;
-    use crate::mission::testing::{FakeSensors, context};
-    use doorstep_core::{DeliveryTarget, StereoFrame};
-    use doorstep_perception::PerceptionError;
-    use doorstep_perception::door::{DoorDetection, DoorDetector};
-
-    /// A detector that never sees a door.
-    struct NoDoors;
-
-    impl DoorDetector for NoDoors {
-        fn detect(&mut self, _: &StereoFrame) -> Result<Vec<DoorDetection>, PerceptionError> {
-            Ok(Vec::new())
-        }
-
-        fn name(&self) -> &str {
-            "none"
-        }
-    }
+    use crate::mission::testing::{FakeSensors, door_context};
 
     /// The hand-made house (a 14 x 10 m roof at the origin, its front
     /// toward +y), the front-door stage begun over its driveway.
     fn staged() -> MissionContext {
-        let mut ctx = context(DeliveryTarget::FrontDoor);
-        let mut high = FakeSensors::at(Vec3::new(3.5, 9.0, 25.0));
-        assert!(ctx.perceive(0.0, &mut high, false).is_some());
-        ctx.spot_view = ctx.last.clone();
-        ctx.spot = Some(Spot {
-            ground: Vec3::new(3.5, 9.0, 0.0),
-            verified: true,
-        });
-        ctx.door_senses = Some(DoorSenses {
-            known_door: None,
-            detector: Box::new(NoDoors),
-            depth: None,
-        });
+        let mut ctx = door_context();
         ctx.ensure_door_stage().unwrap();
         ctx
     }

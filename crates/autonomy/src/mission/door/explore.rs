@@ -15,10 +15,9 @@
 
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
-use super::approach::DoorApproach;
 use super::closer::DoorCloser;
 use super::search::yaw_error;
-use super::{no_stage, trace_path};
+use super::{no_stage, to_approach, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::frontier::{ExploreStep, Explorer, project};
 use doorstep_planning::route::{find_path, to_flight_height};
@@ -141,10 +140,7 @@ impl DoorExplore {
         let cfg = &ctx.config.door;
         let stage = ctx.door.as_ref()?;
         if stage.door_found(cfg) {
-            return Some(Step::then(
-                Command::Hover,
-                Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
-            ));
+            return Some(to_approach());
         }
         // A door seen too far to fix, as doorstep's route does: nearer, then
         // on exploring from there (the path to the goal planned again).
@@ -204,10 +200,7 @@ impl PhaseBehaviour for DoorExplore {
             return no_stage();
         };
         if stage.door_found(&cfg) {
-            return Step::then(
-                Command::Hover,
-                Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
-            );
+            return to_approach();
         }
         if self.explorer.is_none() {
             match Explorer::new(hold.truncate(), cfg.frontier) {

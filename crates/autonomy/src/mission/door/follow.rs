@@ -4,9 +4,8 @@
 
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
-use super::approach::DoorApproach;
 use super::closer::DoorCloser;
-use super::{no_stage, trace_path};
+use super::{no_stage, to_approach, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{
     FootprintRoute, Replan, RouteLeg, find_path, footprint_route, plan_route_path, replan_path,
@@ -176,10 +175,7 @@ impl PhaseBehaviour for DoorFollow {
                 return no_stage();
             };
             if stage.door_found(&cfg) {
-                return Step::then(
-                    Command::Hover,
-                    Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
-                );
+                return to_approach();
             }
             if stage.far_lead().is_some() {
                 let back = ActivePhase::DoorFollow(self.rejoining());

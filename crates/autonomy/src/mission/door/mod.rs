@@ -168,6 +168,17 @@ pub(crate) fn no_stage() -> super::Step {
     )
 }
 
+/// Hover, then approach the door: what every phase of the stage does once
+/// the track holds the door.
+pub(crate) fn to_approach() -> super::Step {
+    super::Step::then(
+        doorstep_core::Command::Hover,
+        super::Transition::To(super::ActivePhase::DoorApproach(
+            approach::DoorApproach::default(),
+        )),
+    )
+}
+
 /// Writes a path the stage flies to the trace (`TraceEvent::DoorPath`).
 pub(crate) fn trace_path(
     trace: &mut crate::trace::MissionTrace,

@@ -6,7 +6,7 @@ use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::approach::DoorApproach;
 use super::follow::DoorFollow;
-use super::no_stage;
+use super::{no_stage, to_approach};
 use doorstep_core::{Command, Vec3};
 
 /// The DoorSearch phase: where it holds, and the next heading to look at.
@@ -54,10 +54,7 @@ impl PhaseBehaviour for DoorSearch {
             .get_or_insert_with(|| to_house.y.atan2(to_house.x));
         let cfg = ctx.config.door.clone();
         if stage.door_found(&cfg) {
-            return Step::then(
-                Command::Hover,
-                Transition::To(ActivePhase::DoorApproach(DoorApproach::default())),
-            );
+            return to_approach();
         }
         let Some(offset_deg) = cfg.search_yaws_deg.get(self.next).copied() else {
             // Every heading looked at: a door seen once is approached (the
@@ -101,45 +98,14 @@ impl PhaseBehaviour for DoorSearch {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::context::Spot;
-    use crate::mission::door::DoorSenses;
-    use crate::mission::testing::{FakeSensors, context};
+    use crate::mission::testing::{FakeSensors, door_context};
     use crate::trace::TraceEvent;
-    use doorstep_core::{DeliveryTarget, StereoFrame};
-    use doorstep_perception::PerceptionError;
-    use doorstep_perception::door::{DoorDetection, DoorDetector};
-
-    /// A detector that never sees a door.
-    struct NoDoors;
-
-    impl DoorDetector for NoDoors {
-        fn detect(&mut self, _: &StereoFrame) -> Result<Vec<DoorDetection>, PerceptionError> {
-            Ok(Vec::new())
-        }
-
-        fn name(&self) -> &str {
-            "none"
-        }
-    }
 
     #[test]
     fn it_looks_at_each_heading_about_the_house_then_follows_the_route() {
         // The hand-made house seen from 25 m over its driveway, the drone
         // then down at 2 m there.
-        let mut ctx = context(DeliveryTarget::FrontDoor);
-        let spot = Vec3::new(3.5, 9.0, 0.0);
-        let mut high = FakeSensors::at(Vec3::new(3.5, 9.0, 25.0));
-        assert!(ctx.perceive(0.0, &mut high, false).is_some());
-        ctx.spot_view = ctx.last.clone();
-        ctx.spot = Some(Spot {
-            ground: spot,
-            verified: true,
-        });
-        ctx.door_senses = Some(DoorSenses {
-            known_door: None,
-            detector: Box::new(NoDoors),
-            depth: None,
-        });
+        let mut ctx = door_context();
         let mut search = DoorSearch::default();
         let mut low = FakeSensors::at(Vec3::new(3.5, 9.0, 2.0));
         let mut headings = Vec::new();
