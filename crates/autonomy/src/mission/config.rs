@@ -311,9 +311,12 @@ pub struct DescendConfig {
 pub struct LandConfig {
     /// Range below which the vehicle counts as landed (m).
     pub landed_range_m: f32,
-    /// Before landing on a yard or the paved area, look round with the
-    /// front stereo pair at the hover height and land only where nothing
-    /// stands in the way down ([`super::land_check`]).
+    /// Before landing on the front paved area, look round with the front
+    /// stereo pair at the hover height and land only where nothing stands
+    /// in the way down ([`super::land_check`]). The paved area only: cars
+    /// park there, and a dark car on dark asphalt is what the segmenter
+    /// misses (issue 27); over the yards the look round's seconds of
+    /// odometry drift cost more than it found (docs/mission.md).
     pub check: bool,
     /// The look round's headings, evenly spaced over the full turn: the
     /// front camera's 90 deg, less the matcher's blind left edge, needs 6.

@@ -92,7 +92,7 @@ impl PhaseBehaviour for Descend {
                     DoorExploration::Frontier => ActivePhase::DoorExplore(Default::default()),
                 }),
             ),
-            _ if ctx.config.land.check => Step::then(
+            DeliveryTarget::FrontPaved if ctx.config.land.check => Step::then(
                 command,
                 Transition::To(ActivePhase::LandCheck(Default::default())),
             ),
@@ -214,7 +214,7 @@ mod tests {
     }
 
     #[test]
-    fn it_descends_over_the_spot_and_checks_the_way_down_at_the_hover_height() {
+    fn it_descends_over_the_spot_and_lands_or_checks_the_way_down_at_the_hover_height() {
         let spot = Vec3::new(0.0, -12.0, 0.0);
         let (mut ctx, mut d) = descending(DeliveryTarget::BackYard, spot);
         assert_eq!(d.looks, vec![15.0, 8.0]);
@@ -235,15 +235,19 @@ mod tests {
             .filter(|e| matches!(e, TraceEvent::DescentLook { .. }))
             .count();
         assert_eq!(looks, 1);
+        // The back yard lands at once; the land check looks round over the
+        // front paved area only.
         let mut low = FakeSensors::at(Vec3::new(0.0, -12.0, 2.0));
         let step = d.on_active(&mut ctx, &mut low.tick(30.0));
+        assert_eq!(step.next, Transition::To(ActivePhase::Land(Land)));
+        ctx.target = DeliveryTarget::FrontPaved;
+        let step = d.on_active(&mut ctx, &mut low.tick(30.05));
         assert_eq!(
             step.next,
             Transition::To(ActivePhase::LandCheck(Default::default()))
         );
-        // Without the land check it lands at once.
         ctx.config.land.check = false;
-        let step = d.on_active(&mut ctx, &mut low.tick(30.05));
+        let step = d.on_active(&mut ctx, &mut low.tick(30.1));
         assert_eq!(step.next, Transition::To(ActivePhase::Land(Land)));
     }
 

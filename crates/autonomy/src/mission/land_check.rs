@@ -1,4 +1,4 @@
-//! LandCheck: at the hover height over a yard or paved spot, look round with
+//! LandCheck: at the hover height over a spot on the front paved area, look round with
 //! the front stereo pair and land only where nothing stands in the way down.
 //!
 //! The spot was chosen from above through the segmenter, which can miss a
