@@ -93,7 +93,20 @@ impl ColumnConfig {
         };
         positive("clearance_m", self.clearance_m)?;
         positive("max_height_m", self.max_height_m)?;
-        positive("cell_m", self.cell_m)?;
+        if !(self.cell_m.is_finite() && (0.02..=1.0).contains(&self.cell_m)) {
+            return Err(format!(
+                "cell_m is {}: it must be 0.02-1.0 m (finer cells are noise, and cost \
+                 memory as the square)",
+                self.cell_m
+            ));
+        }
+        if self.reach_m() > 10.0 {
+            return Err(format!(
+                "slide_radius_m + clearance_m + slide_margin_m is {:.1} m: the check looks \
+                 at most 10 m round the axis",
+                self.reach_m()
+            ));
+        }
         if !(self.slide_margin_m.is_finite() && self.slide_margin_m >= 0.0) {
             return Err(format!(
                 "slide_margin_m is {}: it must be 0 or more metres",
