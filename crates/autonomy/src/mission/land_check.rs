@@ -25,6 +25,9 @@ use doorstep_planning::landing::{ColumnVerdict, check_column};
 /// A slide counts as done within this of its goal (m).
 const SLIDE_TOLERANCE_M: f32 = 0.05;
 
+/// ... or after this long (s): a 1.5 m slide at 0.5 m/s takes 3 s.
+const SLIDE_TIMEOUT_S: f64 = 10.0;
+
 /// The LandCheck phase: where it hovers, the headings still to look from,
 /// and the points seen in this round.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -38,6 +41,7 @@ pub struct LandCheck {
     seen: usize,
     points: Vec<Vec3>,
     sliding: bool,
+    slide_since_s: Option<f64>,
 }
 
 impl PhaseBehaviour for LandCheck {
@@ -63,8 +67,12 @@ impl PhaseBehaviour for LandCheck {
             // A slide is a few decimetres: it is done at a tighter
             // tolerance than a waypoint's, so that the look round is taken
             // from where the room is.
+            // A slide that never settles that finely (a controller's
+            // steady error) is looked round from where it got to.
+            let since = *self.slide_since_s.get_or_insert(tick.now);
             let near = (hold - tick.p()).truncate().length() < SLIDE_TOLERANCE_M;
-            if near && tick.odo.velocity.length() < ctx.config.settle_speed_mps {
+            let settled = near && tick.odo.velocity.length() < ctx.config.settle_speed_mps;
+            if settled || tick.now - since > SLIDE_TIMEOUT_S {
                 self.sliding = false;
             }
             return Step::stay(command);
