@@ -37,9 +37,11 @@ use serde::{Deserialize, Serialize};
 pub struct ColumnConfig {
     /// Nothing may stand nearer than this to the way down (m): the drone's
     /// 0.4 m radius, what an obstacle holds out below the part the pair
-    /// sees (a car's body is 0.3-0.4 m wider than its roof, and from 2 m
-    /// the pair sees 1 m up only from 1.3 m out), the push on the way
-    /// down and a cell.
+    /// sees (the simulator's car body stands 0.1-0.2 m out from its cabin
+    /// at the sides, and from 2 m the pair sees 1 m up only from 1.3 m
+    /// out), the push on the way down and a cell. A car's ends stand
+    /// 0.8-1.4 m beyond its cabin, more than this covers: see
+    /// docs/mission.md.
     pub clearance_m: f32,
     /// A slide goes where the room is at least the clearance and this (m),
     /// so that the next look round, a little off, still finds it clear.
@@ -250,8 +252,18 @@ pub fn check_column(
     config: &ColumnConfig,
     in_region: &dyn Fn(Vec2) -> bool,
 ) -> ColumnVerdict {
-    let extent = config.reach_m();
-    let cells = ObstacleCells::from_points(points, axis, ground_z, extent, config);
+    let cells = ObstacleCells::from_points(points, axis, ground_z, config.reach_m(), config);
+    check_cells(&cells, axis, config, in_region)
+}
+
+/// [`check_column`] on cells already binned (over at least
+/// [`ColumnConfig::reach_m`] round `axis`).
+pub fn check_cells(
+    cells: &ObstacleCells,
+    axis: Vec2,
+    config: &ColumnConfig,
+    in_region: &dyn Fn(Vec2) -> bool,
+) -> ColumnVerdict {
     let nearest_m = cells.nearest(axis);
     if nearest_m >= config.clearance_m {
         return ColumnVerdict::Clear { nearest_m };

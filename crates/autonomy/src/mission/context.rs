@@ -194,26 +194,15 @@ impl MissionContext {
         }
     }
 
-    /// Whether the ground point `g` (estimated world frame) lies in the
-    /// descent region as planned in the latest perception that has one (the
-    /// image the spot was confirmed in, else the one it was chosen in);
-    /// false when none has.
-    pub fn in_planned_region(&self, g: Vec3) -> bool {
-        let Some(s) = [self.last.as_ref(), self.spot_view.as_ref()]
+    /// The descent region as planned in the latest perception that has one
+    /// (the image the spot was confirmed in, else the one it was chosen
+    /// in); `None` when none has.
+    pub fn planned_region(&self) -> Option<PlannedRegion<'_>> {
+        [self.last.as_ref(), self.spot_view.as_ref()]
             .into_iter()
             .flatten()
             .find(|s| s.plan.region.area_px > 0)
-        else {
-            return false;
-        };
-        let k = s
-            .frame
-            .intrinsics
-            .scaled_to(s.labels.width() as u32, s.labels.height() as u32);
-        match k.project(s.frame.t_world_cam_est().inverse().transform_point(g)) {
-            Some((x, y)) if x >= 0.0 && y >= 0.0 => s.plan.region.mask.get(x as usize, y as usize),
-            _ => false,
-        }
+            .map(PlannedRegion::of)
     }
 
     /// Eq. 7's height for a frame taken `altitude_m` above the ground by the
@@ -426,4 +415,37 @@ pub(crate) fn median_point(points: &[Vec2]) -> Option<Vec2> {
         middle(points.iter().map(|p| p.x).collect())?,
         middle(points.iter().map(|p| p.y).collect())?,
     ))
+}
+
+/// A snapshot's planned descent region, ready to be asked about many ground
+/// points: its image's intrinsics at the labels' size and the inverse of its
+/// camera pose, found once.
+pub struct PlannedRegion<'a> {
+    k: doorstep_core::Intrinsics,
+    t_cam_world: Transform,
+    mask: &'a doorstep_planning::descent::PixelMask,
+}
+
+impl<'a> PlannedRegion<'a> {
+    /// The region `snapshot` planned.
+    pub fn of(snapshot: &'a Snapshot) -> Self {
+        let k = snapshot.frame.intrinsics.scaled_to(
+            snapshot.labels.width() as u32,
+            snapshot.labels.height() as u32,
+        );
+        Self {
+            k,
+            t_cam_world: snapshot.frame.t_world_cam_est().inverse(),
+            mask: &snapshot.plan.region.mask,
+        }
+    }
+
+    /// Whether the ground point `g` (estimated world frame) projects into
+    /// the region's pixels; false outside the image.
+    pub fn contains(&self, g: Vec3) -> bool {
+        match self.k.project(self.t_cam_world.transform_point(g)) {
+            Some((x, y)) if x >= 0.0 && y >= 0.0 => self.mask.get(x as usize, y as usize),
+            _ => false,
+        }
+    }
 }

@@ -12,7 +12,7 @@
 //! the descent goes on, as the paper's does.
 
 use super::config::DoorExploration;
-use super::context::MissionContext;
+use super::context::{MissionContext, PlannedRegion};
 use super::land::Land;
 use super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use crate::trace::TraceEvent;
@@ -140,23 +140,16 @@ fn look_on_the_way_down(ctx: &mut MissionContext, sensors: &mut dyn Sensors, spo
     // The region as planned in the image the spot was confirmed in: a look
     // may not slide onto the sidewalk past the driveway's cut, or onto a
     // lawn that belongs to another region.
-    let planned = ctx.last.as_ref().map(|s| {
-        let ks = s
-            .frame
-            .intrinsics
-            .scaled_to(s.labels.width() as u32, s.labels.height() as u32);
-        (ks, s.frame.t_world_cam_est().inverse(), &s.plan.region.mask)
-    });
+    let planned = ctx.last.as_ref().map(PlannedRegion::of);
     let in_region = |u: usize, v: usize| -> bool {
-        let Some((ks, t_cam_world, mask)) = &planned else {
+        let Some(planned) = &planned else {
             return true;
         };
-        let g =
-            t_world_cam.transform_point(k.back_project(u as f32 + 0.5, v as f32 + 0.5, height_m));
-        match ks.project(t_cam_world.transform_point(g)) {
-            Some((x, y)) if x >= 0.0 && y >= 0.0 => mask.get(x as usize, y as usize),
-            _ => false,
-        }
+        planned.contains(t_world_cam.transform_point(k.back_project(
+            u as f32 + 0.5,
+            v as f32 + 0.5,
+            height_m,
+        )))
     };
     let moved = from.and_then(|(u, v)| {
         look_in_region(

@@ -7,20 +7,21 @@
 //! from the drone's body, so what it sees is where it is, whatever the
 //! estimate's error. The drone yaws to `LandConfig::check_headings` headings
 //! over the full turn, maps each frame's points into the estimated world
-//! frame, and hands them to [`doorstep_planning::landing::check_column`]:
+//! frame, and hands them to [`doorstep_planning::landing::check_cells`]:
 //! clear, it lands; something within the clearance, it slides to the nearest
 //! point with room inside the planned region and looks round again; no
 //! room, or something again after a slide, it holds. A frame the sensor or
 //! the matcher fails on is recorded and skipped.
 
 use super::context::MissionContext;
+use super::door::depth::world_points;
 use super::door::search::yaw_error;
 use super::door::{FrontDepth, StereoDepth};
 use super::land::Land;
 use super::{PhaseBehaviour, Step, Tick, Transition};
 use crate::trace::TraceEvent;
 use doorstep_core::{Command, Sensors, Vec3};
-use doorstep_planning::landing::{ColumnVerdict, check_column};
+use doorstep_planning::landing::{ColumnVerdict, ObstacleCells, check_cells};
 
 /// A slide counts as done within this of its goal (m).
 const SLIDE_TOLERANCE_M: f32 = 0.05;
@@ -92,18 +93,22 @@ impl PhaseBehaviour for LandCheck {
         // The round is complete: judge the way down.
         self.round += 1;
         let axis = hold.truncate();
-        let verdict = check_column(&self.points, axis, ground_z, &cfg.column, &|p| {
-            ctx.in_planned_region(Vec3::new(p.x, p.y, ground_z))
-        });
-        let nearest = verdict.nearest_m();
-        let standing = doorstep_planning::landing::ObstacleCells::from_points(
+        let cells = ObstacleCells::from_points(
             &self.points,
             axis,
             ground_z,
             cfg.column.reach_m(),
             &cfg.column,
-        )
-        .standing_points;
+        );
+        // No planned region to stay in: nowhere to slide to.
+        let region = ctx.planned_region();
+        let verdict = check_cells(&cells, axis, &cfg.column, &|p| {
+            region
+                .as_ref()
+                .is_some_and(|r| r.contains(Vec3::new(p.x, p.y, ground_z)))
+        });
+        let nearest = verdict.nearest_m();
+        let standing = cells.standing_points;
         let (name, slide_m) = match verdict {
             ColumnVerdict::Clear { .. } => ("clear", 0.0),
             ColumnVerdict::Slide { to, .. } => ("slide", to.distance(axis)),
@@ -210,19 +215,11 @@ impl LandCheck {
             .map(|h| h.truncate())
             .unwrap_or(frame.pose_est.position.truncate());
         let t_world_left = frame.pose_est.to_transform().compose(&frame.t_body_left);
-        let k = frame.intrinsics;
-        let stride = ctx.config.land.check_stride_px.max(1);
-        for v in (0..depth.height).step_by(stride) {
-            for u in (0..depth.width).step_by(stride) {
-                let Some(z) = depth.get(u, v) else { continue };
-                if z.is_finite() && z > 0.0 {
-                    let p = k.back_project(u as f32 + 0.5, v as f32 + 0.5, z);
-                    let w = t_world_left.transform_point(p);
-                    self.seen += 1;
-                    if w.truncate().distance(axis) <= reach {
-                        self.points.push(w);
-                    }
-                }
+        let stride = ctx.config.land.check_stride_px;
+        for w in world_points(&depth, &frame.intrinsics, &t_world_left, stride) {
+            self.seen += 1;
+            if w.truncate().distance(axis) <= reach {
+                self.points.push(w);
             }
         }
     }

@@ -13,7 +13,7 @@
 
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
-use super::{no_stage, to_approach, trace_path};
+use super::{DoorStage, no_stage, to_approach, trace_path};
 use crate::trace::TraceEvent;
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::find_path;
@@ -25,6 +25,67 @@ pub const CLOSER_M: f32 = 4.0;
 
 /// Looks taken at the end of the flight nearer before giving up on it.
 const LOOKS_AT_END: usize = 3;
+
+/// A far door box's point this near the roof's outline (m) may be the
+/// recipient's door: the 1.5 m a door may stand off the outline and
+/// stereo's depth error at 10 m.
+const FAR_NEAR_ROOF_M: f32 = 3.0;
+
+/// A far sighting this far behind the house's centre along the front (m)
+/// is still kept: a side door may sit a little behind the middle.
+const FAR_BACK_SLACK_M: f32 = 1.0;
+
+/// Far sightings within this of each other (m) are one lead.
+const LEAD_CLUSTER_M: f32 = 2.5;
+
+/// A lead needs this many sightings: one box in one frame may be anything.
+const LEAD_MIN_SIGHTINGS: usize = 2;
+
+/// A lead this near a place already flown nearer to (m) is not followed
+/// again.
+const LEAD_VISITED_M: f32 = 3.0;
+
+impl DoorStage {
+    /// Keeps a far door box's point when it may be the recipient's front
+    /// door: within [`FAR_NEAR_ROOF_M`] of the roof's outline (stereo's
+    /// error along the ray at 10 m is about 2 m) and not behind the house's
+    /// centre along the front.
+    pub(super) fn note_far_sighting(&mut self, p: Vec3) {
+        if !p.is_finite() {
+            return;
+        }
+        let near_roof = self.footprint.outline.distance(p.truncate()) <= FAR_NEAR_ROOF_M;
+        let not_back = self
+            .front
+            .is_none_or(|f| (p.truncate() - self.house_center()).dot(f) >= -FAR_BACK_SLACK_M);
+        if near_roof && not_back {
+            self.far_sightings.push(p);
+        }
+    }
+
+    /// Where to fly nearer to look again, if anywhere: the median (x, y)
+    /// of the far sightings within [`LEAD_CLUSTER_M`] of the latest one,
+    /// when there are at least [`LEAD_MIN_SIGHTINGS`] of them and none lies
+    /// within [`LEAD_VISITED_M`] of a place already flown nearer to.
+    pub fn far_lead(&self) -> Option<Vec2> {
+        let latest = self.far_sightings.last()?.truncate();
+        let cluster: Vec<Vec2> = self
+            .far_sightings
+            .iter()
+            .map(|p| p.truncate())
+            .filter(|p| p.distance(latest) <= LEAD_CLUSTER_M)
+            .collect();
+        if cluster.len() < LEAD_MIN_SIGHTINGS {
+            return None;
+        }
+        let lead = super::super::context::median_point(&cluster)?;
+        let visited = self
+            .closer_visits
+            .iter()
+            .any(|v| v.distance(lead) <= LEAD_VISITED_M);
+        (!visited).then_some(lead)
+    }
+}
 
 /// The DoorCloser phase: the lead, the path to the point near it, and the
 /// phase to go back to.

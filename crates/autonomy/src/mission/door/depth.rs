@@ -1,8 +1,8 @@
 //! The front camera's depth for the door stage and the land check: stereo
 //! matching of the pair, or the simulator's truth for ablations.
 
-use doorstep_core::DepthImage;
 use doorstep_core::StereoFrame;
+use doorstep_core::{DepthImage, Intrinsics, Transform, Vec3};
 use doorstep_perception::door::{DisparityDepth, PixelDepth};
 use doorstep_perception::stereo::{SgmConfig, StereoMatcher, to_gray};
 
@@ -57,4 +57,24 @@ impl FrontDepth for StereoDepth {
     fn name(&self) -> &str {
         "stereo"
     }
+}
+
+/// Every `stride`-th pixel of `depth` (both axes) with a finite, positive
+/// depth, back-projected through `k` and carried into the world by
+/// `t_world_cam`: the cloud the voxel map and the land check read.
+pub(crate) fn world_points<'a>(
+    depth: &'a DepthImage,
+    k: &'a Intrinsics,
+    t_world_cam: &'a Transform,
+    stride: usize,
+) -> impl Iterator<Item = Vec3> + 'a {
+    let stride = stride.max(1);
+    (0..depth.height).step_by(stride).flat_map(move |v| {
+        (0..depth.width).step_by(stride).filter_map(move |u| {
+            let z = depth.get(u, v)?;
+            (z.is_finite() && z > 0.0).then(|| {
+                t_world_cam.transform_point(k.back_project(u as f32 + 0.5, v as f32 + 0.5, z))
+            })
+        })
+    })
 }

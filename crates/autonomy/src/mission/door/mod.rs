@@ -29,7 +29,7 @@
 
 pub mod approach;
 pub mod closer;
-mod depth;
+pub(crate) mod depth;
 pub mod explore;
 pub mod follow;
 pub mod search;
@@ -48,25 +48,6 @@ use doorstep_planning::route::{
     GridConfig, PlanningGrid, Replan, RoofFootprint, check_front_door, footprint_from_roof_mask,
     replan_path,
 };
-
-/// A far door box's point this near the roof's outline (m) may be the
-/// recipient's door: the 1.5 m a door may stand off the outline and
-/// stereo's depth error at 10 m.
-const FAR_NEAR_ROOF_M: f32 = 3.0;
-
-/// A far sighting this far behind the house's centre along the front (m)
-/// is still kept: a side door may sit a little behind the middle.
-const FAR_BACK_SLACK_M: f32 = 1.0;
-
-/// Far sightings within this of each other (m) are one lead.
-const LEAD_CLUSTER_M: f32 = 2.5;
-
-/// A lead needs this many sightings: one box in one frame may be anything.
-const LEAD_MIN_SIGHTINGS: usize = 2;
-
-/// A lead this near a place already flown nearer to (m) is not followed
-/// again.
-const LEAD_VISITED_M: f32 = 3.0;
 
 /// A roof outline's edge this near a door (m) may be the door's wall: the
 /// eaves stand out from the wall by up to about a metre.
@@ -297,20 +278,17 @@ impl DoorStage {
             .map_err(|e| format!("the aerial occupancy grid: {e}"))?;
         let grid = PlanningGrid::from_aerial(&aerial, config.grid)
             .map_err(|e| format!("the planning grid: {e}"))?;
-        let under_eaves = AerialOccupancyGrid::from_labels(
-            &without_eaves(labels, intrinsics.fx, height_m),
-            intrinsics,
-            height_m,
-            t_world_cam,
-        )
-        .map_err(|e| format!("the aerial occupancy grid under the eaves: {e}"))?;
+        let shrunk_roofs = without_eaves(labels, intrinsics.fx, height_m);
+        let under_eaves =
+            AerialOccupancyGrid::from_labels(&shrunk_roofs, intrinsics, height_m, t_world_cam)
+                .map_err(|e| format!("the aerial occupancy grid under the eaves: {e}"))?;
         let approach_config = GridConfig {
             inflation_margin_m: config.grid.inflation_margin_m.min(APPROACH_MARGIN_M),
             ..config.grid
         };
         let approach_grid = PlanningGrid::from_aerial(&under_eaves, approach_config)
             .map_err(|e| format!("the approach's planning grid: {e}"))?;
-        let under_canopy_labels = under_canopies(&without_eaves(labels, intrinsics.fx, height_m));
+        let under_canopy_labels = under_canopies(&shrunk_roofs);
         let under_canopy = AerialOccupancyGrid::from_labels(
             &under_canopy_labels,
             intrinsics,
@@ -486,46 +464,6 @@ impl DoorStage {
         }
     }
 
-    /// Keeps a far door box's point when it may be the recipient's front
-    /// door: within [`FAR_NEAR_ROOF_M`] of the roof's outline (stereo's
-    /// error along the ray at 10 m is about 2 m) and not behind the house's
-    /// centre along the front.
-    fn note_far_sighting(&mut self, p: Vec3) {
-        if !p.is_finite() {
-            return;
-        }
-        let near_roof = self.footprint.outline.distance(p.truncate()) <= FAR_NEAR_ROOF_M;
-        let not_back = self
-            .front
-            .is_none_or(|f| (p.truncate() - self.house_center()).dot(f) >= -FAR_BACK_SLACK_M);
-        if near_roof && not_back {
-            self.far_sightings.push(p);
-        }
-    }
-
-    /// Where to fly nearer to look again, if anywhere: the median (x, y)
-    /// of the far sightings within [`LEAD_CLUSTER_M`] of the latest one,
-    /// when there are at least [`LEAD_MIN_SIGHTINGS`] of them and none lies
-    /// within [`LEAD_VISITED_M`] of a place already flown nearer to.
-    pub fn far_lead(&self) -> Option<Vec2> {
-        let latest = self.far_sightings.last()?.truncate();
-        let cluster: Vec<Vec2> = self
-            .far_sightings
-            .iter()
-            .map(|p| p.truncate())
-            .filter(|p| p.distance(latest) <= LEAD_CLUSTER_M)
-            .collect();
-        if cluster.len() < LEAD_MIN_SIGHTINGS {
-            return None;
-        }
-        let lead = super::context::median_point(&cluster)?;
-        let visited = self
-            .closer_visits
-            .iter()
-            .any(|v| v.distance(lead) <= LEAD_VISITED_M);
-        (!visited).then_some(lead)
-    }
-
     /// Whether the track holds enough agreeing observations to approach.
     pub fn door_found(&self, config: &DoorConfig) -> bool {
         self.track
@@ -566,18 +504,8 @@ impl DoorStage {
         self.frames += 1;
         let t_world_left = frame.pose_est.to_transform().compose(&frame.t_body_left);
         let k = frame.intrinsics;
-        let stride = config.cloud_stride_px.max(1);
-        let mut cloud = Vec::new();
-        for v in (0..depth.height).step_by(stride) {
-            for u in (0..depth.width).step_by(stride) {
-                let Some(z) = depth.get(u, v) else { continue };
-                if !(z.is_finite() && z > 0.0) {
-                    continue;
-                }
-                let p = k.back_project(u as f32 + 0.5, v as f32 + 0.5, z);
-                cloud.push(t_world_left.transform_point(p));
-            }
-        }
+        let cloud: Vec<Vec3> =
+            depth::world_points(&depth, &k, &t_world_left, config.cloud_stride_px).collect();
         let origin = t_world_left.translation;
         self.voxels
             .insert_point_cloud(origin, &cloud, config.max_range_m);
