@@ -1,6 +1,10 @@
 //! One delivery episode: the autonomy flies the simulated drone, the simulator
 //! scores it. This is the only place the two meet (besides the benchmark).
 
+use crate::mcap_log::recorder::{
+    RecordingDetector, RecordingSegmenter, RecordingSensors, SharedRecording,
+};
+use crate::mcap_log::Recording;
 use crate::oracles::{DoorOracleAdapter, OracleAdapter, OracleDepth, TrueDoor};
 use anyhow::{Context, Result, bail};
 use doorstep_autonomy::mission::DoorExploration;
@@ -343,6 +347,21 @@ pub struct Episode {
     pub renderer: Arc<Renderer>,
     /// The front-door stage's maps and door track, when it began.
     pub door_stage: Option<doorstep_autonomy::mission::door::DoorStage>,
+    /// The camera frames, segmentations and door boxes, when the episode
+    /// was flown with [`Recorder::On`] (for its log, [`crate::mcap_log`]).
+    pub recording: Option<Recording>,
+}
+
+/// Whether an episode keeps what its MCAP log needs besides the trace
+/// ([`crate::mcap_log::recorder`]): off, nothing is wrapped and nothing
+/// kept; on, the flight is the same and its frames are kept too.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Recorder {
+    /// Keep nothing more (`bench` without `--log`, `deliver --no-mcap`).
+    #[default]
+    Off,
+    /// Keep every camera frame, segmentation and door box.
+    On,
 }
 
 /// The shrub [`EpisodeSpec::obstacle_after_photo`] puts down: 2.6 m tall,
@@ -403,6 +422,12 @@ pub fn validate_start(offset_m: Vec2, yaw_rad: f32) -> Result<()> {
 
 /// Runs one episode to its end (release, failure, collision or the cap).
 pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
+    run_episode_with(spec, Recorder::Off)
+}
+
+/// Runs one episode to its end, keeping its frames for a log when
+/// `recorder` is [`Recorder::On`]; the flight is the same either way.
+pub fn run_episode_with(spec: &EpisodeSpec, recorder: Recorder) -> Result<Episode> {
     spec.flight
         .validate()
         .map_err(anyhow::Error::msg)
@@ -457,6 +482,14 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
             spec.seed,
         ))),
     };
+    let recording: Option<SharedRecording> = match recorder {
+        Recorder::Off => None,
+        Recorder::On => Some(SharedRecording::default()),
+    };
+    let segmenter: Box<dyn Segmenter + Send> = match &recording {
+        Some(r) => Box::new(RecordingSegmenter::new(segmenter, r.clone())),
+        None => segmenter,
+    };
     let mut mission_config = spec.mission.clone();
     if spec.method == Method::Frontier {
         mission_config.door.explore = DoorExploration::Frontier;
@@ -496,6 +529,13 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         Some(DoorDetectorKind::Learned) => Some(Box::new(load_door_detector(None)?)),
         None => None,
     };
+    let detector = match (detector, &recording) {
+        (Some(d), Some(r)) => {
+            let d: Box<dyn DoorDetector + Send> = Box::new(RecordingDetector::new(d, r.clone()));
+            Some(d)
+        }
+        (d, _) => d,
+    };
     if let Some(detector) = detector {
         let depth: Option<Box<dyn FrontDepth + Send>> = match spec.depth {
             DepthKind::Stereo => None,
@@ -516,7 +556,10 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         if let Ok(mut p) = true_pose.lock() {
             *p = drone.true_pose();
         }
-        let cmd = mission.step(now, &mut drone);
+        let cmd = match &recording {
+            Some(r) => mission.step(now, &mut RecordingSensors::new(&mut drone, r)),
+            None => mission.step(now, &mut drone),
+        };
         if let Err(e) = drone.send(&cmd) {
             abort = Some(format!("vehicle refused {cmd:?}: {e}"));
             break;
@@ -596,6 +639,10 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         trace,
         renderer,
         door_stage: mission.take_door_stage(),
+        recording: recording.map(|r| {
+            // The mission still holds the segmenter's and detector's handles.
+            std::mem::take(&mut *r.lock().unwrap_or_else(std::sync::PoisonError::into_inner))
+        }),
     })
 }
 

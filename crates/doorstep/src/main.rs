@@ -34,6 +34,8 @@ enum Commands {
     Segment(cmd::segment::SegmentArgs),
     /// Match a rectified stereo pair (SGM): disparity PFM and PNG, scores against a truth, clouds and voxels.
     Stereo(cmd::stereo::StereoArgs),
+    /// Look inside a delivery's MCAP log (`mcap FILE`: its channels; `--picture PNG` draws it).
+    Mcap(cmd::mcap::McapArgs),
     /// Look inside an OpenStreetMap extract (`osm list FILE`: the usable houses and what was skipped).
     Osm(cmd::osm::OsmArgs),
 }
@@ -72,6 +74,7 @@ fn main() {
         Commands::Segment(a) => cmd::segment::run(a),
         Commands::Stereo(a) => cmd::stereo::run(a),
         Commands::Osm(a) => cmd::osm::run(a),
+        Commands::Mcap(a) => cmd::mcap::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -9,6 +9,7 @@
 //! text, so a merge, which reads the shards' lines, writes byte for byte what
 //! the whole run wrote, wall-clock times apart.
 
+pub mod log_pick;
 pub mod merge;
 pub mod plots;
 pub mod shard;

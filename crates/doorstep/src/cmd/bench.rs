@@ -4,13 +4,14 @@
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
+use doorstep::bench::log_pick::LogPick;
 use doorstep::bench::shard::Shard;
 use doorstep::bench::summary::{Summary, report_lines};
 use doorstep::bench::{
     FlownConfig, REVISION, ReadLine, ResultLine, RunMeta, config_hash, fingerprint, write_run,
 };
 use doorstep::episode::{
-    DepthKind, DoorDetectorKind, EpisodeSpec, Method, SegmenterKind, run_episode,
+    DepthKind, DoorDetectorKind, EpisodeSpec, Method, Recorder, SegmenterKind, run_episode_with,
 };
 use doorstep::suites::{Suite, SuiteEpisode, episodes};
 use doorstep_autonomy::MissionConfig;
@@ -77,6 +78,14 @@ pub struct BenchArgs {
     /// joins the slices' folders. A shard draws no pictures.
     #[arg(long, value_name = "K/N", value_parser = str::parse::<Shard>)]
     pub shard: Option<Shard>,
+    /// Write an MCAP log (as `deliver` writes delivery.mcap) for these
+    /// flights, comma-separated: HOUSE, HOUSE:TARGET or HOUSE:TARGET:START
+    /// (the house as --only names it, the start's index within the house,
+    /// 0 the centre), e.g. `--log 101:front-door:0`; each method flying a
+    /// picked episode writes `logs/SCENE-TARGET-startK-METHOD.mcap` under
+    /// --out. The other flights keep no frames and cost nothing more.
+    #[arg(long, value_delimiter = ',', value_name = "HOUSE[:TARGET[:START]]", value_parser = str::parse::<LogPick>)]
+    pub log: Vec<LogPick>,
     /// The OpenStreetMap extract for `--suite osm`.
     #[arg(long)]
     pub osm: Option<PathBuf>,
@@ -281,6 +290,19 @@ fn fly(args: &BenchArgs) -> Result<()> {
                 })
         })
         .collect();
+    if let Some(unmatched) = args.log.iter().find(|p| {
+        !all
+            .iter()
+            .any(|f| p.takes(f.episode.house_seed, f.episode.target, f.episode.start.index))
+    }) {
+        bail!(
+            "--log {}{}{}: no flight of this run is that episode (check the house against --only \
+             and the suite, the target against --targets, the start against the suite's starts)",
+            unmatched.house,
+            unmatched.target.map(|t| format!(":{t}")).unwrap_or_default(),
+            unmatched.start.map(|k| format!(":{k}")).unwrap_or_default()
+        );
+    }
     let meta = RunMeta {
         suite: args.suite,
         suite_seed: args.suite_seed,
@@ -370,10 +392,16 @@ fn fly(args: &BenchArgs) -> Result<()> {
     );
     // Collected in the flights' order (suite order, then method), whatever
     // order they finish in; the first error stops the run.
+    let logs = std::sync::Mutex::new(Vec::new());
     let lines: Vec<ReadLine> = flights
         .par_iter()
         .map(|f| {
-            let text = fly_one(&shared, f)?;
+            let (text, log) = fly_one(&shared, f)?;
+            if let Some(log) = log {
+                logs.lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
+                    .push(log);
+            }
             if let Ok(mut p) = partial.lock() {
                 // A failed write loses only the partial copy.
                 let _ = writeln!(p, "{text}").and_then(|_| p.flush());
@@ -418,7 +446,13 @@ fn fly(args: &BenchArgs) -> Result<()> {
             );
         }
     }
-    print_report(&summary, &lines, &args.out, &pictures);
+    let mut logs = logs
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    logs.sort();
+    let mut written = pictures;
+    written.extend(logs);
+    print_report(&summary, &lines, &args.out, &written);
     Ok(())
 }
 
@@ -432,8 +466,9 @@ struct Shared<'a> {
     config_hash: String,
 }
 
-/// Flies one episode with one method; returns its results line as text.
-fn fly_one(shared: &Shared<'_>, f: &Flight<'_>) -> Result<String> {
+/// Flies one episode with one method; returns its results line as text,
+/// and the log written when `--log` picked it.
+fn fly_one(shared: &Shared<'_>, f: &Flight<'_>) -> Result<(String, Option<PathBuf>)> {
     let (args, ep) = (shared.args, f.episode);
     let scene = shared
         .scenes
@@ -477,7 +512,12 @@ fn fly_one(shared: &Shared<'_>, f: &Flight<'_>) -> Result<String> {
         depth: args.door.depth,
         obstacle_after_photo: args.door.obstacle_after_photo,
     };
-    let episode = run_episode(&spec).with_context(|| {
+    let logged = args
+        .log
+        .iter()
+        .any(|p| p.takes(ep.house_seed, ep.target, ep.start.index));
+    let recorder = if logged { Recorder::On } else { Recorder::Off };
+    let episode = run_episode_with(&spec, recorder).with_context(|| {
         format!(
             "{} {} start {} flown by the {} method failed to run (rerun: {rerun})",
             spec.scene_label,
@@ -486,6 +526,22 @@ fn fly_one(shared: &Shared<'_>, f: &Flight<'_>) -> Result<String> {
             f.method.cli_name()
         )
     })?;
+    let log = if logged {
+        let dir = args.out.join("logs");
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("could not create {}", dir.display()))?;
+        let path = dir.join(format!(
+            "{}-{}-start{}-{}.mcap",
+            spec.scene_label,
+            ep.target,
+            ep.start.index,
+            f.method.cli_name()
+        ));
+        doorstep::mcap_log::write::write_log(&path, &episode, &spec)?;
+        Some(path)
+    } else {
+        None
+    };
     let line = ResultLine {
         episode_index: f.index,
         result: episode.result,
@@ -493,7 +549,8 @@ fn fly_one(shared: &Shared<'_>, f: &Flight<'_>) -> Result<String> {
         config_hash: shared.config_hash.clone(),
         revision: REVISION.to_string(),
     };
-    serde_json::to_string(&line).context("internal: a result as JSON")
+    let text = serde_json::to_string(&line).context("internal: a result as JSON")?;
+    Ok((text, log))
 }
 
 /// The fingerprint of the U-Net weights the run flies (`None` for the

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use doorstep::episode::{EpisodeSpec, Method, SegmenterKind, run_episode};
+use doorstep::episode::{EpisodeSpec, Method, Recorder, SegmenterKind, run_episode_with};
 use doorstep::pictures::{self, save_png};
 use doorstep::scenes::{SceneSource, parse_xy};
 use doorstep_core::{DeliveryTarget, Vec2};
@@ -73,7 +73,7 @@ pub struct DeliverArgs {
     /// Mission configuration (JSON; missing fields take the paper's defaults).
     #[arg(long)]
     pub mission_config: Option<PathBuf>,
-    /// Output folder for pictures and the trace.
+    /// Output folder for pictures, the trace and the log (delivery.mcap).
     #[arg(long, default_value = "out/deliver")]
     pub out: PathBuf,
     /// Print the episode's result as one JSON object on stdout (and nothing else).
@@ -82,6 +82,11 @@ pub struct DeliverArgs {
     /// Write no pictures (faster).
     #[arg(long)]
     pub no_pictures: bool,
+    /// Write no MCAP log (delivery.mcap: the camera frames, segmentation,
+    /// poses, paths, voxel map, door and phases, for Foxglove); without
+    /// it the episode keeps no frames.
+    #[arg(long)]
+    pub no_mcap: bool,
 }
 
 fn parse_target(s: &str) -> Result<DeliveryTarget, String> {
@@ -131,10 +136,29 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
         depth: args.door.depth,
         obstacle_after_photo: args.door.obstacle_after_photo,
     };
-    let episode = run_episode(&spec)?;
+    let recorder = if args.no_mcap {
+        Recorder::Off
+    } else {
+        Recorder::On
+    };
+    let episode = run_episode_with(&spec, recorder)?;
     let r = &episode.result;
 
     let mut written = Vec::new();
+    let mut log_note = None;
+    if !args.no_mcap {
+        std::fs::create_dir_all(&args.out)
+            .with_context(|| format!("could not create {}", args.out.display()))?;
+        let path = args.out.join(doorstep::mcap_log::FILE_NAME);
+        let log = doorstep::mcap_log::write::write_log(&path, &episode, &spec)?;
+        log_note = Some(format!(
+            "  log           {} ({} messages on {} topics, {:.1} MB; open it in Foxglove)",
+            path.display(),
+            log.messages.values().sum::<usize>(),
+            log.messages.len(),
+            log.bytes as f64 / 1e6
+        ));
+    }
     if !args.no_pictures {
         std::fs::create_dir_all(&args.out)
             .with_context(|| format!("could not create {}", args.out.display()))?;
@@ -246,6 +270,9 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
     println!("  phases        {}", phases.join(", "));
     if let Some(f) = &r.failure {
         println!("  failure       {f}");
+    }
+    if let Some(note) = log_note {
+        println!("{note}");
     }
     for p in &written {
         println!("  wrote {}", p.display());

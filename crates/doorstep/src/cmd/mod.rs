@@ -5,6 +5,7 @@ pub mod dataset;
 pub mod deliver;
 pub mod detect_door;
 pub mod eval;
+pub mod mcap;
 pub mod osm;
 pub mod scene;
 pub mod segment;
