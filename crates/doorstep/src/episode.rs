@@ -1,10 +1,10 @@
 //! One delivery episode: the autonomy flies the simulated drone, the simulator
 //! scores it. This is the only place the two meet (besides the benchmark).
 
+use crate::mcap_log::Recording;
 use crate::mcap_log::recorder::{
     RecordingDetector, RecordingSegmenter, RecordingSensors, SharedRecording,
 };
-use crate::mcap_log::Recording;
 use crate::oracles::{DoorOracleAdapter, OracleAdapter, OracleDepth, TrueDoor};
 use anyhow::{Context, Result, bail};
 use doorstep_autonomy::mission::DoorExploration;

@@ -120,7 +120,10 @@ fn a_front_door_log_holds_every_channel_and_logging_changes_nothing() {
         "a segmentation for every down image planned on"
     );
     let down = CompressedImage::decode(&seen[topics::DOWN_IMAGE].data[0][..]).unwrap();
-    assert_eq!((down.format.as_str(), down.frame_id.as_str()), ("jpeg", frames::CAM_DOWN));
+    assert_eq!(
+        (down.format.as_str(), down.frame_id.as_str()),
+        ("jpeg", frames::CAM_DOWN)
+    );
     let pixels = image::load_from_memory(&down.data).unwrap();
     let k = spec.flight.down_camera;
     assert_eq!((pixels.width(), pixels.height()), (k.width, k.height));
@@ -150,7 +153,11 @@ fn a_front_door_log_holds_every_channel_and_logging_changes_nothing() {
     );
     assert_eq!(count(topics::VOXELS), 1);
     let cloud = PointCloud::decode(&seen[topics::VOXELS].data[0][..]).unwrap();
-    assert!(cloud.data.len() / 12 > 100, "the voxel map has {} points", cloud.data.len() / 12);
+    assert!(
+        cloud.data.len() / 12 > 100,
+        "the voxel map has {} points",
+        cloud.data.len() / 12
+    );
     assert!(count(topics::DOOR) >= 1);
 
     // Every trace event as a log line, the phases word for word, and the score.

@@ -291,15 +291,22 @@ fn fly(args: &BenchArgs) -> Result<()> {
         })
         .collect();
     if let Some(unmatched) = args.log.iter().find(|p| {
-        !all
-            .iter()
-            .any(|f| p.takes(f.episode.house_seed, f.episode.target, f.episode.start.index))
+        !all.iter().any(|f| {
+            p.takes(
+                f.episode.house_seed,
+                f.episode.target,
+                f.episode.start.index,
+            )
+        })
     }) {
         bail!(
             "--log {}{}{}: no flight of this run is that episode (check the house against --only \
              and the suite, the target against --targets, the start against the suite's starts)",
             unmatched.house,
-            unmatched.target.map(|t| format!(":{t}")).unwrap_or_default(),
+            unmatched
+                .target
+                .map(|t| format!(":{t}"))
+                .unwrap_or_default(),
             unmatched.start.map(|k| format!(":{k}")).unwrap_or_default()
         );
     }

@@ -27,7 +27,8 @@ pub fn run(args: &McapArgs) -> Result<()> {
             args.file.display()
         )
     })?;
-    let channels = read::channels(&bytes).with_context(|| format!("reading {}", args.file.display()))?;
+    let channels =
+        read::channels(&bytes).with_context(|| format!("reading {}", args.file.display()))?;
     println!(
         "{}: {} channels, {:.1} MB",
         args.file.display(),
@@ -41,7 +42,8 @@ pub fn run(args: &McapArgs) -> Result<()> {
         );
     }
     if let Some(p) = &args.picture {
-        let img = read::picture(&bytes).with_context(|| format!("drawing {}", args.file.display()))?;
+        let img =
+            read::picture(&bytes).with_context(|| format!("drawing {}", args.file.display()))?;
         if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("could not create {}", dir.display()))?;

@@ -10,6 +10,7 @@ use doorstep_core::{Vec2, Vec3};
 use foxglove::schemas::{CompressedImage, FrameTransforms, Log, PointCloud, PosesInFrame};
 use image::{Rgb, RgbImage};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::collections::BTreeMap;
 
 /// One channel of a log.
@@ -151,8 +152,11 @@ fn cloud_points(c: &PointCloud) -> Vec<Vec3> {
 
 /// Side of the square pictures of the top row (px).
 const PANEL_PX: u32 = 480;
-/// Height of the phase timeline (px).
-const TIMELINE_PX: u32 = 130;
+/// Height of the phase timeline with its caption (px).
+const TIMELINE_PX: u32 = 160;
+/// Names of phases entered in the last this share of the flight end at
+/// its end rather than start at their phase, so as to stay in the picture.
+const RIGHT_ALIGNED_SHARE: f64 = 0.85;
 /// Margin round the flown path in the top-down view (m).
 const MAP_MARGIN_M: f32 = 4.0;
 /// Voxel heights shown from blue (the lowest) to red (this much higher, m).
@@ -166,11 +170,15 @@ fn top_down(truth: &[Vec3], est: &[Vec3], planned: &[Vec<Vec3>], voxels: &[Vec3]
         .iter()
         .chain(est)
         .chain(planned.iter().flatten())
-        .fold((Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)), |(lo, hi), p| {
-            (lo.min(p.truncate()), hi.max(p.truncate()))
-        });
+        .fold(
+            (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(p.truncate()), hi.max(p.truncate())),
+        );
     let (center, span) = if lo.x.is_finite() && hi.x.is_finite() {
-        (0.5 * (lo + hi), (hi - lo).max_element() + 2.0 * MAP_MARGIN_M)
+        (
+            0.5 * (lo + hi),
+            (hi - lo).max_element() + 2.0 * MAP_MARGIN_M,
+        )
     } else {
         (Vec2::ZERO, 20.0)
     };
@@ -222,8 +230,9 @@ fn phase_color(i: usize) -> RGBColor {
     RGBColor(r, g, b)
 }
 
-/// The phases along the time axis, each named above its bar.
-fn timeline(width: u32, phases: &[(f64, String)], end_s: f64) -> Result<RgbImage> {
+/// The phases along the time axis, each named above its bar, under
+/// `caption`.
+fn timeline(width: u32, caption: &str, phases: &[(f64, String)], end_s: f64) -> Result<RgbImage> {
     let mut buf = vec![255u8; (width * TIMELINE_PX * 3) as usize];
     let plot_err = |e: &dyn std::fmt::Display| {
         anyhow!(
@@ -234,6 +243,7 @@ fn timeline(width: u32, phases: &[(f64, String)], end_s: f64) -> Result<RgbImage
         let root = BitMapBackend::with_buffer(&mut buf, (width, TIMELINE_PX)).into_drawing_area();
         let end = end_s.max(1.0);
         let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 14))
             .margin(10)
             .x_label_area_size(28)
             .build_cartesian_2d(0.0..end, 0.0..3.0)
@@ -265,11 +275,17 @@ fn timeline(width: u32, phases: &[(f64, String)], end_s: f64) -> Result<RgbImage
             // Names in three staggered rows, so that short phases' names do
             // not overwrite one another.
             let row = 1.15 + 0.6 * (i % 3) as f64;
+            let style = ("sans-serif", 13).into_font().color(&c);
+            let (x, style) = if *t > RIGHT_ALIGNED_SHARE * end {
+                (end, style.pos(Pos::new(HPos::Right, VPos::Top)))
+            } else {
+                (*t, style)
+            };
             chart
                 .draw_series(std::iter::once(Text::new(
                     name.clone(),
-                    (*t, row + 0.55),
-                    ("sans-serif", 13).into_font().color(&c),
+                    (x, row + 0.55),
+                    style,
                 )))
                 .map_err(|e| plot_err(&e))?;
         }
@@ -285,7 +301,10 @@ fn timeline(width: u32, phases: &[(f64, String)], end_s: f64) -> Result<RgbImage
 pub fn picture(bytes: &[u8]) -> Result<RgbImage> {
     let tf = decode_all::<FrameTransforms>(bytes, topics::TF)?;
     if tf.is_empty() {
-        bail!("the log has no {} messages: is it a doorstep delivery log?", topics::TF);
+        bail!(
+            "the log has no {} messages: is it a doorstep delivery log?",
+            topics::TF
+        );
     }
     let truth = positions(&tf, frames::BASE_LINK);
     let est = positions(&tf, frames::BASE_LINK_EST);
@@ -310,11 +329,26 @@ pub fn picture(bytes: &[u8]) -> Result<RgbImage> {
     };
     let map = top_down(&truth, &est, &planned, &voxels);
     let top = side_by_side(&[&down, &map], PANEL_PX);
-    let line = timeline(top.width(), &phases(bytes)?, end_s)?;
-    let mut out = RgbImage::from_pixel(top.width(), top.height() + 8 + line.height(), Rgb([255, 255, 255]));
+    let meta = metadata(bytes, "doorstep")?;
+    let verdict = decode_all::<Log>(bytes, topics::LOG)?
+        .into_iter()
+        .rev()
+        .find(|(_, l)| l.name == "scoring")
+        .map(|(_, l)| l.message)
+        .unwrap_or_else(|| "not scored".into());
+    let caption = format!(
+        "{verdict} ({} method, {} segmenter) | map: true path purple, estimate grey, planned cyan, voxels by height",
+        meta.get("method").map_or("?", String::as_str),
+        meta.get("segmenter").map_or("?", String::as_str),
+    );
+    let line = timeline(top.width(), &caption, &phases(bytes)?, end_s)?;
+    let mut out = RgbImage::from_pixel(
+        top.width(),
+        top.height() + 8 + line.height(),
+        Rgb([255, 255, 255]),
+    );
     image::imageops::replace(&mut out, &top, 0, 0);
     image::imageops::replace(&mut out, &line, 0, i64::from(top.height() + 8));
-    let attribution = metadata(bytes, "doorstep")?.remove("attribution");
-    doorstep_sim::osm::stamp_attribution(&mut out, attribution.as_deref());
+    doorstep_sim::osm::stamp_attribution(&mut out, meta.get("attribution").map(String::as_str));
     Ok(out)
 }

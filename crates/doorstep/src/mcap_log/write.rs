@@ -313,7 +313,11 @@ fn path(time_s: f64, points: &[Vec3]) -> PosesInFrame {
         .enumerate()
         .map(|(i, p)| {
             let ahead = points.get(i + 1).map_or_else(
-                || i.checked_sub(1).and_then(|j| points.get(j)).map(|q| *p - *q),
+                || {
+                    i.checked_sub(1)
+                        .and_then(|j| points.get(j))
+                        .map(|q| *p - *q)
+                },
                 |q| Some(*q - *p),
             );
             let yaw = ahead
@@ -413,7 +417,10 @@ fn trace_messages(episode: &Episode, out: &mut Messages) -> Result<()> {
                 ground_world_est,
                 clearance_m,
                 ..
-            } => out.push(t, Message::SafeSpot(safe_spot(t, *ground_world_est, *clearance_m))),
+            } => out.push(
+                t,
+                Message::SafeSpot(safe_spot(t, *ground_world_est, *clearance_m)),
+            ),
             _ => {}
         }
     }
@@ -608,10 +615,7 @@ fn messages(
         );
     }
     for img in &recording.down {
-        out.push(
-            img.stamp_s,
-            Message::DownImage(jpeg(img, frames::CAM_DOWN)),
-        );
+        out.push(img.stamp_s, Message::DownImage(jpeg(img, frames::CAM_DOWN)));
         out.push(
             img.stamp_s,
             Message::DownCalibration(calibration(img.stamp_s, frames::CAM_DOWN, &img.intrinsics)),
@@ -730,7 +734,9 @@ pub fn write_log(path: &Path, episode: &Episode, spec: &EpisodeSpec) -> Result<L
     let channels = Channels::new(&ctx);
     let mut counts: BTreeMap<String, usize> = BTreeMap::new();
     for (nanos, m) in &messages {
-        *counts.entry(channels.log(*nanos, m).to_string()).or_default() += 1;
+        *counts
+            .entry(channels.log(*nanos, m).to_string())
+            .or_default() += 1;
     }
     let buffered = writer
         .close()
