@@ -154,9 +154,9 @@ fn cloud_points(c: &PointCloud) -> Vec<Vec3> {
 const PANEL_PX: u32 = 480;
 /// Height of the phase timeline with its caption (px).
 const TIMELINE_PX: u32 = 160;
-/// Names of phases entered in the last this share of the flight end at
-/// its end rather than start at their phase, so as to stay in the picture.
-const RIGHT_ALIGNED_SHARE: f64 = 0.85;
+/// About how wide one character of the timeline's names is (px): a name
+/// that would run past the end is drawn ending there instead.
+const CHAR_PX: f64 = 7.5;
 /// Margin round the flown path in the top-down view (m).
 const MAP_MARGIN_M: f32 = 4.0;
 /// Voxel heights shown from blue (the lowest) to red (this much higher, m).
@@ -198,11 +198,12 @@ fn top_down(truth: &[Vec3], est: &[Vec3], planned: &[Vec<Vec3>], voxels: &[Vec3]
             *px = Rgb(ramp((p.z - z0) / VOXEL_SPAN_M));
         }
     }
+    draw_path(&mut img, &frame, est, [170, 170, 170]);
+    draw_path(&mut img, &frame, truth, [190, 80, 240]);
+    // The plans last: the estimate flies along them and would hide them.
     for p in planned {
         draw_path(&mut img, &frame, p, [40, 220, 240]);
     }
-    draw_path(&mut img, &frame, est, [170, 170, 170]);
-    draw_path(&mut img, &frame, truth, [190, 80, 240]);
     if let Some(s) = truth.first() {
         crate::draw::filled_circle(&mut img, frame.to_px(s.truncate()), 5, [230, 30, 30]);
     }
@@ -276,7 +277,8 @@ fn timeline(width: u32, caption: &str, phases: &[(f64, String)], end_s: f64) -> 
             // not overwrite one another.
             let row = 1.15 + 0.6 * (i % 3) as f64;
             let style = ("sans-serif", 13).into_font().color(&c);
-            let (x, style) = if *t > RIGHT_ALIGNED_SHARE * end {
+            let name_s = name.len() as f64 * CHAR_PX * end / f64::from(width.max(1));
+            let (x, style) = if *t + name_s > end {
                 (end, style.pos(Pos::new(HPos::Right, VPos::Top)))
             } else {
                 (*t, style)
