@@ -36,7 +36,7 @@ fn seconds(nanos: u64) -> f64 {
 pub fn channels(bytes: &[u8]) -> Result<Vec<ChannelInfo>> {
     let mut out: BTreeMap<String, ChannelInfo> = BTreeMap::new();
     for m in mcap::MessageStream::new(bytes).context("not an MCAP file")? {
-        let m = m.context("a damaged record in the MCAP file")?;
+        let m = m.context("not an MCAP file, or a damaged one")?;
         let t = seconds(m.log_time);
         let c = out
             .entry(m.channel.topic.clone())
@@ -77,7 +77,7 @@ pub fn metadata(bytes: &[u8], name: &str) -> Result<BTreeMap<String, String>> {
 pub fn decode_all<T: prost::Message + Default>(bytes: &[u8], topic: &str) -> Result<Vec<(f64, T)>> {
     let mut out = Vec::new();
     for m in mcap::MessageStream::new(bytes).context("not an MCAP file")? {
-        let m = m.context("a damaged record in the MCAP file")?;
+        let m = m.context("not an MCAP file, or a damaged one")?;
         if m.channel.topic == topic {
             let msg = T::decode(&m.data[..])
                 .with_context(|| format!("a message on {topic} does not decode"))?;
