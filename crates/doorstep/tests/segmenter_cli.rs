@@ -203,6 +203,7 @@ fn dataset_train_eval_segment_round_trip() {
         "back-yard",
         "--noiseless",
         "--no-pictures",
+        "--no-mcap",
         "--segmenter-model",
         s(&model),
     ]);
