@@ -3,7 +3,7 @@
 //! Foxglove schema and as many messages as the episode made; and the
 //! flight is the same, bit for bit, whether it is logged or not.
 
-#![allow(clippy::unwrap_used)] // test helpers: a failed unwrap is a failed test
+#![allow(clippy::unwrap_used, clippy::expect_used)] // a failed unwrap is a failed test
 
 use doorstep::episode::{
     DepthKind, DoorDetectorKind, EpisodeSpec, Method, Recorder, SegmenterKind, run_episode_with,
@@ -98,6 +98,19 @@ fn a_front_door_log_holds_every_channel_and_logging_changes_nothing() {
             "{topic}: the writer's count"
         );
     }
+    // The summary a viewer seeks with: statistics, channels, the metadata.
+    let index = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary section");
+    let stats = index.stats.expect("statistics");
+    let total: usize = seen.values().map(|s| s.log_times.len()).sum();
+    assert_eq!(stats.message_count, total as u64);
+    assert_eq!(stats.channel_count as usize, topics::ALL.len());
+    assert_eq!(stats.metadata_count, 1);
+    assert!(stats.chunk_count >= 1);
+    let meta = read::metadata(&bytes, "doorstep").unwrap();
+    assert_eq!(meta.get("target").map(String::as_str), Some("front-door"));
+    assert_eq!(meta.get("scene").map(String::as_str), Some("seed-101"));
     let count = |topic: &str| seen.get(topic).map_or(0, |s| s.log_times.len());
     let events = &logged.trace.events;
     let n_events = |f: fn(&TraceEvent) -> bool| events.iter().filter(|e| f(e)).count();
