@@ -125,7 +125,7 @@ impl PhaseBehaviour for DoorFollow {
             let route = footprint_route(
                 &stage.footprint,
                 here.truncate(),
-                stage.door_prior,
+                stage.route_prior(),
                 &cfg.route,
             )
             .and_then(|route| {

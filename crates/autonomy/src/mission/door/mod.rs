@@ -32,6 +32,7 @@ pub mod closer;
 pub(crate) mod depth;
 pub mod explore;
 pub mod follow;
+pub mod garage;
 pub mod search;
 pub mod shape;
 
@@ -241,6 +242,10 @@ pub struct DoorStage {
     /// median depth (estimated world frame). [`closer::DoorCloser`] flies
     /// nearer to look again.
     pub far_sightings: Vec<Vec3>,
+    /// Garage door boxes seen within [`garage::GARAGE_RANGE_M`]: the box
+    /// centre at its median depth (estimated world frame). A door prior
+    /// among them was the garage door's ([`garage`]).
+    pub garage_sightings: Vec<Vec3>,
     /// Where the drone has already flown nearer to a far sighting (world
     /// x, y): a lead is followed once.
     pub closer_visits: Vec<Vec2>,
@@ -350,6 +355,7 @@ impl DoorStage {
             ground_z,
             voxels,
             far_sightings: Vec::new(),
+            garage_sightings: Vec::new(),
             closer_visits: Vec::new(),
             track,
             frames: 0,
@@ -615,10 +621,17 @@ impl DoorStage {
                 Err(e) => e,
             });
         }
-        let garages = detections
-            .iter()
-            .filter(|d| d.kind == DoorKind::GarageDoor)
-            .count();
+        let mut garages = 0;
+        for det in detections.iter().filter(|d| d.kind == DoorKind::GarageDoor) {
+            garages += 1;
+            if let Some(z) = median_depth(&depth, &det.bbox) {
+                let c = det.bbox.center();
+                self.note_garage_sighting(
+                    t_world_left.transform_point(k.back_project(c.x, c.y, z)),
+                    z,
+                );
+            }
+        }
         trace.events.push(TraceEvent::DoorLook {
             time_s: now,
             yaw: frame.pose_est.yaw,
