@@ -2,15 +2,20 @@
 //! scores it. This is the only place the two meet (besides the benchmark).
 
 use crate::oracles::{DoorOracleAdapter, OracleAdapter, OracleDepth, TrueDoor};
+use crate::vehicle_link::{MavlinkDrone, VehicleChoice};
 use anyhow::{Context, Result, bail};
 use doorstep_autonomy::mission::DoorExploration;
 use doorstep_autonomy::mission::door::{DoorSenses, FrontDepth, KnownDoor};
 use doorstep_autonomy::{Mission, MissionConfig, MissionOutcome, MissionTrace, Phase};
-use doorstep_core::{Command, DeliveryTarget, Pose, T_BODY_DOWNCAM, Vec2, Vec3, Vehicle};
+use doorstep_core::{
+    Command, DeliveryTarget, Pose, Sensors, T_BODY_DOWNCAM, Vec2, Vec3, Vehicle, VehicleError,
+};
 use doorstep_perception::door::DoorDetector;
 use doorstep_perception::door::detector::LearnedDoorDetector;
 use doorstep_perception::{Segmenter, UnetSegmenter};
-use doorstep_sim::flight::{FlightConfig, SimDrone, TrajectorySample};
+use doorstep_sim::flight::{
+    Collision, FlightConfig, GroundTruthFrames, SimDrone, TrajectorySample,
+};
 use doorstep_sim::oracle::doors::{DoorOracle, DoorOracleConfig};
 use doorstep_sim::oracle::{ConfusionModel, OracleSegmenter};
 use doorstep_sim::render::{CameraView, Renderer};
@@ -401,27 +406,88 @@ pub fn validate_start(offset_m: Vec2, yaw_rad: f32) -> Result<()> {
     Ok(())
 }
 
-/// Runs one episode to its end (release, failure, collision or the cap).
-pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
-    spec.flight
+/// What the episode loop flies: the simulated drone in this process, or a
+/// vehicle over MAVLink watched by the simulator ([`MavlinkDrone`]). Both
+/// give the autonomy the same sensors, and the scoring the same record.
+pub trait FlownDrone: Sensors + Vehicle {
+    /// Episode time (s).
+    fn time_s(&self) -> f64;
+    /// Advances one control step; an error ends the episode (a lost link).
+    fn advance(&mut self) -> Result<(), String>;
+    /// The true pose (scoring, pictures and the oracle method only).
+    fn true_pose(&self) -> Pose;
+    /// The first collision, if any.
+    fn collision(&self) -> Option<Collision>;
+    /// Where and when the package was released.
+    fn release(&self) -> Option<(f64, Vec3)>;
+    /// Smallest clearance on the way (m).
+    fn min_clearance_m(&self) -> f32;
+    /// True distance flown (m).
+    fn path_length_m(&self) -> f32;
+    /// The true and estimated trajectory.
+    fn trajectory(&self) -> &[TrajectorySample];
+    /// Ground truth of recent captures, for oracles.
+    fn ground_truth(&self) -> GroundTruthFrames;
+    /// Changes the world under the drone.
+    fn set_renderer(&mut self, renderer: Arc<Renderer>) -> Result<(), String>;
+}
+
+impl FlownDrone for SimDrone {
+    fn time_s(&self) -> f64 {
+        SimDrone::time_s(self)
+    }
+    fn advance(&mut self) -> Result<(), String> {
+        self.step();
+        Ok(())
+    }
+    fn true_pose(&self) -> Pose {
+        SimDrone::true_pose(self)
+    }
+    fn collision(&self) -> Option<Collision> {
+        SimDrone::collision(self)
+    }
+    fn release(&self) -> Option<(f64, Vec3)> {
+        SimDrone::release(self)
+    }
+    fn min_clearance_m(&self) -> f32 {
+        SimDrone::min_clearance_m(self)
+    }
+    fn path_length_m(&self) -> f32 {
+        SimDrone::path_length_m(self)
+    }
+    fn trajectory(&self) -> &[TrajectorySample] {
+        SimDrone::trajectory(self)
+    }
+    fn ground_truth(&self) -> GroundTruthFrames {
+        SimDrone::ground_truth(self)
+    }
+    fn set_renderer(&mut self, renderer: Arc<Renderer>) -> Result<(), String> {
+        SimDrone::set_renderer(self, renderer);
+        Ok(())
+    }
+}
+
+/// The episode's world and start: the renderer of `scene` and the GPS fix
+/// the drone believes it starts at (over the recipient's house, offset by
+/// `start_offset_m`), after checking the flight configuration and the start.
+pub fn episode_start(
+    scene: &Scene,
+    flight: &FlightConfig,
+    start_offset_m: Vec2,
+    start_height_m: f32,
+    start_yaw_rad: f32,
+) -> Result<(Arc<Renderer>, Pose)> {
+    flight
         .validate()
         .map_err(anyhow::Error::msg)
         .context("flight configuration")?;
-    if !(spec.start_height_m.is_finite() && (5.0..=60.0).contains(&spec.start_height_m)) {
+    if !(start_height_m.is_finite() && (5.0..=60.0).contains(&start_height_m)) {
         bail!(
             "start height {} m is out of range: use 5..60 m (the paper flies 20-30 m)",
-            spec.start_height_m
+            start_height_m
         );
     }
-    validate_start(spec.start_offset_m, spec.start_yaw_rad)?;
-    if !spec.method.flies(spec.target) {
-        bail!(
-            "the {} method finds a front door; it does not fly --target {} (use --method doorstep)",
-            spec.method.cli_name(),
-            spec.target
-        );
-    }
-    let scene = &spec.scene;
+    validate_start(start_offset_m, start_yaw_rad)?;
     let recipient = scene.recipient();
     let center = scene
         .house_center(recipient)
@@ -429,13 +495,78 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
     let renderer = Arc::new(Renderer::new(&scene.build_geometry()));
     let start_est = Pose::new(
         Vec3::new(
-            center.x + spec.start_offset_m.x,
-            center.y + spec.start_offset_m.y,
-            spec.start_height_m,
+            center.x + start_offset_m.x,
+            center.y + start_offset_m.y,
+            start_height_m,
         ),
-        spec.start_yaw_rad,
+        start_yaw_rad,
     );
-    let mut drone = SimDrone::new(renderer.clone(), spec.flight, start_est, spec.seed);
+    Ok((renderer, start_est))
+}
+
+/// The simulated drone of an episode, as `run_episode` builds it (for the
+/// autopilot-side endpoint, `doorstep sim-vehicle`).
+pub fn episode_drone(
+    scene: &Scene,
+    flight: &FlightConfig,
+    seed: u64,
+    start_offset_m: Vec2,
+    start_height_m: f32,
+    start_yaw_rad: f32,
+) -> Result<SimDrone> {
+    let (renderer, start_est) =
+        episode_start(scene, flight, start_offset_m, start_height_m, start_yaw_rad)?;
+    Ok(SimDrone::new(renderer, *flight, start_est, seed))
+}
+
+/// Runs one episode to its end (release, failure, collision or the cap) on
+/// the simulator in this process.
+pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
+    run_episode_on(spec, &VehicleChoice::Sim)
+}
+
+/// Runs one episode on `vehicle`: the simulator in this process, or a
+/// `doorstep sim-vehicle` over MAVLink flying the same scene.
+pub fn run_episode_on(spec: &EpisodeSpec, vehicle: &VehicleChoice) -> Result<Episode> {
+    if !spec.method.flies(spec.target) {
+        bail!(
+            "the {} method finds a front door; it does not fly --target {} (use --method doorstep)",
+            spec.method.cli_name(),
+            spec.target
+        );
+    }
+    let (renderer, start_est) = episode_start(
+        &spec.scene,
+        &spec.flight,
+        spec.start_offset_m,
+        spec.start_height_m,
+        spec.start_yaw_rad,
+    )?;
+    match vehicle {
+        VehicleChoice::Sim => {
+            let drone = SimDrone::new(renderer.clone(), spec.flight, start_est, spec.seed);
+            fly(spec, drone, renderer)
+        }
+        VehicleChoice::Mavlink { address, pacing } => {
+            if spec.obstacle_after_photo {
+                bail!(
+                    "--obstacle-after-photo changes the world in the middle of the flight, which                      the simulator behind the MAVLink link does not see: fly it with --vehicle sim"
+                );
+            }
+            let drone = MavlinkDrone::connect(address, *pacing, renderer.clone(), spec.flight)?;
+            fly(spec, drone, renderer)
+        }
+    }
+}
+
+/// The episode loop and its score, on any drone.
+fn fly<D: FlownDrone>(
+    spec: &EpisodeSpec,
+    mut drone: D,
+    renderer: Arc<Renderer>,
+) -> Result<Episode> {
+    let scene = &spec.scene;
+    let recipient = scene.recipient();
     let true_start = drone.true_pose().position;
 
     if spec.segmenter_model.is_some() && spec.segmenter != SegmenterKind::Unet {
@@ -518,7 +649,10 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         }
         let cmd = mission.step(now, &mut drone);
         if let Err(e) = drone.send(&cmd) {
-            abort = Some(format!("vehicle refused {cmd:?}: {e}"));
+            abort = Some(match e {
+                VehicleError::Link(_) => format!("{e} (while sending {cmd:?})"),
+                VehicleError::Rejected(_) => format!("vehicle refused {cmd:?}: {e}"),
+            });
             break;
         }
         match mission.outcome() {
@@ -542,11 +676,16 @@ pub fn run_episode(spec: &EpisodeSpec) -> Result<Episode> {
         {
             let p = drone.true_pose().position;
             if let Some((world, shrub)) = with_obstacle_on_the_way(scene, p.truncate()) {
-                drone.set_renderer(Arc::new(Renderer::new(&world.build_geometry())));
+                drone
+                    .set_renderer(Arc::new(Renderer::new(&world.build_geometry())))
+                    .map_err(anyhow::Error::msg)?;
                 late_obstacle = Some(shrub.position.extend(shrub.height_m));
             }
         }
-        drone.step();
+        if let Err(e) = drone.advance() {
+            abort = Some(e);
+            break;
+        }
     }
     let end = drone.time_s();
     let record = EpisodeRecord {

@@ -12,3 +12,4 @@ mod oracles;
 pub mod pictures;
 pub mod scenes;
 pub mod suites;
+pub mod vehicle_link;

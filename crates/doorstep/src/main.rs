@@ -20,6 +20,8 @@ enum Commands {
     Scene(cmd::scene::SceneArgs),
     /// Fly one delivery: descend to the front paved area, the front yard or the back yard.
     Deliver(cmd::deliver::DeliverArgs),
+    /// Fly the simulator's drone behind a PX4-like MAVLink endpoint (for `deliver --vehicle mavlink:...`).
+    SimVehicle(cmd::sim_vehicle::SimVehicleArgs),
     /// Run a benchmark suite of deliveries and report success rates and times.
     Bench(cmd::bench::BenchArgs),
     /// Render a dataset (`dataset aerial`: labelled aerial images for the segmenter).
@@ -64,6 +66,7 @@ fn main() {
     let result = match &cli.command {
         Commands::Scene(a) => cmd::scene::run(a),
         Commands::Deliver(a) => cmd::deliver::run(a),
+        Commands::SimVehicle(a) => cmd::sim_vehicle::run(a),
         Commands::Bench(a) => cmd::bench::run(a),
         Commands::Dataset(a) => cmd::dataset::run(a),
         Commands::Train(a) => cmd::train::run(a),

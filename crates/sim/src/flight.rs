@@ -16,13 +16,13 @@
 //! * **Range noise**: `N(0, range_sigma_m)` on every range reading.
 
 use crate::geometry::ObjectInfo;
-use crate::render::{CameraView, Renderer};
+use crate::render::Renderer;
 use crate::vehicle::{Multirotor, VehicleConfig};
+use crate::witness::{TruthSample, Witness};
 use doorstep_core::rng::derive_seed;
 use doorstep_core::{
     CameraFrame, Command, DepthImage, Intrinsics, LabelMap, Odometry, Pose, RangeReading,
-    SensorError, Sensors, StereoFrame, T_BODY_DOWNCAM, T_BODY_FRONTCAM, Vec3, Vehicle,
-    VehicleError,
+    SensorError, Sensors, StereoFrame, Vec3, Vehicle, VehicleError,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -38,8 +38,6 @@ pub const TOUCHDOWN_HEIGHT_M: f32 = 0.1;
 pub const RANGE_MAX_M: f32 = 100.0;
 /// How many recent frames' ground truth the simulator keeps for oracles.
 const GROUND_TRUTH_FRAMES_KEPT: usize = 8;
-/// Search radius for clearance queries (m): farther obstacles do not matter.
-const CLEARANCE_QUERY_M: f32 = 10.0;
 
 /// Sensor and error model of one flight.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -160,6 +158,14 @@ pub struct StereoTruth {
 }
 
 impl GroundTruthFrames {
+    pub(crate) fn push_down(&self, id: u64, labels: LabelMap) {
+        self.push(id, FrameTruth::Down(labels));
+    }
+
+    pub(crate) fn push_stereo(&self, id: u64, truth: Arc<StereoTruth>) {
+        self.push(id, FrameTruth::Stereo(truth));
+    }
+
     fn push(&self, id: u64, truth: FrameTruth) {
         if let Ok(mut q) = self.inner.lock() {
             q.push_back((id, truth));
@@ -225,7 +231,6 @@ pub struct TrajectorySample {
 /// The simulated drone: the truth, the errors and the sensors.
 pub struct SimDrone {
     config: FlightConfig,
-    renderer: Arc<Renderer>,
     vehicle: Multirotor,
     time_s: f64,
     estimate_error: Vec3,
@@ -233,13 +238,7 @@ pub struct SimDrone {
     wind_dir: Vec3,
     descended_m: f32,
     range_rng: ChaCha8Rng,
-    next_frame_id: u64,
-    ground_truth: GroundTruthFrames,
-    collision: Option<Collision>,
-    release: Option<(f64, Vec3)>,
-    min_clearance_m: f32,
-    path_length_m: f32,
-    trajectory: Vec<TrajectorySample>,
+    witness: Witness,
 }
 
 impl SimDrone {
@@ -257,7 +256,6 @@ impl SimDrone {
         let true_pose = Pose::new(start_est.position - gps, start_est.yaw);
         let mut drone = Self {
             config,
-            renderer,
             vehicle: Multirotor::new(config.vehicle, true_pose),
             time_s: 0.0,
             estimate_error: gps,
@@ -266,16 +264,9 @@ impl SimDrone {
             wind_dir: Vec3::new(wind_angle.cos(), wind_angle.sin(), 0.0),
             descended_m: 0.0,
             range_rng: ChaCha8Rng::seed_from_u64(derive_seed(seed, "range-noise")),
-            next_frame_id: 0,
-            ground_truth: GroundTruthFrames::default(),
-            collision: None,
-            release: None,
-            min_clearance_m: f32::INFINITY,
-            path_length_m: 0.0,
-            trajectory: Vec::new(),
+            witness: Witness::new(renderer, config),
         };
-        drone.record_sample();
-        drone.check_clearance();
+        drone.observe();
         drone
     }
 
@@ -289,6 +280,12 @@ impl SimDrone {
         self.vehicle.state().pose
     }
 
+    /// The true velocity, world frame (for scoring and the simulation-only
+    /// truth channel).
+    pub fn true_velocity(&self) -> Vec3 {
+        self.vehicle.state().velocity
+    }
+
     /// Whether the drone has touched down.
     pub fn landed(&self) -> bool {
         self.vehicle.state().landed
@@ -296,44 +293,44 @@ impl SimDrone {
 
     /// The first collision, if any.
     pub fn collision(&self) -> Option<Collision> {
-        self.collision
+        self.witness.collision()
     }
 
     /// Where and when the package was released.
     pub fn release(&self) -> Option<(f64, Vec3)> {
-        self.release
+        self.witness.release_point()
     }
 
     /// Smallest distance between the drone's sphere and any solid so far (m).
     pub fn min_clearance_m(&self) -> f32 {
-        self.min_clearance_m
+        self.witness.min_clearance_m()
     }
 
     /// True distance flown (m).
     pub fn path_length_m(&self) -> f32 {
-        self.path_length_m
+        self.witness.path_length_m()
     }
 
     /// The trajectory so far, one sample per step.
     pub fn trajectory(&self) -> &[TrajectorySample] {
-        &self.trajectory
+        self.witness.trajectory()
     }
 
     /// Changes the world under the drone (an obstacle put down after the
     /// aerial photo was taken): every sensor, collision and clearance from
     /// now on sees `renderer`'s world.
     pub fn set_renderer(&mut self, renderer: Arc<Renderer>) {
-        self.renderer = renderer;
+        self.witness.set_renderer(renderer);
     }
 
     /// The ground truth of recent captures (hand it to an oracle, never to the autonomy).
     pub fn ground_truth(&self) -> GroundTruthFrames {
-        self.ground_truth.clone()
+        self.witness.ground_truth()
     }
 
     /// The renderer of this world.
     pub fn renderer(&self) -> &Arc<Renderer> {
-        &self.renderer
+        self.witness.renderer()
     }
 
     /// The configuration in force.
@@ -343,7 +340,7 @@ impl SimDrone {
 
     /// Advances the world by one step (`config.dt_s`).
     pub fn step(&mut self) {
-        if self.collision.is_some() {
+        if self.witness.collision().is_some() {
             return;
         }
         let dt = self.config.dt_s;
@@ -354,7 +351,6 @@ impl SimDrone {
             .step(dt, self.estimate_error, gear_clearance, Vec3::ZERO);
         let after = self.vehicle.state().pose.position;
         self.time_s += dt as f64;
-        self.path_length_m += (after - before).length();
 
         // Errors evolve: odometry drift and the wind push during descent.
         self.estimate_error += self.drift_velocity * dt;
@@ -367,73 +363,35 @@ impl SimDrone {
             self.estimate_error += self.wind_dir * (push_after - push_before);
             self.descended_m = new_descended;
         }
-        self.record_sample();
-        self.check_clearance();
+        self.observe();
     }
 
-    fn record_sample(&mut self) {
+    /// Hands the witness this step's truth.
+    fn observe(&mut self) {
         let s = self.vehicle.state();
-        self.trajectory.push(TrajectorySample {
+        let sample = TruthSample {
             time_s: self.time_s,
-            p_true: s.pose.position,
+            pose: s.pose,
             p_est: s.pose.position + self.estimate_error,
-            yaw: s.pose.yaw,
-        });
+            landing: matches!(self.vehicle.command(), Command::Land),
+            landed: s.landed,
+        };
+        self.witness.observe(&sample);
     }
 
     /// True height of the body centre above the first surface below (m).
     fn true_height_agl(&self) -> f32 {
         let p = self.vehicle.state().pose.position;
-        self.renderer
+        self.witness
+            .renderer()
             .cast_ray(p, -Vec3::Z, RANGE_MAX_M)
             .map(|h| h.distance)
             .unwrap_or(p.z)
     }
 
-    fn check_clearance(&mut self) {
-        let p = self.vehicle.state().pose.position;
-        let r = self.config.vehicle.radius_m;
-        let d = self.renderer.distance_to_nearest(p, CLEARANCE_QUERY_M);
-        self.min_clearance_m = self.min_clearance_m.min(d - r);
-        if d < r {
-            let object = self.nearest_object(p);
-            self.collision = Some(Collision {
-                time_s: self.time_s,
-                position: p,
-                object,
-            });
-            return;
-        }
-        // The ground is only touched on purpose, under a landing command.
-        if p.z < TOUCHDOWN_HEIGHT_M * 0.5
-            && !matches!(self.vehicle.command(), Command::Land)
-            && !self.landed()
-        {
-            self.collision = Some(Collision {
-                time_s: self.time_s,
-                position: p,
-                object: None,
-            });
-        }
-    }
-
-    /// The object of the solid surface nearest `p`: the one touched, from
-    /// whichever side (a car's corner meets the sphere diagonally, where no
-    /// axis-aligned probe ray would find it).
-    fn nearest_object(&self, p: Vec3) -> Option<ObjectInfo> {
-        let (id, _) = self.renderer.nearest_object(p, CLEARANCE_QUERY_M)?;
-        self.renderer.geometry().objects.get(id as usize).copied()
-    }
-
     fn estimated_pose(&self) -> Pose {
         let s = self.vehicle.state();
         Pose::new(s.pose.position + self.estimate_error, s.pose.yaw)
-    }
-
-    fn new_frame_id(&mut self) -> u64 {
-        let id = self.next_frame_id;
-        self.next_frame_id += 1;
-        id
     }
 }
 
@@ -447,28 +405,15 @@ impl Sensors for SimDrone {
     }
 
     fn capture_down(&mut self) -> Result<CameraFrame, SensorError> {
-        let pose = self.vehicle.state().pose;
-        let view = CameraView {
-            intrinsics: self.config.down_camera,
-            t_world_cam: pose.to_transform().compose(&T_BODY_DOWNCAM),
-        };
-        let out = self.renderer.render(&view);
-        let id = self.new_frame_id();
-        self.ground_truth.push(id, FrameTruth::Down(out.labels));
-        Ok(CameraFrame {
-            id,
-            stamp_s: self.time_s,
-            intrinsics: self.config.down_camera,
-            t_body_cam: T_BODY_DOWNCAM,
-            pose_est: self.estimated_pose(),
-            image: out.rgb,
-        })
+        let (time_s, pose, pose_est) = (self.time_s, self.true_pose(), self.estimated_pose());
+        Ok(self.witness.capture_down(time_s, pose, pose_est))
     }
 
     fn range_down(&mut self) -> Result<RangeReading, SensorError> {
         let p = self.vehicle.state().pose.position;
         let hit = self
-            .renderer
+            .witness
+            .renderer()
             .cast_ray(p, -Vec3::Z, RANGE_MAX_M)
             .ok_or(SensorError::NoReading("downward range finder"))?;
         let noise = gaussian(&mut self.range_rng) * self.config.range_sigma_m;
@@ -479,73 +424,19 @@ impl Sensors for SimDrone {
     }
 
     fn capture_front_stereo(&mut self) -> Result<StereoFrame, SensorError> {
-        let pose = self.vehicle.state().pose;
-        let intr = self.config.front_camera;
-        let t_left = pose.to_transform().compose(&T_BODY_FRONTCAM);
-        let b = self.config.stereo_baseline_m;
-        let t_right = doorstep_core::Transform {
-            rotation: t_left.rotation,
-            translation: t_left.transform_point(Vec3::new(b, 0.0, 0.0)),
-        };
-        let outs = self.renderer.render_many(&[
-            CameraView {
-                intrinsics: intr,
-                t_world_cam: t_left,
-            },
-            CameraView {
-                intrinsics: intr,
-                t_world_cam: t_right,
-            },
-        ]);
-        let mut it = outs.into_iter();
-        let (Some(left), Some(right)) = (it.next(), it.next()) else {
-            return Err(SensorError::Failed {
-                sensor: "front stereo camera",
-                reason: "renderer returned fewer views than asked".into(),
-            });
-        };
-        let id = self.new_frame_id();
-        let truth = StereoTruth {
-            object: left.object,
-            depth: left.depth,
-            t_world_left: t_left,
-            intrinsics: intr,
-            objects: self.renderer.geometry().objects.clone(),
-        };
-        self.ground_truth
-            .push(id, FrameTruth::Stereo(Arc::new(truth)));
-        Ok(StereoFrame {
-            id,
-            stamp_s: self.time_s,
-            intrinsics: intr,
-            baseline_m: b,
-            t_body_left: T_BODY_FRONTCAM,
-            pose_est: self.estimated_pose(),
-            left: left.rgb,
-            right: right.rgb,
-        })
+        let (time_s, pose, pose_est) = (self.time_s, self.true_pose(), self.estimated_pose());
+        self.witness.capture_front_stereo(time_s, pose, pose_est)
     }
 }
 
 impl Vehicle for SimDrone {
     fn send(&mut self, cmd: &Command) -> Result<(), VehicleError> {
-        if self.collision.is_some() {
+        if self.witness.collision().is_some() {
             return Err(VehicleError::Rejected("the vehicle has crashed".into()));
         }
         if let Command::Release = cmd {
-            if self.release.is_some() {
-                return Err(VehicleError::Rejected(
-                    "the package was already released".into(),
-                ));
-            }
-            // The package falls straight down onto whatever is below.
-            let p = self.vehicle.state().pose.position;
-            let ground = self
-                .renderer
-                .cast_ray(p, -Vec3::Z, RANGE_MAX_M)
-                .map(|h| h.point)
-                .unwrap_or(Vec3::new(p.x, p.y, 0.0));
-            self.release = Some((self.time_s, ground));
+            let (time_s, pose) = (self.time_s, self.true_pose());
+            self.witness.release(time_s, pose)?;
         }
         self.vehicle.set_command(*cmd);
         Ok(())

@@ -16,4 +16,5 @@ pub mod osm;
 pub mod render;
 pub mod scoring;
 pub mod vehicle;
+pub mod witness;
 pub mod world;

@@ -2,11 +2,10 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use doorstep::episode::{EpisodeSpec, Method, SegmenterKind, run_episode};
+use doorstep::episode::{EpisodeSpec, Method, SegmenterKind, run_episode_on};
 use doorstep::pictures::{self, save_png};
-use doorstep::scenes::{SceneSource, parse_xy};
-use doorstep_core::{DeliveryTarget, Vec2};
-use doorstep_sim::flight::FlightConfig;
+use doorstep::vehicle_link::VehicleChoice;
+use doorstep_core::DeliveryTarget;
 use doorstep_sim::osm::stamp_attribution;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -14,22 +13,9 @@ use std::sync::Arc;
 /// Arguments of `doorstep deliver`.
 #[derive(Args, Debug)]
 pub struct DeliverArgs {
-    /// Generator seed of the neighborhood. Default: the built-in default house.
-    #[arg(long, conflicts_with = "scene")]
-    pub seed: Option<u64>,
-    /// A scene file (JSON) instead of a seed.
-    #[arg(long)]
-    pub scene: Option<PathBuf>,
-    /// An OpenStreetMap extract (.osm.pbf): simulate one of its real houses
-    /// (pick it with --house or --near; --seed seeds what OSM does not say).
-    #[arg(long)]
-    pub osm: Option<PathBuf>,
-    /// With --osm: the house index from `doorstep osm list`, or way/ID.
-    #[arg(long)]
-    pub house: Option<String>,
-    /// With --osm: the usable house nearest LAT,LON (degrees).
-    #[arg(long, value_name = "LAT,LON", allow_hyphen_values = true)]
-    pub near: Option<String>,
+    /// The scene, the start and the flight's errors.
+    #[command(flatten)]
+    pub world: super::world::WorldArgs,
     /// Where the recipient wants the package: front-door, front-paved, front-yard, back-yard.
     #[arg(long, default_value = "back-yard", value_parser = parse_target)]
     pub target: DeliveryTarget,
@@ -50,26 +36,16 @@ pub struct DeliverArgs {
     /// The front-door stage.
     #[command(flatten)]
     pub door: super::DoorArgs,
-    /// Start height above the ground (m), 5-60; the paper uses 20-30 m.
-    #[arg(long, default_value_t = 25.0)]
-    pub height: f32,
-    /// GPS start relative to the recipient's house centre, `X,Y` (m, east,
-    /// north), at most 300 m from it.
-    #[arg(long, default_value = "0,0", allow_hyphen_values = true)]
-    pub start: String,
-    /// Start yaw (deg, counter-clockwise from east; any finite angle). 90 =
-    /// north-up images.
-    #[arg(long, default_value_t = 90.0, allow_hyphen_values = true)]
-    pub yaw: f32,
-    /// Episode seed (sensor noise, wind). Default: the scene seed, or 0.
-    #[arg(long)]
-    pub episode_seed: Option<u64>,
-    /// Wind drift over a 20 m descent (m), 0-10; the paper cites up to 2 m.
-    #[arg(long, default_value_t = 1.0)]
-    pub wind: f32,
-    /// No sensor noise, GPS error, drift or wind.
-    #[arg(long)]
-    pub noiseless: bool,
+    /// The vehicle: `sim` (the simulator in this process) or
+    /// `mavlink:udp:HOST:PORT` (an autopilot-side endpoint; today
+    /// `doorstep sim-vehicle` started with the same scene and start flags,
+    /// whose true pose the cameras here render at).
+    #[arg(long, default_value = "sim")]
+    pub vehicle: String,
+    /// With `--vehicle mavlink:...`: `lockstep` (one simulation step per
+    /// exchange; reproducible) or `real-time`; the same as the endpoint's.
+    #[arg(long, value_enum, default_value_t = super::world::PacingArg::Lockstep)]
+    pub pacing: super::world::PacingArg,
     /// Mission configuration (JSON; missing fields take the paper's defaults).
     #[arg(long)]
     pub mission_config: Option<PathBuf>,
@@ -91,38 +67,17 @@ fn parse_target(s: &str) -> Result<DeliveryTarget, String> {
 
 /// Runs `doorstep deliver`.
 pub fn run(args: &DeliverArgs) -> Result<()> {
-    let source = SceneSource::from_cli(
-        args.seed,
-        args.scene.as_deref(),
-        args.osm.as_deref(),
-        args.house.as_deref(),
-        args.near.as_deref(),
-    )?;
-    let scene = source.load()?;
-    let (sx, sy) = parse_xy(&args.start).context("--start")?;
-    let mut flight = if args.noiseless {
-        FlightConfig::noiseless()
-    } else {
-        FlightConfig::default()
-    };
-    if !args.noiseless {
-        flight.wind_drift_m = args.wind;
-    }
+    let world = args.world.load()?;
     let mission = doorstep::episode::load_mission_config(args.mission_config.as_deref())?;
-    let seed = args.episode_seed.unwrap_or(match source {
-        SceneSource::Seed(s) => s,
-        SceneSource::File(_) => 0,
-        SceneSource::Osm { seed, .. } => seed,
-    });
     let spec = EpisodeSpec {
-        scene: Arc::new(scene),
-        scene_label: source.label(),
-        seed,
+        scene: Arc::new(world.scene),
+        scene_label: world.label,
+        seed: world.seed,
         target: args.target,
-        start_offset_m: Vec2::new(sx, sy),
-        start_height_m: args.height,
-        start_yaw_rad: args.yaw.to_radians(),
-        flight,
+        start_offset_m: world.start_offset_m,
+        start_height_m: world.start_height_m,
+        start_yaw_rad: world.start_yaw_rad,
+        flight: world.flight,
         mission,
         method: args.method,
         segmenter: args.segmenter,
@@ -131,7 +86,10 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
         depth: args.door.depth,
         obstacle_after_photo: args.door.obstacle_after_photo,
     };
-    let episode = run_episode(&spec)?;
+    let vehicle = VehicleChoice::parse(&args.vehicle, args.pacing.into())
+        .map_err(anyhow::Error::msg)
+        .context("--vehicle")?;
+    let episode = run_episode_on(&spec, &vehicle)?;
     let r = &episode.result;
 
     let mut written = Vec::new();

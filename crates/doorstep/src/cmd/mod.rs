@@ -8,8 +8,10 @@ pub mod eval;
 pub mod osm;
 pub mod scene;
 pub mod segment;
+pub mod sim_vehicle;
 pub mod stereo;
 pub mod train;
+pub mod world;
 
 use doorstep::episode::{DepthKind, DoorDetectorKind};
 
