@@ -130,11 +130,6 @@ impl Link {
         self.peer
     }
 
-    /// This endpoint's system id.
-    pub fn system_id(&self) -> u8 {
-        u8::try_from(self.header.system_id).unwrap_or(u8::MAX)
-    }
-
     /// Sends one MAVLink 2 message to the peer; `Ok(false)` when there is no
     /// peer yet (a listener nobody has spoken to).
     pub fn send(&mut self, msg: &MavMessage) -> Result<bool, MavlinkError> {
@@ -192,15 +187,6 @@ impl Link {
                 Err(source) => return Err(self.socket_error(source)),
             }
         }
-    }
-
-    /// Every message already waiting, without blocking.
-    pub fn drain(&mut self) -> Result<Vec<Received>, MavlinkError> {
-        let mut out = Vec::new();
-        while let Some(r) = self.recv_until(Instant::now() + Duration::from_micros(200))? {
-            out.push(r);
-        }
-        Ok(out)
     }
 
     fn parse_datagram(&mut self, n: usize) {
