@@ -39,17 +39,14 @@ def deliver(binary, seed, target, extra=()):
 def over_mavlink(binary, seed, target):
     port = free_port()
     server = subprocess.Popen(
-        [binary, "sim-vehicle", "--listen", f"udp:127.0.0.1:{port}", "--seed", str(seed),
-         "--idle-exit-s", "3"],
+        [binary, "sim-vehicle", "--listen", f"udp:127.0.0.1:{port}", "--seed", str(seed)],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         line, err, wall = deliver(binary, seed, target,
                                   ("--vehicle", f"mavlink:udp:127.0.0.1:{port}"))
     finally:
-        try:
-            server.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            server.kill()
+        server.terminate()
+        server.wait()
     return line, err, wall
 
 

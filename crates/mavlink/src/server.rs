@@ -407,10 +407,10 @@ impl<P: Plant> SimVehicleServer<P> {
             }
             FlightMode::Other(_) => None,
         };
-        if let Some(cmd) = cmd {
-            if let Err(e) = self.plant.command(&cmd) {
-                self.note(format!("the vehicle refused {cmd:?}: {e}"));
-            }
+        if let Some(cmd) = cmd
+            && let Err(e) = self.plant.command(&cmd)
+        {
+            self.note(format!("the vehicle refused {cmd:?}: {e}"));
         }
     }
 
@@ -436,12 +436,11 @@ impl<P: Plant> SimVehicleServer<P> {
                     self.enter(to);
                 }
             },
-            FlightMode::Takeoff => {
+            FlightMode::Takeoff
                 if (self.plant.odometry().pose.position.z - self.takeoff_alt_m).abs()
-                    < TAKEOFF_REACHED_M
-                {
-                    self.enter(FlightMode::Hold);
-                }
+                    < TAKEOFF_REACHED_M =>
+            {
+                self.enter(FlightMode::Hold);
             }
             _ => {}
         }

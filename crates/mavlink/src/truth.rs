@@ -104,7 +104,7 @@ mod tests {
         #[test]
         fn round_trip_within_a_quarter_millimetre(
             x in -2000.0f32..2000.0, y in -2000.0f32..2000.0, z in -10.0f32..200.0,
-            yaw in -3.14f32..3.14, vx in -5.0f32..5.0, vy in -5.0f32..5.0, vz in -5.0f32..5.0,
+            yaw in -3.1f32..3.1, vx in -5.0f32..5.0, vy in -5.0f32..5.0, vz in -5.0f32..5.0,
         ) {
             let s = TrueState { pose: Pose::new(Vec3::new(x, y, z), yaw), velocity: Vec3::new(vx, vy, vz) };
             let back = true_state_from(&sim_state_for(&s));

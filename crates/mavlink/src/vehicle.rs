@@ -145,15 +145,14 @@ impl MavlinkVehicle {
         while Instant::now() < deadline {
             self.heartbeat_if_due()?;
             let until = (Instant::now() + Duration::from_millis(200)).min(deadline);
-            if let Some(r) = self.link.recv_until(until)? {
-                if let MavMessage::HEARTBEAT(hb) = &r.msg {
-                    if is_autopilot(hb) {
-                        self.target_system = u8::try_from(r.header.system_id).unwrap_or(0);
-                        self.target_component = r.header.component_id;
-                        self.take(&r);
-                        return Ok(());
-                    }
-                }
+            if let Some(r) = self.link.recv_until(until)?
+                && let MavMessage::HEARTBEAT(hb) = &r.msg
+                && is_autopilot(hb)
+            {
+                self.target_system = u8::try_from(r.header.system_id).unwrap_or(0);
+                self.target_component = r.header.component_id;
+                self.take(&r);
+                return Ok(());
             }
         }
         Err(MavlinkError::NoHeartbeat {
@@ -439,7 +438,7 @@ impl MavlinkVehicle {
                 };
                 self.take(&r);
                 if let MavMessage::COMMAND_ACK(ack) = &r.msg {
-                    if ack.command != command || !self.from_autopilot(&r) {
+                    if ack.command != command || !self.sent_by_autopilot(&r) {
                         continue;
                     }
                     match ack.result {
@@ -463,14 +462,14 @@ impl MavlinkVehicle {
         })
     }
 
-    fn from_autopilot(&self, r: &Received) -> bool {
+    fn sent_by_autopilot(&self, r: &Received) -> bool {
         u8::try_from(r.header.system_id).ok() == Some(self.target_system)
             && r.header.component_id == self.target_component
     }
 
     /// Takes in one message from the autopilot.
     fn take(&mut self, r: &Received) {
-        if self.target_system != 0 && !self.from_autopilot(r) {
+        if self.target_system != 0 && !self.sent_by_autopilot(r) {
             return;
         }
         self.last_rx = Instant::now();

@@ -240,10 +240,10 @@ impl Gcs {
             .unwrap();
         let deadline = Instant::now() + Duration::from_secs(2);
         while let Some(r) = self.link.recv_until(deadline).unwrap() {
-            if let MavMessage::COMMAND_ACK(a) = r.msg {
-                if a.command == command {
-                    return a.result;
-                }
+            if let MavMessage::COMMAND_ACK(a) = r.msg
+                && a.command == command
+            {
+                return a.result;
             }
         }
         panic!("no ack for {command:?}");
