@@ -299,3 +299,46 @@ fn takeoff_climbs_then_holds() {
     let server = server.stop();
     assert_eq!(server.mode(), FlightMode::Hold);
 }
+
+#[test]
+fn real_time_pacing_steps_with_the_wall_clock() {
+    let config = ServerConfig {
+        pacing: doorstep_mavlink::Pacing::RealTime,
+        ..ServerConfig::default()
+    };
+    let server = ServerThread::start(PointMass::at(Vec3::new(0.0, 0.0, 10.0)), config);
+    let companion = CompanionConfig {
+        pacing: doorstep_mavlink::Pacing::RealTime,
+        preroll_setpoints: 10,
+        ..companion()
+    };
+    let mut v = MavlinkVehicle::connect(&server.address, companion).unwrap();
+    v.take_control().unwrap();
+    let started = Instant::now();
+    v.send(&Command::Velocity {
+        v_world: Vec3::new(0.0, 1.0, 0.0),
+        yaw_rate: 0.0,
+    })
+    .unwrap();
+    while started.elapsed() < Duration::from_millis(1500) {
+        v.step().unwrap();
+    }
+    // The episode clock follows the autopilot's, which follows the wall clock.
+    let wall = started.elapsed().as_secs_f64();
+    assert!(
+        (v.time_s() - wall).abs() < 0.3,
+        "clock {} after {wall} s",
+        v.time_s()
+    );
+    let north = f64::from(v.odometry().pose.position.y);
+    assert!(
+        (north - v.time_s()).abs() < 0.3,
+        "flew {north} m north in {} s",
+        v.time_s()
+    );
+    let server = server.stop();
+    assert!(
+        server.boot_time_s() >= wall,
+        "the autopilot stepped the whole time"
+    );
+}
