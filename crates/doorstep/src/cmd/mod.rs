@@ -9,8 +9,10 @@ pub mod mcap;
 pub mod osm;
 pub mod scene;
 pub mod segment;
+pub mod sim_vehicle;
 pub mod stereo;
 pub mod train;
+pub mod world;
 
 use doorstep::episode::{DepthKind, DoorDetectorKind};
 
