@@ -1,6 +1,7 @@
 //! One delivery episode: the autonomy flies the simulated drone, the simulator
 //! scores it. This is the only place the two meet (besides the benchmark).
 
+pub use crate::flown::FlownDrone;
 use crate::mcap_log::Recording;
 use crate::mcap_log::recorder::{
     RecordingDetector, RecordingSegmenter, RecordingSensors, SharedRecording,
@@ -11,15 +12,11 @@ use anyhow::{Context, Result, bail};
 use doorstep_autonomy::mission::DoorExploration;
 use doorstep_autonomy::mission::door::{DoorSenses, FrontDepth, KnownDoor};
 use doorstep_autonomy::{Mission, MissionConfig, MissionOutcome, MissionTrace, Phase};
-use doorstep_core::{
-    Command, DeliveryTarget, Pose, Sensors, T_BODY_DOWNCAM, Vec2, Vec3, Vehicle, VehicleError,
-};
+use doorstep_core::{Command, DeliveryTarget, Pose, T_BODY_DOWNCAM, Vec2, Vec3, VehicleError};
 use doorstep_perception::door::DoorDetector;
 use doorstep_perception::door::detector::LearnedDoorDetector;
 use doorstep_perception::{Segmenter, UnetSegmenter};
-use doorstep_sim::flight::{
-    Collision, FlightConfig, GroundTruthFrames, SimDrone, TrajectorySample,
-};
+use doorstep_sim::flight::{FlightConfig, SimDrone, TrajectorySample};
 use doorstep_sim::oracle::doors::{DoorOracle, DoorOracleConfig};
 use doorstep_sim::oracle::{ConfusionModel, OracleSegmenter};
 use doorstep_sim::render::{CameraView, Renderer};
@@ -423,67 +420,6 @@ pub fn validate_start(offset_m: Vec2, yaw_rad: f32) -> Result<()> {
         bail!("start yaw {yaw_rad} is not a finite angle: give degrees, e.g. --yaw 90");
     }
     Ok(())
-}
-
-/// What the episode loop flies: the simulated drone in this process, or a
-/// vehicle over MAVLink watched by the simulator ([`MavlinkDrone`]). Both
-/// give the autonomy the same sensors, and the scoring the same record.
-pub trait FlownDrone: Sensors + Vehicle {
-    /// Episode time (s).
-    fn time_s(&self) -> f64;
-    /// Advances one control step; an error ends the episode (a lost link).
-    fn advance(&mut self) -> Result<(), String>;
-    /// The true pose (scoring, pictures and the oracle method only).
-    fn true_pose(&self) -> Pose;
-    /// The first collision, if any.
-    fn collision(&self) -> Option<Collision>;
-    /// Where and when the package was released.
-    fn release(&self) -> Option<(f64, Vec3)>;
-    /// Smallest clearance on the way (m).
-    fn min_clearance_m(&self) -> f32;
-    /// True distance flown (m).
-    fn path_length_m(&self) -> f32;
-    /// The true and estimated trajectory.
-    fn trajectory(&self) -> &[TrajectorySample];
-    /// Ground truth of recent captures, for oracles.
-    fn ground_truth(&self) -> GroundTruthFrames;
-    /// Changes the world under the drone.
-    fn set_renderer(&mut self, renderer: Arc<Renderer>) -> Result<(), String>;
-}
-
-impl FlownDrone for SimDrone {
-    fn time_s(&self) -> f64 {
-        SimDrone::time_s(self)
-    }
-    fn advance(&mut self) -> Result<(), String> {
-        self.step();
-        Ok(())
-    }
-    fn true_pose(&self) -> Pose {
-        SimDrone::true_pose(self)
-    }
-    fn collision(&self) -> Option<Collision> {
-        SimDrone::collision(self)
-    }
-    fn release(&self) -> Option<(f64, Vec3)> {
-        SimDrone::release(self)
-    }
-    fn min_clearance_m(&self) -> f32 {
-        SimDrone::min_clearance_m(self)
-    }
-    fn path_length_m(&self) -> f32 {
-        SimDrone::path_length_m(self)
-    }
-    fn trajectory(&self) -> &[TrajectorySample] {
-        SimDrone::trajectory(self)
-    }
-    fn ground_truth(&self) -> GroundTruthFrames {
-        SimDrone::ground_truth(self)
-    }
-    fn set_renderer(&mut self, renderer: Arc<Renderer>) -> Result<(), String> {
-        SimDrone::set_renderer(self, renderer);
-        Ok(())
-    }
 }
 
 /// The episode's world and start: the renderer of `scene` and the GPS fix

@@ -9,6 +9,7 @@ pub mod bench;
 pub mod door_pictures;
 pub mod draw;
 pub mod episode;
+pub mod flown;
 pub mod mcap_log;
 mod oracles;
 pub mod pictures;
