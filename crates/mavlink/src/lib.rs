@@ -53,9 +53,10 @@
 //! What crosses the link is rounded where the messages say so: the range to
 //! the centimetre ([`range`]), `time_boot_ms` to the millisecond, SIM_STATE's
 //! position to about 1e-5 m near the origin ([`truth`]), and each yaw by one ENU/NED conversion (a few
-//! ulp). The endpoint publishes DISTANCE_SENSOR every step, so the simulated
-//! range finder draws its noise once per step rather than once per reading
-//! the mission asks for.
+//! ulp). The endpoint publishes DISTANCE_SENSOR every step; the simulated
+//! range finder already reports whole centimetres and draws its noise from
+//! the step (`doorstep_sim::flight`), so the mission reads over the link
+//! exactly what it reads in process.
 //!
 //! ## A lost link
 //!

@@ -13,7 +13,9 @@
 //!   after [`WIND_REFERENCE_DESCENT_M`] of descent (the paper cites up to 2 m;
 //!   the default is 1 m). The controller holds its *estimate*, so the truth
 //!   moves by the accumulated push.
-//! * **Range noise**: `N(0, range_sigma_m)` on every range reading.
+//! * **Range noise**: `N(0, range_sigma_m)` on every range reading, drawn from
+//!   the step's own random stream (see [`SimDrone::range_down`]), and the
+//!   reading reported in whole centimetres ([`RANGE_COUNTS_PER_M`]).
 
 use crate::geometry::ObjectInfo;
 use crate::render::Renderer;
@@ -237,7 +239,10 @@ pub struct SimDrone {
     drift_velocity: Vec3,
     wind_dir: Vec3,
     descended_m: f32,
-    range_rng: ChaCha8Rng,
+    /// Steps taken since the start; the range noise of a step is drawn from
+    /// stream `steps` of the range seed.
+    steps: u64,
+    range_seed: u64,
     witness: Witness,
 }
 
@@ -263,7 +268,8 @@ impl SimDrone {
                 * config.odometry_drift_mps,
             wind_dir: Vec3::new(wind_angle.cos(), wind_angle.sin(), 0.0),
             descended_m: 0.0,
-            range_rng: ChaCha8Rng::seed_from_u64(derive_seed(seed, "range-noise")),
+            steps: 0,
+            range_seed: derive_seed(seed, "range-noise"),
             witness: Witness::new(renderer, config),
         };
         drone.observe();
@@ -351,6 +357,7 @@ impl SimDrone {
             .step(dt, self.estimate_error, gear_clearance, Vec3::ZERO);
         let after = self.vehicle.state().pose.position;
         self.time_s += dt as f64;
+        self.steps += 1;
 
         // Errors evolve: odometry drift and the wind push during descent.
         self.estimate_error += self.drift_velocity * dt;
@@ -416,10 +423,16 @@ impl Sensors for SimDrone {
             .renderer()
             .cast_ray(p, -Vec3::Z, RANGE_MAX_M)
             .ok_or(SensorError::NoReading("downward range finder"))?;
-        let noise = gaussian(&mut self.range_rng) * self.config.range_sigma_m;
+        // The noise is a function of (seed, step), not of how many readings came
+        // before: a mission that reads the range once per step and one that reads
+        // it three times (or a MAVLink endpoint publishing it every step) see the
+        // same value at the same step.
+        let mut rng = ChaCha8Rng::seed_from_u64(self.range_seed);
+        rng.set_stream(self.steps);
+        let noise = gaussian(&mut rng) * self.config.range_sigma_m;
         Ok(RangeReading {
             stamp_s: self.time_s,
-            distance_m: (hit.distance + noise).max(0.0),
+            distance_m: to_range_resolution((hit.distance + noise).max(0.0)),
         })
     }
 
@@ -441,6 +454,18 @@ impl Vehicle for SimDrone {
         self.vehicle.set_command(*cmd);
         Ok(())
     }
+}
+
+/// The range finder's resolution: it reports whole centimetres, as common
+/// laser range finders (LightWare, TFmini) do and as MAVLink's DISTANCE_SENSOR
+/// carries them, so a reading is the same in process and over the link.
+pub const RANGE_COUNTS_PER_M: f32 = 100.0;
+
+/// `distance_m` rounded to the range finder's resolution. Divides by the
+/// count (not multiplies by 0.01, which f32 cannot hold exactly) so that the
+/// value equals a DISTANCE_SENSOR reading decoded as `cm / 100`.
+fn to_range_resolution(distance_m: f32) -> f32 {
+    (distance_m * RANGE_COUNTS_PER_M).round() / RANGE_COUNTS_PER_M
 }
 
 /// A standard normal sample (Box-Muller; deterministic given the RNG).
