@@ -32,6 +32,7 @@
 
 pub mod read;
 pub mod recorder;
+mod schema;
 pub mod write;
 
 pub use recorder::{Recording, SharedRecording};

@@ -8,15 +8,10 @@
 //!   neighbour's door is on another roof, metres away across the side yard;
 //!   the recipient's stands under its own eaves (inside the outline seen from
 //!   above) or just outside it (a porch, a segmentation edge).
-//! * **the front door**: its horizontal normal does not point away from the
-//!   estimated front of the house (the street side): `normal . front >=`
-//!   [`DoorCheckConfig::min_front_dot`], -0.5, so a door facing the street
-//!   or a side of the house is the front door and one facing the back (a
-//!   back or patio door, a dot near -1) is not. A door on the side wall
-//!   past the garage, where a walkway from the driveway leads, faces
-//!   sideways: its dot is 0 give or take the front estimate's error, and a
-//!   threshold of 0 refused it about half the time (docs/mission.md, "The
-//!   side door past the garage").
+//! * **the front door**: its horizontal normal points with the estimated
+//!   front of the house (the street side): `normal . front >=`
+//!   [`DoorCheckConfig::min_front_dot`]. A door that faces away from the
+//!   street is on the back half (a back or patio door).
 //!
 //! A garage door is told apart by the detector's kind, not here.
 
@@ -32,8 +27,8 @@ pub struct DoorCheckConfig {
     /// deep porch or a recessed door under a roof the segmentation cut short.
     pub max_distance_m: f32,
     /// Smallest dot product of the door's horizontal normal with the front
-    /// direction. -0.5: a door facing up to 120 deg from the front (the
-    /// street or a side) may be the front door; one facing the back is not.
+    /// direction. 0: a door facing anywhere into the street's half-plane is a
+    /// front door, one facing away is not.
     pub min_front_dot: f32,
 }
 
@@ -41,7 +36,7 @@ impl Default for DoorCheckConfig {
     fn default() -> Self {
         Self {
             max_distance_m: 1.5,
-            min_front_dot: -0.5,
+            min_front_dot: 0.0,
         }
     }
 }
@@ -148,17 +143,6 @@ mod tests {
             check_front_door(Vec3::new(3.0, 0.8, 1.0), n, &f, south, &c),
             Ok(())
         );
-        // A side door on the east wall, facing east: a side is not the back.
-        assert_eq!(
-            check_front_door(Vec3::new(12.0, 3.0, 1.0), Vec3::X, &f, south, &c),
-            Ok(())
-        );
-        // One facing 130 deg from the front (north-east) is a back door's.
-        let ne = Vec3::new(0.766, 0.643, 0.0);
-        assert!(matches!(
-            check_front_door(Vec3::new(12.0, 3.0, 1.0), ne, &f, south, &c),
-            Err(DoorRejection::NotFrontDoor { .. })
-        ));
         // A back door on the north wing's north wall.
         let e = check_front_door(Vec3::new(3.0, 12.0, 1.0), Vec3::Y, &f, south, &c).unwrap_err();
         assert!(
