@@ -417,6 +417,26 @@ pub(crate) fn median_point(points: &[Vec2]) -> Option<Vec2> {
     ))
 }
 
+/// The componentwise median of the (x, y) of `points` within `radius_m` of
+/// `center`, when there are at least `min_count` of them: where repeated
+/// sightings of one thing agree, one stray sighting left out.
+pub(crate) fn median_near(
+    points: &[Vec3],
+    center: Vec2,
+    radius_m: f32,
+    min_count: usize,
+) -> Option<Vec2> {
+    let near: Vec<Vec2> = points
+        .iter()
+        .map(|p| p.truncate())
+        .filter(|p| p.distance(center) <= radius_m)
+        .collect();
+    if near.len() < min_count {
+        return None;
+    }
+    median_point(&near)
+}
+
 /// A snapshot's planned descent region, ready to be asked about many ground
 /// points: its image's intrinsics at the labels' size and the inverse of its
 /// camera pose, found once.

@@ -161,12 +161,18 @@ impl Polygon {
         a + (b - a).normalize_or_zero() * along
     }
 
+    /// The unit direction of the counter-clockwise edge at arc length `s`
+    /// (the way arc length grows).
+    pub fn tangent_at(&self, s: f32) -> Vec2 {
+        let (k, _) = self.locate(s);
+        let (a, b) = self.edge(k);
+        (b - a).normalize_or_zero()
+    }
+
     /// The unit normal pointing into the polygon at arc length `s` (the left
     /// of the counter-clockwise edge there).
     pub fn inward_normal_at(&self, s: f32) -> Vec2 {
-        let (k, _) = self.locate(s);
-        let (a, b) = self.edge(k);
-        (b - a).normalize_or_zero().perp()
+        self.tangent_at(s).perp()
     }
 
     /// The polygon simplified by Douglas-Peucker with `tolerance_m` (see the
@@ -248,6 +254,9 @@ mod tests {
         assert!((s.boundary_distance(Vec2::new(1.0, 1.5)) - 0.5).abs() < 1e-6);
         // Counter-clockwise from (0, 0): east along y = 0 first.
         assert_eq!(s.vertices()[0], Vec2::ZERO);
+        assert_eq!(s.tangent_at(1.0), Vec2::X);
+        assert_eq!(s.tangent_at(3.0), Vec2::Y);
+        assert_eq!(s.inward_normal_at(1.0), Vec2::Y);
         assert!((s.point_at(1.5) - Vec2::new(1.5, 0.0)).length() < 1e-6);
         assert!((s.point_at(9.5) - Vec2::new(1.5, 0.0)).length() < 1e-6);
         assert!((s.point_at(-1.0) - Vec2::new(0.0, 1.0)).length() < 1e-6);

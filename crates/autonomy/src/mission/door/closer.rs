@@ -69,16 +69,12 @@ impl DoorStage {
     /// within [`LEAD_VISITED_M`] of a place already flown nearer to.
     pub fn far_lead(&self) -> Option<Vec2> {
         let latest = self.far_sightings.last()?.truncate();
-        let cluster: Vec<Vec2> = self
-            .far_sightings
-            .iter()
-            .map(|p| p.truncate())
-            .filter(|p| p.distance(latest) <= LEAD_CLUSTER_M)
-            .collect();
-        if cluster.len() < LEAD_MIN_SIGHTINGS {
-            return None;
-        }
-        let lead = super::super::context::median_point(&cluster)?;
+        let lead = super::super::context::median_near(
+            &self.far_sightings,
+            latest,
+            LEAD_CLUSTER_M,
+            LEAD_MIN_SIGHTINGS,
+        )?;
         let visited = self
             .closer_visits
             .iter()

@@ -52,17 +52,12 @@ impl DoorStage {
     /// (see the module docs): the median of the sightings within
     /// [`GARAGE_AT_PRIOR_M`] of the prior.
     pub fn garage_at_prior(&self) -> Option<Vec2> {
-        let prior = self.door_prior?;
-        let near: Vec<Vec2> = self
-            .garage_sightings
-            .iter()
-            .map(|p| p.truncate())
-            .filter(|p| p.distance(prior) <= GARAGE_AT_PRIOR_M)
-            .collect();
-        if near.len() < MIN_GARAGE_SIGHTINGS {
-            return None;
-        }
-        super::super::context::median_point(&near)
+        super::super::context::median_near(
+            &self.garage_sightings,
+            self.door_prior?,
+            GARAGE_AT_PRIOR_M,
+            MIN_GARAGE_SIGHTINGS,
+        )
     }
 
     /// Where the route's first leg goes: past the garage when the prior
@@ -83,9 +78,8 @@ impl DoorStage {
 /// nearest `garage`, going the way that leads away from `center` (the
 /// house's middle) along the wall there.
 pub fn past_the_garage(outline: &Polygon, garage: Vec2, center: Vec2) -> Vec2 {
-    const STEP_M: f32 = 0.25;
     let (s, q, _) = outline.project(garage);
-    let along = outline.point_at(s + STEP_M) - outline.point_at(s - STEP_M);
+    let along = outline.tangent_at(s);
     let ahead = if (q - center).dot(along) >= 0.0 {
         PAST_GARAGE_ARC_M
     } else {
