@@ -159,28 +159,19 @@ pub fn octave_weight(period: f32, footprint: f32) -> f32 {
 /// octaves finer than the footprint (noise units) faded to the mean.
 #[inline]
 pub fn fbm2_filtered(p: Vec2, octaves: u32, footprint: f32, seed: u32) -> f32 {
-    let mut sum = 0.0;
-    let mut norm = 0.0;
-    let mut amp = 1.0;
-    let mut freq = 1.0;
-    for i in 0..octaves {
-        let w = octave_weight(1.0 / freq, footprint);
-        let n = if w > 0.0 {
-            value2(p * freq, seed.wrapping_add(i.wrapping_mul(0x9e37_79b9)))
-        } else {
-            0.5
-        };
-        sum += amp * (0.5 + (n - 0.5) * w);
-        norm += amp;
-        amp *= 0.5;
-        freq *= 2.0;
-    }
-    sum / norm
+    fbm_filtered(octaves, footprint, seed, |freq, s| value2(p * freq, s))
 }
 
 /// 3D fBm in `[0, 1]`, filtered like [`fbm2_filtered`].
 #[inline]
 pub fn fbm3_filtered(p: Vec3, octaves: u32, footprint: f32, seed: u32) -> f32 {
+    fbm_filtered(octaves, footprint, seed, |freq, s| value3(p * freq, s))
+}
+
+/// The octave sum of [`fbm2_filtered`] and [`fbm3_filtered`]: `noise(freq,
+/// octave_seed)` is the value noise at the point scaled by `freq`.
+#[inline(always)]
+fn fbm_filtered(octaves: u32, footprint: f32, seed: u32, noise: impl Fn(f32, u32) -> f32) -> f32 {
     let mut sum = 0.0;
     let mut norm = 0.0;
     let mut amp = 1.0;
@@ -188,7 +179,7 @@ pub fn fbm3_filtered(p: Vec3, octaves: u32, footprint: f32, seed: u32) -> f32 {
     for i in 0..octaves {
         let w = octave_weight(1.0 / freq, footprint);
         let n = if w > 0.0 {
-            value3(p * freq, seed.wrapping_add(i.wrapping_mul(0x9e37_79b9)))
+            noise(freq, seed.wrapping_add(i.wrapping_mul(0x9e37_79b9)))
         } else {
             0.5
         };

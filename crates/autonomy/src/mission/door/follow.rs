@@ -184,17 +184,28 @@ impl PhaseBehaviour for DoorFollow {
                     Transition::To(ActivePhase::DoorCloser(DoorCloser::then(back))),
                 );
             }
-            if self.next < self.path.len()
-                && let Err(e) = stage.replan_rest(
-                    &stage.grid,
-                    tick.now,
-                    here,
-                    &mut self.path,
-                    &mut self.next,
-                    &cfg,
-                    &mut ctx.trace,
-                )
-            {
+            // A side yard the route's grid closes (its roofs' eaves and its
+            // 0.3 m margin leave a 3-4 m gap between two garages a metre or
+            // two wide, and stereo's noise on both walls fills that) is
+            // tried again on the approach's grid: roofs without their
+            // eaves, which the drone at 1.5 m flies under, and the
+            // approach's 0.1 m margin. The voxel map's check of every
+            // segment stands either way.
+            let replanned = (self.next < self.path.len()).then(|| {
+                let mut again = |grid| {
+                    stage.replan_rest(
+                        grid,
+                        tick.now,
+                        here,
+                        &mut self.path,
+                        &mut self.next,
+                        &cfg,
+                        &mut ctx.trace,
+                    )
+                };
+                again(&stage.grid).or_else(|_| again(&stage.approach_grid))
+            });
+            if let Some(Err(e)) = replanned {
                 // Blocked on the way round: back, and round the other way
                 // (a narrow side yard on one side is common); blocked on
                 // that too, hold.
