@@ -25,6 +25,7 @@
 pub mod demo;
 pub mod door_leaf;
 pub mod ground;
+pub mod light;
 pub mod noise;
 pub mod primitive;
 pub mod screen;
@@ -38,13 +39,14 @@ use doorstep_core::{
 use glam::Vec3;
 use ground::GroundIndex;
 use image::RgbImage;
+use light::Light;
 use parry3d::bounding_volume::Aabb;
 use parry3d::partitioning::{Bvh, BvhBuildStrategy};
 use parry3d::query::Ray;
 use primitive::{Compiled, T_EPSILON_M};
 use rayon::prelude::*;
 use screen::ScreenBins;
-use shade::{Light, ShadePoint, TexFrame};
+use shade::{ShadePoint, TexFrame};
 use sungrid::SunGrid;
 
 /// Object id stored for pixels that see the sky.
@@ -690,7 +692,7 @@ impl Renderer {
         } else {
             0.0
         };
-        shade::encode(self.light.radiance(&look, -d, vis))
+        light::encode(self.light.radiance(&look, -d, vis))
     }
 
     /// Renders consecutive rows starting at `row0` into the given slices
@@ -742,7 +744,7 @@ impl Renderer {
                         class[k] = r.surface.class.index();
                     }
                     None => {
-                        let c = shade::encode(self.light.sky_radiance(d));
+                        let c = light::encode(self.light.sky_radiance(d));
                         rgb[3 * k..3 * k + 3].copy_from_slice(&c);
                         depth[k] = f32::INFINITY;
                         object[k] = NO_OBJECT;
