@@ -7,6 +7,7 @@
 
 use super::RunMeta;
 use crate::episode::{EpisodeResult, Method};
+use doorstep_autonomy::Phase;
 use doorstep_core::DeliveryTarget;
 use doorstep_sim::scoring::LotRelation;
 use serde::{Deserialize, Serialize};
@@ -55,7 +56,21 @@ pub struct TargetSummary {
     pub closest_release_m: Option<f32>,
     /// What the releases under the mission's clearance came closest to.
     pub under_mission_clearance_nearest: BTreeMap<String, usize>,
+    /// Flights that reached the door approach with an estimate of the
+    /// door (front door only; the door pose's figure counts these).
+    #[serde(default)]
+    pub door_estimates: usize,
+    /// Of them, those whose estimated drop point lay within
+    /// [`DOOR_POSE_TOLERANCE_M`] of the true one
+    /// (`EpisodeResult::drop_estimate_error_m`).
+    #[serde(default)]
+    pub door_estimates_within_tolerance: usize,
 }
+
+/// The door pose's tolerance (m): the drop point estimated within this of
+/// the true one (issue 30 asks it of 95 % of the flights that reach the
+/// approach).
+pub const DOOR_POSE_TOLERANCE_M: f32 = 0.3;
 
 /// A run's `summary.json`: what it was, and its figures.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -119,6 +134,15 @@ fn target_summary(results: &[&EpisodeResult], clearance_m: f32) -> TargetSummary
             *nearest.entry(k.name().to_string()).or_default() += 1;
         }
     }
+    let door_errors: Vec<f32> = results
+        .iter()
+        .filter(|r| {
+            r.phase_times_s
+                .iter()
+                .any(|(p, _)| *p == Phase::DoorApproach)
+        })
+        .filter_map(|r| r.drop_estimate_error_m)
+        .collect();
     TargetSummary {
         episodes: n,
         successes: ok,
@@ -142,6 +166,11 @@ fn target_summary(results: &[&EpisodeResult], clearance_m: f32) -> TargetSummary
         releases_under_mission_clearance: clearances.iter().filter(|&&c| c < clearance_m).count(),
         closest_release_m: clearances.iter().copied().reduce(f32::min),
         under_mission_clearance_nearest: nearest,
+        door_estimates: door_errors.len(),
+        door_estimates_within_tolerance: door_errors
+            .iter()
+            .filter(|&&e| e <= DOOR_POSE_TOLERANCE_M)
+            .count(),
     }
 }
 
@@ -249,6 +278,12 @@ pub fn report_lines(s: &Summary) -> Vec<String> {
                     t.releases_under_mission_clearance, t.releases,
                 ));
             }
+            if t.door_estimates > 0 {
+                notes.push(format!(
+                    "{pair} door pose: the drop point estimated within {DOOR_POSE_TOLERANCE_M} m of the true one in {} of the {} flights that reached the approach",
+                    t.door_estimates_within_tolerance, t.door_estimates,
+                ));
+            }
             if t.no_room > 0 {
                 notes.push(format!(
                     "{pair} {} of {} have no spot {clearance} m from everything in the region (ground truth): held in {}, released in {}; {}/{} delivered where there is room",
@@ -343,5 +378,38 @@ mod tests {
             1.0
         );
         assert!(!report_lines(&s).join("\n").contains("speed-up"));
+    }
+
+    #[test]
+    fn the_door_pose_counts_the_flights_that_reached_the_approach() {
+        let door = |error: Option<f32>, approached: bool| {
+            let mut r = flight(Method::Doorstep, DeliveryTarget::FrontDoor, "s", 90.0, true);
+            r.drop_estimate_error_m = error;
+            if approached {
+                r.phase_times_s = vec![(Phase::DoorSearch, 4.0), (Phase::DoorApproach, 9.0)];
+            }
+            r
+        };
+        let rs = [
+            door(Some(0.12), true),
+            door(Some(0.3), true),
+            door(Some(0.45), true),
+            // A door fixed once and never approached is not the pose's figure.
+            door(Some(2.0), false),
+            // Neither is a flight with no estimate.
+            door(None, true),
+        ];
+        let refs: Vec<&EpisodeResult> = rs.iter().collect();
+        let s = summarize(&meta(vec![Method::Doorstep]), &refs, 1.0);
+        let d = s.get(Method::Doorstep, DeliveryTarget::FrontDoor).unwrap();
+        assert_eq!(
+            (d.door_estimates, d.door_estimates_within_tolerance),
+            (3, 2)
+        );
+        let lines = report_lines(&s).join("\n");
+        assert!(
+            lines.contains("within 0.3 m of the true one in 2 of the 3 flights"),
+            "{lines}"
+        );
     }
 }

@@ -174,6 +174,9 @@ pub fn run(args: &DeliverArgs) -> Result<()> {
     if let Some(d) = r.drop_error_m {
         println!("  drop error    {d:.2} m from the front-door drop point");
     }
+    if let Some(d) = r.drop_estimate_error_m {
+        println!("  door pose     the estimated drop point {d:.2} m from the true one");
+    }
     let looks: Vec<String> = episode
         .trace
         .events

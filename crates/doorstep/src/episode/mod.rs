@@ -134,6 +134,13 @@ pub struct EpisodeResult {
     pub release_nearest: Option<ObstacleKind>,
     /// Distance to the true front-door drop point (front-door target only, m).
     pub drop_error_m: Option<f32>,
+    /// How far the door stage's last estimate of the drop point lies from
+    /// the true one (m, horizontal), taken where the drone would put it: the
+    /// estimate moved by the odometry's error at the end of the flight (the
+    /// drone flies to it in its estimated frame). `None` when the stage had
+    /// no estimate of the door.
+    #[serde(default)]
+    pub drop_estimate_error_m: Option<f32>,
     /// Whether the drone touched anything.
     pub collision: bool,
     /// Why it failed.
@@ -200,6 +207,26 @@ const LATE_SHRUB: (f32, f32) = (0.5, 2.6);
 /// world x, y) and a point 2 m in front of the recipient's front door, where
 /// a straight flight to the door meets it; `None` when the drone is within
 /// 3 m of that point (no room to put it between them).
+/// [`EpisodeResult::drop_estimate_error_m`]: the stage's fused door
+/// estimate's drop point, `offset_m` out along its normal, moved from the
+/// estimated frame to the true one by the odometry's error at the last
+/// trajectory sample, against the scene's true drop point (scoring only: the
+/// autonomy never sees it).
+fn drop_estimate_error(
+    scene: &Scene,
+    stage: &doorstep_autonomy::mission::door::DoorStage,
+    offset_m: f32,
+    trajectory: &[TrajectorySample],
+) -> Option<f32> {
+    let estimate = stage.track.estimate()?;
+    let drop_est = estimate.drop_point(offset_m, stage.ground_z).ok()?;
+    let last = trajectory.last()?;
+    let drop_true_frame = drop_est - last.p_est + last.p_true;
+    let truth = scene.drop_point(scene.recipient())?;
+    let error = (drop_true_frame.truncate() - truth.truncate()).length();
+    error.is_finite().then_some(error)
+}
+
 fn with_obstacle_on_the_way(scene: &Scene, drone: Vec2) -> Option<(Scene, Bush)> {
     let recipient = scene.recipient();
     let door = scene.front_door(recipient)?;
@@ -514,6 +541,15 @@ fn fly<D: FlownDrone>(
     };
     let s = score(scene, &record);
     let trace = mission.trace().clone();
+    let door_stage = mission.take_door_stage();
+    let drop_estimate_error_m = door_stage.as_ref().and_then(|stage| {
+        drop_estimate_error(
+            scene,
+            stage,
+            spec.mission.door.drop_offset_m,
+            drone.trajectory(),
+        )
+    });
     let result = EpisodeResult {
         success: s.success,
         target: spec.target,
@@ -535,6 +571,7 @@ fn fly<D: FlownDrone>(
         release_clearance_m: s.release_clearance_m,
         release_nearest: s.release_nearest,
         drop_error_m: s.drop_error_m,
+        drop_estimate_error_m,
         collision: s.collision,
         failure: s.failure.clone(),
         path_length_m: drone.path_length_m(),
@@ -551,7 +588,7 @@ fn fly<D: FlownDrone>(
         trajectory: drone.trajectory().to_vec(),
         trace,
         renderer,
-        door_stage: mission.take_door_stage(),
+        door_stage,
         recording: recording.map(|r| {
             // The mission still holds the segmenter's and detector's handles.
             std::mem::take(&mut *r.lock().unwrap_or_else(std::sync::PoisonError::into_inner))
