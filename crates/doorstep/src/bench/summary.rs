@@ -65,6 +65,14 @@ pub struct TargetSummary {
     /// (`EpisodeResult::drop_estimate_error_m`).
     #[serde(default)]
     pub door_estimates_within_tolerance: usize,
+    /// Mean time of the successes from above the house (s): the flight
+    /// from the start to above the house (the transit) left out, as the
+    /// paper times it "from the top of the house"; `None` without one.
+    #[serde(default)]
+    pub from_above_mean_s: Option<f64>,
+    /// Their standard deviation (s, of the population).
+    #[serde(default)]
+    pub from_above_std_s: Option<f64>,
 }
 
 /// The door pose's tolerance (m): the drop point estimated within this of
@@ -143,6 +151,27 @@ fn target_summary(results: &[&EpisodeResult], clearance_m: f32) -> TargetSummary
         })
         .filter_map(|r| r.drop_estimate_error_m)
         .collect();
+    let from_above: Vec<f64> = results
+        .iter()
+        .filter(|r| r.success)
+        .map(|r| {
+            let transit: f64 = r
+                .phase_times_s
+                .iter()
+                .filter(|(p, _)| *p == Phase::Transit)
+                .map(|(_, t)| t)
+                .sum();
+            r.time_s - transit
+        })
+        .collect();
+    let (from_above_mean_s, from_above_std_s) = if from_above.is_empty() {
+        (None, None)
+    } else {
+        let k = from_above.len() as f64;
+        let m = from_above.iter().sum::<f64>() / k;
+        let sd = (from_above.iter().map(|x| (x - m).powi(2)).sum::<f64>() / k).sqrt();
+        (Some(m), Some(sd))
+    };
     TargetSummary {
         episodes: n,
         successes: ok,
@@ -171,6 +200,8 @@ fn target_summary(results: &[&EpisodeResult], clearance_m: f32) -> TargetSummary
             .iter()
             .filter(|&&e| e <= DOOR_POSE_TOLERANCE_M)
             .count(),
+        from_above_mean_s,
+        from_above_std_s,
     }
 }
 
@@ -276,6 +307,12 @@ pub fn report_lines(s: &Summary) -> Vec<String> {
                 notes.push(format!(
                     "{pair} releases under the mission's {clearance} m from an obstacle (ground truth): {} of {}{what}, the closest {closest:.2} m",
                     t.releases_under_mission_clearance, t.releases,
+                ));
+            }
+            if let (Some(m), Some(sd)) = (t.from_above_mean_s, t.from_above_std_s) {
+                notes.push(format!(
+                    "{pair} from above the house (the transit left out): {m:.1} s (std {sd:.1}) over the {} delivered",
+                    t.successes,
                 ));
             }
             if t.door_estimates > 0 {
@@ -411,5 +448,43 @@ mod tests {
             lines.contains("within 0.3 m of the true one in 2 of the 3 flights"),
             "{lines}"
         );
+    }
+
+    #[test]
+    fn from_above_the_house_leaves_the_transit_out_of_the_successes() {
+        let timed = |time_s: f64, transit: f64, success: bool| {
+            let mut r = flight(
+                Method::Doorstep,
+                DeliveryTarget::FrontDoor,
+                "s",
+                time_s,
+                success,
+            );
+            r.phase_times_s = vec![(Phase::Arrive, 0.0), (Phase::Transit, transit)];
+            r
+        };
+        // 100 - 20 and 110 - 10: 80 and 100; the failure is left out.
+        let rs = [
+            timed(100.0, 20.0, true),
+            timed(110.0, 10.0, true),
+            timed(180.0, 15.0, false),
+        ];
+        let refs: Vec<&EpisodeResult> = rs.iter().collect();
+        let s = summarize(&meta(vec![Method::Doorstep]), &refs, 1.0);
+        let d = s.get(Method::Doorstep, DeliveryTarget::FrontDoor).unwrap();
+        assert_eq!(
+            (d.from_above_mean_s, d.from_above_std_s),
+            (Some(90.0), Some(10.0))
+        );
+        let lines = report_lines(&s).join("\n");
+        assert!(
+            lines.contains("from above the house (the transit left out): 90.0 s (std 10.0)"),
+            "{lines}"
+        );
+        let none = summarize(&meta(vec![Method::Doorstep]), &refs[2..], 1.0);
+        let d = none
+            .get(Method::Doorstep, DeliveryTarget::FrontDoor)
+            .unwrap();
+        assert_eq!(d.from_above_mean_s, None);
     }
 }
