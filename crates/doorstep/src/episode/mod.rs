@@ -203,10 +203,6 @@ pub enum Recorder {
 /// 0.5 m in radius, so that at the hover height it is 0.42 m wide each side.
 const LATE_SHRUB: (f32, f32) = (0.5, 2.6);
 
-/// `scene` with a tall shrub halfway between the drone (true position,
-/// world x, y) and a point 2 m in front of the recipient's front door, where
-/// a straight flight to the door meets it; `None` when the drone is within
-/// 3 m of that point (no room to put it between them).
 /// [`EpisodeResult::drop_estimate_error_m`]: the stage's fused door
 /// estimate's drop point, `offset_m` out along its normal, moved from the
 /// estimated frame to the true one by the odometry's error at the last
@@ -227,6 +223,10 @@ fn drop_estimate_error(
     error.is_finite().then_some(error)
 }
 
+/// `scene` with a tall shrub halfway between the drone (true position,
+/// world x, y) and a point 2 m in front of the recipient's front door, where
+/// a straight flight to the door meets it; `None` when the drone is within
+/// 3 m of that point (no room to put it between them).
 fn with_obstacle_on_the_way(scene: &Scene, drone: Vec2) -> Option<(Scene, Bush)> {
     let recipient = scene.recipient();
     let door = scene.front_door(recipient)?;
