@@ -67,6 +67,11 @@ pub struct MissionContext {
     pub door_priors: Vec<(PriorRule, Vec2)>,
     /// The land check's stereo matcher, built at its first look.
     pub land_depth: Option<super::door::StereoDepth>,
+    /// The ground's estimated world z under the hover the descent ends at,
+    /// read by the range finder there (`Descend`). The spot's own ground
+    /// height comes from the aerial view and can sit most of a metre off;
+    /// the front-door stage flies its 1.5 m route on this one.
+    pub hover_ground_z: Option<f32>,
 }
 
 impl MissionContext {
@@ -115,6 +120,7 @@ impl MissionContext {
             near_miss_looks: 0,
             door_priors: Vec::new(),
             land_depth: None,
+            hover_ground_z: None,
         })
     }
 
@@ -147,12 +153,11 @@ impl MissionContext {
         let Some(view) = self.spot_view.as_ref().or(self.last.as_ref()) else {
             return Err("the front-door stage has no aerial view of the house to plan on".into());
         };
-        let mut stage = super::door::DoorStage::new(
-            view,
-            self.low_look.as_ref(),
-            spot.ground.z,
-            &self.config.door,
-        )?;
+        // The ground under the hover, measured, over the spot's estimate
+        // from above: a route flown 0.8 m too high meets a garage's eaves.
+        let ground_z = self.hover_ground_z.unwrap_or(spot.ground.z);
+        let mut stage =
+            super::door::DoorStage::new(view, self.low_look.as_ref(), ground_z, &self.config.door)?;
         // The door prior from every view so far, not the spot's alone: the
         // median of those the strongest rule found (one misread view cannot
         // place it; a walkway seen meeting the front outweighs a strip seen

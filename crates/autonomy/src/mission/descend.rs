@@ -84,6 +84,7 @@ impl PhaseBehaviour for Descend {
         if !at_height {
             return Step::stay(command);
         }
+        ctx.hover_ground_z = Some(ground_z);
         match ctx.target {
             DeliveryTarget::FrontDoor => Step::then(
                 command,
@@ -242,6 +243,26 @@ mod tests {
         ctx.config.land.check = false;
         let step = d.on_active(&mut ctx, &mut low.tick(30.1));
         assert_eq!(step.next, Transition::To(ActivePhase::Land(Land)));
+    }
+
+    #[test]
+    fn the_front_door_stage_flies_on_the_ground_the_range_finder_reads_at_the_hover() {
+        // The spot's ground height, estimated from above, 0.8 m above the
+        // true ground (door-8101's house 8116 flew its route that high).
+        let (mut ctx, mut d) = over(
+            crate::mission::testing::door_context(),
+            Vec3::new(3.5, 9.0, 0.8),
+        );
+        let mut low = FakeSensors::at(Vec3::new(3.5, 9.0, 2.0));
+        let step = d.on_active(&mut ctx, &mut low.tick(30.0));
+        assert!(
+            matches!(step.next, Transition::To(ActivePhase::DoorSearch(_))),
+            "{:?}",
+            step.next
+        );
+        assert_eq!(ctx.hover_ground_z, Some(0.0));
+        ctx.ensure_door_stage().unwrap();
+        assert_eq!(ctx.door.as_ref().map(|s| s.ground_z), Some(0.0));
     }
 
     #[test]
