@@ -65,9 +65,11 @@ pub struct TargetSummary {
     /// (`EpisodeResult::drop_estimate_error_m`).
     #[serde(default)]
     pub door_estimates_within_tolerance: usize,
-    /// Mean time of the successes from above the house (s): the flight
-    /// from the start to above the house (the transit) left out, as the
-    /// paper times it "from the top of the house"; `None` without one.
+    /// Mean time of the successes with the transit left out (s): the
+    /// flight at cruise height from the start toward the descent region.
+    /// Not the paper's measure: its 89.45 s runs from the top of the house
+    /// and takes in that flight, as `mean_time_s` does. `None` without a
+    /// success.
     #[serde(default)]
     pub from_above_mean_s: Option<f64>,
     /// Their standard deviation (s, of the population).
