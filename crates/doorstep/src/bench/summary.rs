@@ -109,15 +109,25 @@ impl Summary {
     }
 }
 
+/// The mean and the standard deviation (of the population) of `xs`;
+/// `None` when it is empty.
+fn mean_std(xs: &[f64]) -> Option<(f64, f64)> {
+    if xs.is_empty() {
+        return None;
+    }
+    let k = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / k;
+    let std = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / k).sqrt();
+    Some((mean, std))
+}
+
 /// The figures of `results` (all of one method and target).
 fn target_summary(results: &[&EpisodeResult], clearance_m: f32) -> TargetSummary {
     let n = results.len();
     let ok = results.iter().filter(|r| r.success).count();
     let mut times: Vec<f64> = results.iter().map(|r| r.time_s).collect();
     times.sort_by(f64::total_cmp);
-    let per = n.max(1) as f64;
-    let mean = times.iter().sum::<f64>() / per;
-    let std = (times.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / per).sqrt();
+    let (mean, std) = mean_std(&times).unwrap_or((0.0, 0.0));
     // Ground truth: where the region has no spot with the mission's
     // clearance, holding (no release) is the right outcome.
     let no_room: Vec<&&EpisodeResult> = results
@@ -166,18 +176,11 @@ fn target_summary(results: &[&EpisodeResult], clearance_m: f32) -> TargetSummary
             r.time_s - transit
         })
         .collect();
-    let (from_above_mean_s, from_above_std_s) = if from_above.is_empty() {
-        (None, None)
-    } else {
-        let k = from_above.len() as f64;
-        let m = from_above.iter().sum::<f64>() / k;
-        let sd = (from_above.iter().map(|x| (x - m).powi(2)).sum::<f64>() / k).sqrt();
-        (Some(m), Some(sd))
-    };
+    let (from_above_mean_s, from_above_std_s) = mean_std(&from_above).unzip();
     TargetSummary {
         episodes: n,
         successes: ok,
-        success_rate: ok as f64 / per,
+        success_rate: ok as f64 / n.max(1) as f64,
         mean_time_s: mean,
         std_time_s: std,
         median_time_s: times.get(n / 2).copied().unwrap_or(f64::NAN),
