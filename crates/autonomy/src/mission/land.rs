@@ -10,13 +10,30 @@ use doorstep_core::Command;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Land;
 
+/// The range finder may read this much less than the height over the
+/// ground measured at the hover (m) before something counts as standing
+/// under the drone: its noise (2 cm), the odometry's height drift, and a
+/// kerb or a step.
+pub const STANDING_UNDER_M: f32 = 0.3;
+
 impl PhaseBehaviour for Land {
     fn on_active(&mut self, ctx: &mut MissionContext, tick: &mut Tick<'_>) -> Step {
-        let landed = tick
-            .sensors
-            .range_down()
-            .map(|r| r.distance_m < ctx.config.land.landed_range_m)
-            .unwrap_or(false)
+        let range = tick.sensors.range_down().map(|r| r.distance_m).ok();
+        // The ground's height was measured at the hover; a reading well
+        // short of it is the top of something under the drone (a bush the
+        // front camera never saw, below its view): it is not landed on.
+        if let (Some(r), Some(ground_z)) = (range, ctx.hover_ground_z) {
+            let above_ground = tick.p().z - ground_z;
+            if r >= ctx.config.land.landed_range_m && r < above_ground - STANDING_UNDER_M {
+                let reason = format!(
+                    "something stands under the drone: the range finder reads {r:.2} m where \
+                     the ground measured at the hover is {above_ground:.2} m down; not landing \
+                     on it: hover and report, the package kept"
+                );
+                return Step::then(Command::Hover, Transition::Fail(reason));
+            }
+        }
+        let landed = range.is_some_and(|r| r < ctx.config.land.landed_range_m)
             && tick.odo.velocity.length() < ctx.config.settle_speed_mps;
         if landed {
             return Step::then(Command::Land, Transition::To(ActivePhase::Release(Release)));
@@ -47,6 +64,28 @@ mod tests {
         assert_eq!(
             Land.on_active(&mut ctx, &mut down.tick(2.0)).next,
             Transition::Stay
+        );
+    }
+
+    #[test]
+    fn it_does_not_land_on_what_stands_under_it() {
+        let mut ctx = context(DeliveryTarget::FrontDoor);
+        ctx.hover_ground_z = Some(0.0);
+        // 1.5 m up over open ground: down it goes.
+        let mut open = FakeSensors::at(Vec3::new(0.0, -12.0, 1.5));
+        assert_eq!(
+            Land.on_active(&mut ctx, &mut open.tick(0.0)),
+            Step::stay(Command::Land)
+        );
+        // The same height with a bush's top 0.8 m under the drone.
+        let mut over_bush = FakeSensors::at(Vec3::new(0.0, -12.0, 1.5));
+        over_bush.range_m = Some(0.8);
+        let step = Land.on_active(&mut ctx, &mut over_bush.tick(1.0));
+        assert_eq!(step.command, Command::Hover);
+        assert!(
+            matches!(&step.next, Transition::Fail(why) if why.contains("stands under")),
+            "{:?}",
+            step.next
         );
     }
 }

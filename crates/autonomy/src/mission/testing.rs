@@ -103,6 +103,9 @@ pub struct FakeSensors {
     pub range_ok: bool,
     /// Whether there is a front stereo camera (blank images).
     pub front_camera: bool,
+    /// What the range finder reads instead of the height over the ground
+    /// (z = 0): the top of something under the drone.
+    pub range_m: Option<f32>,
     frames: u64,
 }
 
@@ -119,6 +122,7 @@ impl FakeSensors {
             velocity: Vec3::ZERO,
             range_ok: true,
             front_camera: false,
+            range_m: None,
             frames: 0,
         }
     }
@@ -166,7 +170,7 @@ impl Sensors for FakeSensors {
         }
         Ok(RangeReading {
             stamp_s: 0.0,
-            distance_m: self.pose.position.z,
+            distance_m: self.range_m.unwrap_or(self.pose.position.z),
         })
     }
 

@@ -9,6 +9,7 @@
 use super::super::context::MissionContext;
 use super::super::land::Land;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
+use super::steer::{lookahead_for, steer};
 use super::{no_stage, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{DRONE_RADIUS_M, PlanningGrid, Replan, find_path, replan_path};
@@ -50,6 +51,12 @@ fn distance_to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
 /// nearest it on rings this far out (m). The release is scored within 1 m
 /// of the drop point.
 const GOAL_RINGS_M: [f32; 4] = [0.0, 0.15, 0.3, 0.45];
+
+/// The way down from the hover point is checked on the voxel map until
+/// the drone's underside is this high over the ground (m): above stereo's
+/// error on the ground (the land check's `ColumnConfig::min_height_m`). A
+/// bush by the door stands 0.5-1.5 m.
+const COLUMN_FLOOR_M: f32 = 0.3;
 
 /// Headings tried on each ring.
 const GOAL_RING_STEPS: usize = 12;
@@ -188,7 +195,14 @@ impl DoorApproach {
                 opened(&stage.approach_grid)
             }
         };
-        let hits = |p: Vec3| stage.voxels.segment_collides(p, p, DRONE_RADIUS_M);
+        // The hover point and the way down from it: the drone's sphere
+        // swept down to [`COLUMN_FLOOR_M`] over the ground.
+        let hits = |p: Vec3| {
+            let low = p
+                .truncate()
+                .extend((drop.z + COLUMN_FLOOR_M + DRONE_RADIUS_M).min(p.z));
+            stage.voxels.segment_collides(p, low, DRONE_RADIUS_M)
+        };
         let candidates = GOAL_RINGS_M.iter().flat_map(|r| {
             let steps = if *r == 0.0 { 1 } else { GOAL_RING_STEPS };
             (0..steps).map(move |k| {
@@ -210,7 +224,7 @@ impl DoorApproach {
                 return Err(format!(
                     "path blocked: the voxel map shows something within {DRONE_RADIUS_M} m of \
                      every point within {:.2} m of the point above the drop point ({:.1}, \
-                     {:.1}): hover and report, the package kept",
+                     {:.1}), or of the way down from it: hover and report, the package kept",
                     GOAL_RINGS_M[GOAL_RINGS_M.len() - 1],
                     drop.x,
                     drop.y
@@ -341,9 +355,9 @@ impl PhaseBehaviour for DoorApproach {
                 Transition::To(ActivePhase::Land(Land)),
             );
         };
-        if tick.arrived(ctx, goal) {
+        if self.next + 1 == self.path.len() && tick.arrived(ctx, goal) {
             self.next += 1;
-            if self.next == self.path.len() && self.goal_free {
+            if self.goal_free {
                 return Step::then(
                     Command::Position { p_world: goal, yaw },
                     Transition::To(ActivePhase::Land(Land)),
@@ -359,7 +373,20 @@ impl PhaseBehaviour for DoorApproach {
         } else {
             yaw
         };
-        Step::stay(Command::Position { p_world: goal, yaw })
+        // Through the waypoints, checked on the grid the path was planned
+        // on and the voxel map.
+        let (Some(stage), Some(grid)) = (ctx.door.as_ref(), self.grid.as_deref()) else {
+            return Step::stay(Command::Position { p_world: goal, yaw });
+        };
+        let lookahead = lookahead_for(tick.yaw(), yaw);
+        let carrot = steer(&self.path, &mut self.next, here, lookahead, |a, b| {
+            stage.way_is_clear(grid, a, b)
+        })
+        .unwrap_or(goal);
+        Step::stay(Command::Position {
+            p_world: carrot,
+            yaw,
+        })
     }
 }
 

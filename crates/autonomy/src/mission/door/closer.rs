@@ -13,6 +13,7 @@
 
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
+use super::steer::{lookahead_for, steer};
 use super::{DoorStage, no_stage, to_approach, trace_path};
 use crate::trace::TraceEvent;
 use doorstep_core::{Command, Vec2, Vec3};
@@ -203,10 +204,23 @@ impl PhaseBehaviour for DoorCloser {
             Some(&g) => g,
             None => self.path.last().copied().unwrap_or(here),
         };
-        if self.next < self.path.len() && tick.arrived(ctx, goal) {
+        if self.next + 1 == self.path.len() && tick.arrived(ctx, goal) {
             self.next += 1;
         }
-        Step::stay(Command::Position { p_world: goal, yaw })
+        // Through the waypoints (`steer`), checked on the approach's grid
+        // and the voxel map.
+        let Some(stage) = ctx.door.as_ref() else {
+            return no_stage();
+        };
+        let lookahead = lookahead_for(tick.yaw(), yaw);
+        let carrot = steer(&self.path, &mut self.next, here, lookahead, |a, b| {
+            stage.way_is_clear(&stage.approach_grid, a, b)
+        })
+        .unwrap_or(goal);
+        Step::stay(Command::Position {
+            p_world: carrot,
+            yaw,
+        })
     }
 }
 

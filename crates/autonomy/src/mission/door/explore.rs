@@ -17,6 +17,7 @@ use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::closer::DoorCloser;
 use super::search::yaw_error;
+use super::steer::{lookahead_for, steer};
 use super::{no_stage, to_approach, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::frontier::{ExploreStep, Explorer, project};
@@ -296,7 +297,7 @@ impl PhaseBehaviour for DoorExplore {
         };
         match self.path.get(self.next).copied() {
             Some(p) => {
-                if tick.arrived(ctx, p) {
+                if self.next + 1 == self.path.len() && tick.arrived(ctx, p) {
                     self.next += 1;
                 }
                 let ahead = p.truncate() - here.truncate();
@@ -305,7 +306,20 @@ impl PhaseBehaviour for DoorExplore {
                 } else {
                     facing.y.atan2(facing.x)
                 };
-                Step::stay(Command::Position { p_world: p, yaw })
+                // Through the waypoints as every door phase flies
+                // (`steer`): the baseline gets the same flight.
+                let Some(stage) = ctx.door.as_ref() else {
+                    return no_stage();
+                };
+                let lookahead = lookahead_for(tick.yaw(), yaw);
+                let carrot = steer(&self.path, &mut self.next, here, lookahead, |a, b| {
+                    stage.way_is_clear(&stage.approach_grid, a, b)
+                })
+                .unwrap_or(p);
+                Step::stay(Command::Position {
+                    p_world: carrot,
+                    yaw,
+                })
             }
             None => {
                 // At the goal: face the unknown, look, and it is served.

@@ -5,6 +5,7 @@
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::closer::DoorCloser;
+use super::steer::{lookahead_for, steer};
 use super::{no_stage, to_approach, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{
@@ -227,7 +228,9 @@ impl PhaseBehaviour for DoorFollow {
         let Some(stage) = ctx.door.as_ref() else {
             return no_stage();
         };
-        let Some(&goal) = self.path.get(self.next) else {
+        let finished = self.next + 1 >= self.path.len()
+            && self.path.last().is_none_or(|&end| tick.arrived(ctx, end));
+        let Some(&goal) = self.path.get(self.next).filter(|_| !finished) else {
             let reason = format!(
                 "door not found: flew the route round the house ({} stereo frames) and saw no \
                  front door on the chosen roof's footprint: hover and report, the package kept",
@@ -248,9 +251,16 @@ impl PhaseBehaviour for DoorFollow {
         } else {
             to_house.y.atan2(to_house.x)
         };
-        if tick.arrived(ctx, goal) {
-            self.next += 1;
-        }
-        Step::stay(Command::Position { p_world: goal, yaw })
+        // Through the waypoints, checked on the approach's grid (the
+        // obstacles as they stand at this height) and the voxel map.
+        let lookahead = lookahead_for(tick.yaw(), yaw);
+        let carrot = steer(&self.path, &mut self.next, here, lookahead, |a, b| {
+            stage.way_is_clear(&stage.approach_grid, a, b)
+        })
+        .unwrap_or(goal);
+        Step::stay(Command::Position {
+            p_world: carrot,
+            yaw,
+        })
     }
 }

@@ -35,6 +35,7 @@ pub mod follow;
 pub mod garage;
 pub mod search;
 pub mod shape;
+pub mod steer;
 
 pub use depth::{FrontDepth, StereoDepth};
 
@@ -468,6 +469,16 @@ impl DoorStage {
             }
             Err(e) => Err(e.to_string()),
         }
+    }
+
+    /// Whether the straight way from `a` to `b` may be flown: free on
+    /// `grid` and, for the drone's sphere, on the voxel map
+    /// ([`steer::steer`]'s test).
+    pub fn way_is_clear(&self, grid: &PlanningGrid, a: Vec3, b: Vec3) -> bool {
+        grid.segment_is_free(a.truncate(), b.truncate())
+            && !self
+                .voxels
+                .segment_collides(a, b, doorstep_planning::route::DRONE_RADIUS_M)
     }
 
     /// Whether the track holds enough agreeing observations to approach.
