@@ -9,7 +9,8 @@
 use super::super::context::MissionContext;
 use super::super::land::Land;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
-use super::steer::{lookahead_for, steer};
+use super::path::FlightPath;
+use super::steer::lookahead_for;
 use super::{no_stage, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{DRONE_RADIUS_M, PlanningGrid, Replan, find_path, replan_path};
@@ -72,8 +73,7 @@ const FACE_TRAVEL_BEYOND_M: f32 = 0.8;
 /// The DoorApproach phase.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct DoorApproach {
-    path: Vec<Vec3>,
-    next: usize,
+    path: FlightPath,
     drop: Option<Vec3>,
     grid: Option<Box<PlanningGrid>>,
     /// The door point `grid` was opened round.
@@ -275,10 +275,9 @@ impl DoorApproach {
                 None => return Err(format!("path blocked on the way to the door: {e}")),
             },
         };
-        self.path = path;
-        self.next = 1;
+        self.path = FlightPath::new(path);
         self.grid = Some(Box::new(grid));
-        trace_path(&mut ctx.trace, now, purpose, &self.path);
+        trace_path(&mut ctx.trace, now, purpose, self.path.points());
         Ok(())
     }
 }
@@ -313,19 +312,11 @@ impl PhaseBehaviour for DoorApproach {
             if let Err(reason) = self.plan(ctx, tick.now, here, g, z) {
                 return Step::then(Command::Hover, Transition::Fail(reason));
             }
-        } else if looking && self.next < self.path.len() {
+        } else if looking && !self.path.is_done() {
             let (Some(stage), Some(grid)) = (ctx.door.as_ref(), self.grid.as_ref()) else {
                 return no_stage();
             };
-            match stage.replan_rest(
-                grid,
-                tick.now,
-                here,
-                &mut self.path,
-                &mut self.next,
-                &cfg,
-                &mut ctx.trace,
-            ) {
+            match stage.replan_rest(grid, tick.now, here, &mut self.path, &cfg, &mut ctx.trace) {
                 Ok(_) => {}
                 Err(e) => {
                     // The map has grown: choose the hover point again, and
@@ -342,21 +333,21 @@ impl PhaseBehaviour for DoorApproach {
         {
             return Step::then(Command::Hover, Transition::Fail(reason));
         }
-        if self.next >= self.path.len() && !self.goal_free {
+        if self.path.is_done() && !self.goal_free {
             // Short of the drop point with no free hover point yet: choose
             // again from here (it gives up this near).
             if let Err(reason) = self.plan(ctx, tick.now, here, g, z) {
                 return Step::then(Command::Hover, Transition::Fail(reason));
             }
         }
-        let Some(&goal) = self.path.get(self.next) else {
+        let Some(goal) = self.path.next_point() else {
             return Step::then(
                 Command::Position { p_world: here, yaw },
                 Transition::To(ActivePhase::Land(Land)),
             );
         };
-        if self.next + 1 == self.path.len() && tick.arrived(ctx, goal) {
-            self.next += 1;
+        if self.path.on_last_leg() && tick.arrived(ctx, goal) {
+            self.path.finish();
             if self.goal_free {
                 return Step::then(
                     Command::Position { p_world: goal, yaw },
@@ -379,10 +370,10 @@ impl PhaseBehaviour for DoorApproach {
             return Step::stay(Command::Position { p_world: goal, yaw });
         };
         let lookahead = lookahead_for(tick.yaw(), yaw);
-        let carrot = steer(&self.path, &mut self.next, here, lookahead, |a, b| {
-            stage.way_is_clear(grid, a, b)
-        })
-        .unwrap_or(goal);
+        let carrot = self
+            .path
+            .steer(here, lookahead, |a, b| stage.way_is_clear(grid, a, b))
+            .unwrap_or(goal);
         Step::stay(Command::Position {
             p_world: carrot,
             yaw,

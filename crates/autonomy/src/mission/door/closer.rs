@@ -13,7 +13,8 @@
 
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
-use super::steer::{lookahead_for, steer};
+use super::path::FlightPath;
+use super::steer::lookahead_for;
 use super::{DoorStage, no_stage, to_approach, trace_path};
 use crate::trace::TraceEvent;
 use doorstep_core::{Command, Vec2, Vec3};
@@ -89,8 +90,7 @@ impl DoorStage {
 #[derive(Debug, Clone, PartialEq)]
 pub struct DoorCloser {
     lead: Option<Vec2>,
-    path: Vec<Vec3>,
-    next: usize,
+    path: FlightPath,
     planned: bool,
     last_look_s: Option<f64>,
     looks_at_end: usize,
@@ -102,8 +102,7 @@ impl DoorCloser {
     pub(crate) fn then(resume: ActivePhase) -> Self {
         Self {
             lead: None,
-            path: Vec::new(),
-            next: 0,
+            path: FlightPath::default(),
             planned: false,
             last_look_s: None,
             looks_at_end: 0,
@@ -146,11 +145,17 @@ impl PhaseBehaviour for DoorCloser {
             let goal = lead + away * CLOSER_M;
             match find_path(&stage.grid, here.truncate(), goal, cfg.route.snap_radius_m) {
                 Ok(flat) => {
-                    self.path = std::iter::once(here)
-                        .chain(flat.iter().skip(1).map(|p| p.extend(z)))
-                        .collect();
-                    self.next = 1.min(self.path.len());
-                    trace_path(&mut ctx.trace, tick.now, "nearer to a far door", &self.path);
+                    self.path = FlightPath::new(
+                        std::iter::once(here)
+                            .chain(flat.iter().skip(1).map(|p| p.extend(z)))
+                            .collect(),
+                    );
+                    trace_path(
+                        &mut ctx.trace,
+                        tick.now,
+                        "nearer to a far door",
+                        self.path.points(),
+                    );
                 }
                 Err(e) => return self.give_up(ctx, tick.now, &format!("no path: {e}")),
             }
@@ -167,20 +172,19 @@ impl PhaseBehaviour for DoorCloser {
             if stage.door_found(&cfg) {
                 return to_approach();
             }
-            if self.next < self.path.len()
+            if !self.path.is_done()
                 && let Err(e) = stage.replan_rest(
                     &stage.grid,
                     tick.now,
                     here,
                     &mut self.path,
-                    &mut self.next,
                     &cfg,
                     &mut ctx.trace,
                 )
             {
                 return self.give_up(ctx, tick.now, &format!("the way is blocked: {e}"));
             }
-            if self.next >= self.path.len() {
+            if self.path.is_done() {
                 self.looks_at_end += 1;
                 if self.looks_at_end > LOOKS_AT_END {
                     let seen = ctx
@@ -200,12 +204,9 @@ impl PhaseBehaviour for DoorCloser {
         } else {
             tick.yaw()
         };
-        let goal = match self.path.get(self.next) {
-            Some(&g) => g,
-            None => self.path.last().copied().unwrap_or(here),
-        };
-        if self.next + 1 == self.path.len() && tick.arrived(ctx, goal) {
-            self.next += 1;
+        let goal = self.path.next_point().or(self.path.end()).unwrap_or(here);
+        if self.path.on_last_leg() && tick.arrived(ctx, goal) {
+            self.path.finish();
         }
         // Through the waypoints (`steer`), checked on the approach's grid
         // and the voxel map.
@@ -213,10 +214,12 @@ impl PhaseBehaviour for DoorCloser {
             return no_stage();
         };
         let lookahead = lookahead_for(tick.yaw(), yaw);
-        let carrot = steer(&self.path, &mut self.next, here, lookahead, |a, b| {
-            stage.way_is_clear(&stage.approach_grid, a, b)
-        })
-        .unwrap_or(goal);
+        let carrot = self
+            .path
+            .steer(here, lookahead, |a, b| {
+                stage.way_is_clear(&stage.approach_grid, a, b)
+            })
+            .unwrap_or(goal);
         Step::stay(Command::Position {
             p_world: carrot,
             yaw,

@@ -16,8 +16,9 @@
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::closer::DoorCloser;
+use super::path::FlightPath;
 use super::search::yaw_error;
-use super::steer::{lookahead_for, steer};
+use super::steer::lookahead_for;
 use super::{no_stage, to_approach, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::frontier::{ExploreStep, Explorer, project};
@@ -51,8 +52,7 @@ pub struct DoorExplore {
     /// The goal flown to and which way to look there.
     goal: Option<(Vec2, Vec2)>,
     goal_deadline_s: f64,
-    path: Vec<Vec3>,
-    next: usize,
+    path: FlightPath,
     /// Looks in a row that found the map closed round the drone.
     stuck: usize,
     /// A front door seen: where the drone holds, the door (x, y) it faces,
@@ -123,9 +123,8 @@ impl DoorExplore {
                             self.goal_deadline_s = now
                                 + GOAL_TIME_FACTOR * f64::from(length) / CRUISE_MPS
                                 + GOAL_SLACK_S;
-                            self.path = to_flight_height(&points, z);
-                            self.next = 1.min(self.path.len());
-                            trace_path(&mut ctx.trace, now, "frontier", &self.path);
+                            self.path = FlightPath::new(to_flight_height(&points, z));
+                            trace_path(&mut ctx.trace, now, "frontier", self.path.points());
                             return Ok(());
                         }
                         Err(_) => explorer.abandon(),
@@ -149,7 +148,6 @@ impl DoorExplore {
             let mut back = self.clone();
             back.goal = None;
             back.path.clear();
-            back.next = 0;
             let back = ActivePhase::DoorExplore(Box::new(back));
             return Some(Step::then(
                 Command::Hover,
@@ -185,7 +183,6 @@ impl DoorExplore {
         }
         self.goal = None;
         self.path.clear();
-        self.next = 0;
     }
 }
 
@@ -276,14 +273,13 @@ impl PhaseBehaviour for DoorExplore {
             // The rest of the path on the voxel map: blocked, the goal is
             // given up and the next look chooses another.
             if let Some(stage) = ctx.door.as_ref()
-                && self.next < self.path.len()
+                && !self.path.is_done()
                 && stage
                     .replan_rest(
                         &stage.grid,
                         tick.now,
                         here,
                         &mut self.path,
-                        &mut self.next,
                         &cfg,
                         &mut ctx.trace,
                     )
@@ -295,10 +291,10 @@ impl PhaseBehaviour for DoorExplore {
         let Some((_, facing)) = self.goal else {
             return Step::stay(Command::Hover);
         };
-        match self.path.get(self.next).copied() {
+        match self.path.next_point() {
             Some(p) => {
-                if self.next + 1 == self.path.len() && tick.arrived(ctx, p) {
-                    self.next += 1;
+                if self.path.on_last_leg() && tick.arrived(ctx, p) {
+                    self.path.finish();
                 }
                 let ahead = p.truncate() - here.truncate();
                 let yaw = if ahead.length() > 0.3 {
@@ -312,10 +308,12 @@ impl PhaseBehaviour for DoorExplore {
                     return no_stage();
                 };
                 let lookahead = lookahead_for(tick.yaw(), yaw);
-                let carrot = steer(&self.path, &mut self.next, here, lookahead, |a, b| {
-                    stage.way_is_clear(&stage.approach_grid, a, b)
-                })
-                .unwrap_or(p);
+                let carrot = self
+                    .path
+                    .steer(here, lookahead, |a, b| {
+                        stage.way_is_clear(&stage.approach_grid, a, b)
+                    })
+                    .unwrap_or(p);
                 Step::stay(Command::Position {
                     p_world: carrot,
                     yaw,
@@ -323,7 +321,7 @@ impl PhaseBehaviour for DoorExplore {
             }
             None => {
                 // At the goal: face the unknown, look, and it is served.
-                let at = self.path.last().copied().unwrap_or(here);
+                let at = self.path.end().unwrap_or(here);
                 let yaw = facing.y.atan2(facing.x);
                 // This tick's look, taken facing it, serves it.
                 if settled(yaw) && self.last_look_s == Some(tick.now) {

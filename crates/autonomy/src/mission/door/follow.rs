@@ -5,7 +5,8 @@
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::closer::DoorCloser;
-use super::steer::{lookahead_for, steer};
+use super::path::FlightPath;
+use super::steer::lookahead_for;
 use super::{no_stage, to_approach, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{
@@ -20,8 +21,7 @@ const LOOK_TOWARD_HOUSE_RAD: f32 = 30.0 * std::f32::consts::PI / 180.0;
 /// The DoorFollow phase: the path round the house and where along it.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct DoorFollow {
-    path: Vec<Vec3>,
-    next: usize,
+    path: FlightPath,
     planned: bool,
     last_look_s: Option<f64>,
     /// The route as planned, for turning back.
@@ -49,20 +49,20 @@ impl DoorFollow {
         };
         let cfg = &ctx.config.door;
         let mut along = 0.0;
-        for k in self.next + 1..self.path.len() {
-            along += self.path[k].distance(self.path[k - 1]);
+        let points = self.path.points();
+        for k in self.path.next_index() + 1..points.len() {
+            along += points[k].distance(points[k - 1]);
             if along > SKIP_AHEAD_M {
                 break;
             }
             let mut rest = vec![here];
-            rest.extend_from_slice(&self.path[k..]);
+            rest.extend_from_slice(&points[k..]);
             let detoured = match replan_path(&rest, &stage.voxels, &stage.grid, &cfg.replan) {
                 Ok(Replan::Clear) => rest,
                 Ok(Replan::Detoured { path, .. }) => path,
                 Err(_) => continue,
             };
-            self.path = detoured;
-            self.next = 1.min(self.path.len());
+            self.path = FlightPath::new(detoured);
             return Ok(());
         }
         Err(format!(
@@ -100,8 +100,7 @@ impl DoorFollow {
         let cfg = &ctx.config.door;
         let path = plan_route_path(&stage.grid, here.truncate(), &other_way, &cfg.route)
             .map_err(|e| e.to_string())?;
-        self.path = to_flight_height(&path.points, z);
-        self.next = 1.min(self.path.len());
+        self.path = FlightPath::new(to_flight_height(&path.points, z));
         self.turned_back = true;
         Ok(())
     }
@@ -136,9 +135,8 @@ impl PhaseBehaviour for DoorFollow {
             match route {
                 Ok((route, r)) => {
                     self.route = Some(route);
-                    self.path = to_flight_height(&r.points, z);
-                    self.next = 1.min(self.path.len());
-                    trace_path(&mut ctx.trace, tick.now, "route", &self.path);
+                    self.path = FlightPath::new(to_flight_height(&r.points, z));
+                    trace_path(&mut ctx.trace, tick.now, "route", self.path.points());
                 }
                 Err(e) => {
                     let reason = format!("path blocked: no route round the house: {e}");
@@ -148,7 +146,7 @@ impl PhaseBehaviour for DoorFollow {
         }
         if self.rejoin {
             self.rejoin = false;
-            if let Some(&target) = self.path.get(self.next)
+            if let Some(target) = self.path.next_point()
                 && let Ok(flat) = find_path(
                     &stage.grid,
                     here.truncate(),
@@ -156,12 +154,12 @@ impl PhaseBehaviour for DoorFollow {
                     cfg.route.snap_radius_m,
                 )
             {
+                let after = self.path.next_index() + 1;
                 let mut path = vec![here];
                 path.extend(flat.iter().skip(1).map(|p| p.extend(z)));
-                path.extend_from_slice(self.path.get(self.next + 1..).unwrap_or(&[]));
-                self.path = path;
-                self.next = 1.min(self.path.len());
-                trace_path(&mut ctx.trace, tick.now, "route", &self.path);
+                path.extend_from_slice(self.path.points().get(after..).unwrap_or(&[]));
+                self.path = FlightPath::new(path);
+                trace_path(&mut ctx.trace, tick.now, "route", self.path.points());
             }
         }
         // A frame, and the rest of the path checked on the voxel map, at
@@ -192,17 +190,9 @@ impl PhaseBehaviour for DoorFollow {
             // eaves, which the drone at 1.5 m flies under, and the
             // approach's 0.1 m margin. The voxel map's check of every
             // segment stands either way.
-            let replanned = (self.next < self.path.len()).then(|| {
+            let replanned = (!self.path.is_done()).then(|| {
                 let mut again = |grid| {
-                    stage.replan_rest(
-                        grid,
-                        tick.now,
-                        here,
-                        &mut self.path,
-                        &mut self.next,
-                        &cfg,
-                        &mut ctx.trace,
-                    )
+                    stage.replan_rest(grid, tick.now, here, &mut self.path, &cfg, &mut ctx.trace)
                 };
                 again(&stage.grid).or_else(|_| again(&stage.approach_grid))
             });
@@ -216,7 +206,7 @@ impl PhaseBehaviour for DoorFollow {
                     self.turn_back(ctx, here, z)
                 };
                 match turned {
-                    Ok(()) => trace_path(&mut ctx.trace, tick.now, "route", &self.path),
+                    Ok(()) => trace_path(&mut ctx.trace, tick.now, "route", self.path.points()),
                     Err(why) => {
                         let reason =
                             format!("path blocked on the route round the house: {e} ({why})");
@@ -228,9 +218,9 @@ impl PhaseBehaviour for DoorFollow {
         let Some(stage) = ctx.door.as_ref() else {
             return no_stage();
         };
-        let finished = self.next + 1 >= self.path.len()
-            && self.path.last().is_none_or(|&end| tick.arrived(ctx, end));
-        let Some(&goal) = self.path.get(self.next).filter(|_| !finished) else {
+        let finished = (self.path.is_done() || self.path.on_last_leg())
+            && self.path.end().is_none_or(|end| tick.arrived(ctx, end));
+        let Some(goal) = self.path.next_point().filter(|_| !finished) else {
             let reason = format!(
                 "door not found: flew the route round the house ({} stereo frames) and saw no \
                  front door on the chosen roof's footprint: hover and report, the package kept",
@@ -254,10 +244,12 @@ impl PhaseBehaviour for DoorFollow {
         // Through the waypoints, checked on the approach's grid (the
         // obstacles as they stand at this height) and the voxel map.
         let lookahead = lookahead_for(tick.yaw(), yaw);
-        let carrot = steer(&self.path, &mut self.next, here, lookahead, |a, b| {
-            stage.way_is_clear(&stage.approach_grid, a, b)
-        })
-        .unwrap_or(goal);
+        let carrot = self
+            .path
+            .steer(here, lookahead, |a, b| {
+                stage.way_is_clear(&stage.approach_grid, a, b)
+            })
+            .unwrap_or(goal);
         Step::stay(Command::Position {
             p_world: carrot,
             yaw,

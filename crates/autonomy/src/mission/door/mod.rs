@@ -22,6 +22,11 @@
 //!   down to the final height, A* on a grid under the eaves to the point
 //!   above it, replanned on the voxel map at 2 Hz, and land.
 //!
+//! Each phase that moves holds a [`path::FlightPath`] and is steered
+//! through it ([`steer`]: to a point 0.6 m ahead on it whose straight way
+//! is clear), its rest checked on the voxel map at every look
+//! ([`DoorStage::replan_rest`]).
+//!
 //! Every frame ([`DoorStage::look`]) is mapped into the voxel map (the
 //! paper's OctoMap) and searched for doors; a door's pose comes from its box
 //! and the depth (`doorstep_perception::door`), and only a door on the
@@ -33,6 +38,7 @@ pub(crate) mod depth;
 pub mod explore;
 pub mod follow;
 pub mod garage;
+pub mod path;
 pub mod search;
 pub mod shape;
 pub mod steer;
@@ -440,31 +446,25 @@ impl DoorStage {
         (wall.dot(to_camera) > 0.0).then(|| (point, wall.extend(0.0)))
     }
 
-    /// The rest of a path (`path[*next..]`, flown from `here`) checked on
-    /// the voxel map, detours planned on `grid` (the route's or the
-    /// approach's); with a detour round what the map shows, `path` becomes
-    /// the detoured path from the drone and `next` its first point ahead.
-    /// Whether it detoured; the error is "path blocked"'s words. A detour
-    /// is written to the trace.
-    #[allow(clippy::too_many_arguments)] // the path, its cursor and where to write: one call site each
+    /// The rest of a path (flown from `here`) checked on the voxel map,
+    /// detours planned on `grid` (the route's or the approach's); with a
+    /// detour round what the map shows, `path` becomes the detoured path
+    /// from the drone. Whether it detoured; the error is "path blocked"'s
+    /// words. A detour is written to the trace.
     pub fn replan_rest(
         &self,
         grid: &PlanningGrid,
         now: f64,
         here: Vec3,
-        path: &mut Vec<Vec3>,
-        next: &mut usize,
+        path: &mut path::FlightPath,
         config: &DoorConfig,
         trace: &mut crate::trace::MissionTrace,
     ) -> Result<bool, String> {
-        let mut remaining = vec![here];
-        remaining.extend_from_slice(path.get(*next..).unwrap_or(&[]));
-        match replan_path(&remaining, &self.voxels, grid, &config.replan) {
+        match replan_path(&path.rest_from(here), &self.voxels, grid, &config.replan) {
             Ok(Replan::Clear) => Ok(false),
             Ok(Replan::Detoured { path: detoured, .. }) => {
-                *path = detoured;
-                *next = 1.min(path.len());
-                trace_path(trace, now, "detour", path);
+                *path = path::FlightPath::new(detoured);
+                trace_path(trace, now, "detour", path.points());
                 Ok(true)
             }
             Err(e) => Err(e.to_string()),
