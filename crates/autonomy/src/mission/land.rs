@@ -1,5 +1,7 @@
 //! Land: down from the hover height until the range finder says the gear
-//! is on the ground and the drone has stopped.
+//! is on the ground and the drone has stopped; never onto something the
+//! range finder reads standing under the drone (it fails and keeps the
+//! package instead).
 
 use super::context::MissionContext;
 use super::release::Release;
