@@ -59,6 +59,16 @@ const GOAL_RINGS_M: [f32; 4] = [0.0, 0.15, 0.3, 0.45];
 /// bush by the door stands 0.5-1.5 m.
 const COLUMN_FLOOR_M: f32 = 0.3;
 
+/// Whether the voxel map leaves the hover point `p` and the way down from
+/// it to the ground at `ground_z` free: the drone's sphere swept down until
+/// its underside is [`COLUMN_FLOOR_M`] over the ground.
+fn way_down_is_clear(voxels: &doorstep_mapping::VoxelMap, p: Vec3, ground_z: f32) -> bool {
+    let low = p
+        .truncate()
+        .extend((ground_z + COLUMN_FLOOR_M + DRONE_RADIUS_M).min(p.z));
+    !voxels.segment_collides(p, low, DRONE_RADIUS_M)
+}
+
 /// Headings tried on each ring.
 const GOAL_RING_STEPS: usize = 12;
 
@@ -195,14 +205,7 @@ impl DoorApproach {
                 opened(&stage.approach_grid)
             }
         };
-        // The hover point and the way down from it: the drone's sphere
-        // swept down to [`COLUMN_FLOOR_M`] over the ground.
-        let hits = |p: Vec3| {
-            let low = p
-                .truncate()
-                .extend((drop.z + COLUMN_FLOOR_M + DRONE_RADIUS_M).min(p.z));
-            stage.voxels.segment_collides(p, low, DRONE_RADIUS_M)
-        };
+        let hits = |p: Vec3| !way_down_is_clear(&stage.voxels, p, drop.z);
         let candidates = GOAL_RINGS_M.iter().flat_map(|r| {
             let steps = if *r == 0.0 { 1 } else { GOAL_RING_STEPS };
             (0..steps).map(move |k| {
@@ -399,6 +402,38 @@ mod tests {
             map.insert_point_cloud(Vec3::new(0.0, 0.0, 1.5), &cloud, 0.0);
         }
         map
+    }
+
+    #[test]
+    fn a_bush_under_the_hover_point_closes_its_way_down_and_the_ground_does_not() {
+        let mut map = VoxelMap::new(VoxelMapConfig::default()).unwrap_or_else(|e| panic!("{e}"));
+        // A bush 0.7 m tall round (2, 0), and the ground round it, seen
+        // twice from 1.5 m up.
+        let bush = (0..8).flat_map(|i| {
+            (0..8).flat_map(move |j| {
+                (0..7).map(move |k| {
+                    Vec3::new(
+                        1.7 + 0.08 * i as f32,
+                        -0.3 + 0.08 * j as f32,
+                        0.1 * k as f32,
+                    )
+                })
+            })
+        });
+        let ground = (0..40).flat_map(|i| {
+            (0..40).map(move |j| Vec3::new(0.1 * i as f32, -2.0 + 0.1 * j as f32, 0.0))
+        });
+        let cloud: Vec<Vec3> = bush.chain(ground).collect();
+        for _ in 0..2 {
+            map.insert_point_cloud(Vec3::new(0.0, 0.0, 1.5), &cloud, 0.0);
+        }
+        // 1.5 m over the bush: the hover point itself is clear, the way
+        // down is not.
+        let over_bush = Vec3::new(2.0, 0.0, 1.5);
+        assert!(!map.segment_collides(over_bush, over_bush, DRONE_RADIUS_M));
+        assert!(!way_down_is_clear(&map, over_bush, 0.0));
+        // Over bare ground 1.5 m from the bush: clear to the floor.
+        assert!(way_down_is_clear(&map, Vec3::new(2.0, 1.5, 1.5), 0.0));
     }
 
     #[test]
