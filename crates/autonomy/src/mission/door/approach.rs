@@ -10,7 +10,6 @@ use super::super::context::MissionContext;
 use super::super::land::Land;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::path::FlightPath;
-use super::steer::lookahead_for;
 use super::{no_stage, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{DRONE_RADIUS_M, PlanningGrid, Replan, find_path, replan_path};
@@ -372,15 +371,7 @@ impl PhaseBehaviour for DoorApproach {
         let (Some(stage), Some(grid)) = (ctx.door.as_ref(), self.grid.as_deref()) else {
             return Step::stay(Command::Position { p_world: goal, yaw });
         };
-        let lookahead = lookahead_for(tick.yaw(), yaw);
-        let carrot = self
-            .path
-            .steer(here, lookahead, |a, b| stage.way_is_clear(grid, a, b))
-            .unwrap_or(goal);
-        Step::stay(Command::Position {
-            p_world: carrot,
-            yaw,
-        })
+        Step::stay(stage.fly_along(&mut self.path, grid, tick, yaw, goal))
     }
 }
 

@@ -14,7 +14,6 @@
 use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::path::FlightPath;
-use super::steer::lookahead_for;
 use super::{DoorStage, no_stage, to_approach, trace_path};
 use crate::trace::TraceEvent;
 use doorstep_core::{Command, Vec2, Vec3};
@@ -208,22 +207,12 @@ impl PhaseBehaviour for DoorCloser {
         if self.path.on_last_leg() && tick.arrived(ctx, goal) {
             self.path.finish();
         }
-        // Through the waypoints (`steer`), checked on the approach's grid
-        // and the voxel map.
+        // Through the waypoints, checked on the approach's grid and the
+        // voxel map.
         let Some(stage) = ctx.door.as_ref() else {
             return no_stage();
         };
-        let lookahead = lookahead_for(tick.yaw(), yaw);
-        let carrot = self
-            .path
-            .steer(here, lookahead, |a, b| {
-                stage.way_is_clear(&stage.approach_grid, a, b)
-            })
-            .unwrap_or(goal);
-        Step::stay(Command::Position {
-            p_world: carrot,
-            yaw,
-        })
+        Step::stay(stage.fly_along(&mut self.path, &stage.approach_grid, tick, yaw, goal))
     }
 }
 

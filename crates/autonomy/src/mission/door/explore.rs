@@ -18,7 +18,6 @@ use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::closer::DoorCloser;
 use super::path::FlightPath;
 use super::search::yaw_error;
-use super::steer::lookahead_for;
 use super::{no_stage, to_approach, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::frontier::{ExploreStep, Explorer, project};
@@ -307,17 +306,7 @@ impl PhaseBehaviour for DoorExplore {
                 let Some(stage) = ctx.door.as_ref() else {
                     return no_stage();
                 };
-                let lookahead = lookahead_for(tick.yaw(), yaw);
-                let carrot = self
-                    .path
-                    .steer(here, lookahead, |a, b| {
-                        stage.way_is_clear(&stage.approach_grid, a, b)
-                    })
-                    .unwrap_or(p);
-                Step::stay(Command::Position {
-                    p_world: carrot,
-                    yaw,
-                })
+                Step::stay(stage.fly_along(&mut self.path, &stage.approach_grid, tick, yaw, p))
             }
             None => {
                 // At the goal: face the unknown, look, and it is served.

@@ -6,7 +6,6 @@ use super::super::context::MissionContext;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::closer::DoorCloser;
 use super::path::FlightPath;
-use super::steer::lookahead_for;
 use super::{no_stage, to_approach, trace_path};
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{
@@ -243,16 +242,6 @@ impl PhaseBehaviour for DoorFollow {
         };
         // Through the waypoints, checked on the approach's grid (the
         // obstacles as they stand at this height) and the voxel map.
-        let lookahead = lookahead_for(tick.yaw(), yaw);
-        let carrot = self
-            .path
-            .steer(here, lookahead, |a, b| {
-                stage.way_is_clear(&stage.approach_grid, a, b)
-            })
-            .unwrap_or(goal);
-        Step::stay(Command::Position {
-            p_world: carrot,
-            yaw,
-        })
+        Step::stay(stage.fly_along(&mut self.path, &stage.approach_grid, tick, yaw, goal))
     }
 }

@@ -474,11 +474,35 @@ impl DoorStage {
     /// Whether the straight way from `a` to `b` may be flown: free on
     /// `grid` and, for the drone's sphere, on the voxel map
     /// ([`steer::steer`]'s test).
-    pub fn way_is_clear(&self, grid: &PlanningGrid, a: Vec3, b: Vec3) -> bool {
+    fn way_is_clear(&self, grid: &PlanningGrid, a: Vec3, b: Vec3) -> bool {
         grid.segment_is_free(a.truncate(), b.truncate())
             && !self
                 .voxels
                 .segment_collides(a, b, doorstep_planning::route::DRONE_RADIUS_M)
+    }
+
+    /// The command that flies a door phase's `path` through from where
+    /// `tick` has the drone, facing `yaw`: to the point
+    /// [`steer::lookahead_for`] ahead on it whose straight way is clear on
+    /// `grid` (the one the path was planned on, or the approach's) and the
+    /// voxel map, else to its next waypoint; to `fallback` when the path is
+    /// done.
+    pub(crate) fn fly_along(
+        &self,
+        path: &mut path::FlightPath,
+        grid: &PlanningGrid,
+        tick: &super::Tick<'_>,
+        yaw: f32,
+        fallback: Vec3,
+    ) -> doorstep_core::Command {
+        let lookahead = steer::lookahead_for(tick.yaw(), yaw);
+        let carrot = path
+            .steer(tick.p(), lookahead, |a, b| self.way_is_clear(grid, a, b))
+            .unwrap_or(fallback);
+        doorstep_core::Command::Position {
+            p_world: carrot,
+            yaw,
+        }
     }
 
     /// Whether the track holds enough agreeing observations to approach.
