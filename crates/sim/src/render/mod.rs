@@ -22,24 +22,27 @@
 //! [`Renderer::cast_ray`] and [`Renderer::distance_to_nearest`] serve the
 //! range finder and the collision checks.
 
+pub mod camera;
 pub mod demo;
 pub mod door_leaf;
 pub mod ground;
 pub mod light;
 pub mod noise;
+pub mod output;
 pub mod primitive;
 pub mod screen;
 pub mod shade;
 pub mod sungrid;
 
+pub use camera::CameraView;
+pub use output::{RayHit, RenderOutput};
+
 use crate::geometry::{MaterialKind, ObjectId, Surface, WorldGeometry};
-use doorstep_core::{
-    AerialClass, DepthImage, Intrinsics, LabelMap, Pose, T_BODY_DOWNCAM, T_BODY_FRONTCAM, Transform,
-};
+use doorstep_core::AerialClass;
 use glam::Vec3;
 use ground::GroundIndex;
-use image::RgbImage;
 use light::Light;
+use output::Buffers;
 use parry3d::bounding_volume::Aabb;
 use parry3d::partitioning::{Bvh, BvhBuildStrategy};
 use parry3d::query::Ray;
@@ -74,146 +77,6 @@ const CANOPY_GAP_THRESHOLD: f32 = 0.45;
 const CANOPY_OPAQUE_CHORD_M: f32 = 3.0;
 /// Maximum gap threshold (the noise must exceed it for light to pass).
 const CANOPY_GAP_THRESHOLD_MAX: f32 = 0.72;
-
-/// A pinhole camera: intrinsics and pose (`T_world_cam`, OpenCV camera axes).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CameraView {
-    /// Pinhole intrinsics.
-    pub intrinsics: Intrinsics,
-    /// Camera -> world.
-    pub t_world_cam: Transform,
-}
-
-impl CameraView {
-    /// A camera with these intrinsics at this pose.
-    pub fn new(intrinsics: Intrinsics, t_world_cam: Transform) -> CameraView {
-        CameraView {
-            intrinsics,
-            t_world_cam,
-        }
-    }
-
-    /// The default downward camera (512x512, 90 deg hfov, straight down) of a
-    /// vehicle at `pose`: `T_world_cam = pose * T_BODY_DOWNCAM`.
-    pub fn down(pose: &Pose) -> CameraView {
-        Self::down_with(pose, Intrinsics::default_down())
-    }
-
-    /// The downward camera with other intrinsics.
-    pub fn down_with(pose: &Pose, intrinsics: Intrinsics) -> CameraView {
-        CameraView::new(intrinsics, pose.to_transform().compose(&T_BODY_DOWNCAM))
-    }
-
-    /// The front (left stereo) camera of a vehicle at `pose`.
-    pub fn front(pose: &Pose, intrinsics: Intrinsics) -> CameraView {
-        CameraView::new(intrinsics, pose.to_transform().compose(&T_BODY_FRONTCAM))
-    }
-
-    /// The rectified front stereo pair `(left, right)`: the right camera sits
-    /// `baseline_m` along the left camera's x axis, with the same orientation.
-    pub fn stereo_pair(
-        pose: &Pose,
-        intrinsics: Intrinsics,
-        baseline_m: f32,
-    ) -> (CameraView, CameraView) {
-        let left = Self::front(pose, intrinsics);
-        let offset = Transform {
-            rotation: glam::Quat::IDENTITY,
-            translation: Vec3::new(baseline_m, 0.0, 0.0),
-        };
-        let right = CameraView::new(intrinsics, left.t_world_cam.compose(&offset));
-        (left, right)
-    }
-
-    /// The world ray `(origin, unit direction)` through pixel coordinate
-    /// `(u, v)` (continuous; the centre of pixel `(i, j)` is `(i + 0.5, j + 0.5)`).
-    pub fn ray(&self, u: f32, v: f32) -> (Vec3, Vec3) {
-        (
-            self.t_world_cam.translation,
-            self.t_world_cam.transform_vector(self.intrinsics.ray(u, v)),
-        )
-    }
-}
-
-/// One rendered view with per-pixel ground truth (all row-major, `v * width + u`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct RenderOutput {
-    /// The camera image (sRGB).
-    pub rgb: RgbImage,
-    /// Ground-truth aerial class ([`SKY_CLASS`] for sky).
-    pub labels: LabelMap,
-    /// Depth along the optical axis (m); `f32::INFINITY` for sky.
-    pub depth: DepthImage,
-    /// Object id per pixel ([`NO_OBJECT`] for sky).
-    pub object: Vec<u32>,
-    /// Lot id per pixel ([`NO_LOT`] for none).
-    pub lot: Vec<u32>,
-}
-
-impl RenderOutput {
-    /// Width (pixels).
-    pub fn width(&self) -> usize {
-        self.depth.width
-    }
-
-    /// Height (pixels).
-    pub fn height(&self) -> usize {
-        self.depth.height
-    }
-
-    /// The object seen at `(u, v)`; `None` outside the image or for sky.
-    pub fn object_at(&self, u: usize, v: usize) -> Option<ObjectId> {
-        if u >= self.width() || v >= self.height() {
-            return None;
-        }
-        self.object
-            .get(v * self.width() + u)
-            .copied()
-            .filter(|&o| o != NO_OBJECT)
-    }
-
-    /// The lot seen at `(u, v)`; `None` outside the image or where no lot.
-    pub fn lot_at(&self, u: usize, v: usize) -> Option<u32> {
-        if u >= self.width() || v >= self.height() {
-            return None;
-        }
-        self.lot
-            .get(v * self.width() + u)
-            .copied()
-            .filter(|&o| o != NO_LOT)
-    }
-
-    /// A grey-scale picture of the depth: white at `near_m`, black at `far_m`
-    /// and beyond; sky is drawn dark blue.
-    pub fn depth_to_rgb(&self, near_m: f32, far_m: f32) -> RgbImage {
-        let span = (far_m - near_m).max(1e-3);
-        RgbImage::from_fn(self.width() as u32, self.height() as u32, |u, v| {
-            let d = self
-                .depth
-                .get(u as usize, v as usize)
-                .unwrap_or(f32::INFINITY);
-            if !d.is_finite() {
-                return image::Rgb([10, 20, 60]);
-            }
-            let g = (1.0 - (d - near_m) / span).clamp(0.0, 1.0);
-            let g = (g * 255.0 + 0.5) as u8;
-            image::Rgb([g, g, g])
-        })
-    }
-}
-
-/// The first surface along a ray.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RayHit {
-    /// Distance from the origin along the unit direction (m).
-    pub distance: f32,
-    /// World point hit.
-    pub point: Vec3,
-    /// Unit surface normal, facing the ray's origin.
-    pub normal: Vec3,
-    /// What was hit.
-    pub surface: Surface,
-}
 
 /// What a ray found, before shading.
 #[derive(Debug, Clone, Copy)]
@@ -767,52 +630,12 @@ fn ground_t(o: Vec3, d: Vec3, max_dist: f32) -> Option<f32> {
     (t > T_EPSILON_M && t < max_dist).then_some(t)
 }
 
-/// Output buffers of one render.
-struct Buffers {
-    rgb: Vec<u8>,
-    depth: Vec<f32>,
-    object: Vec<u32>,
-    lot: Vec<u32>,
-    class: Vec<u8>,
-}
-
-impl Buffers {
-    fn new(w: usize, h: usize) -> Buffers {
-        Buffers {
-            rgb: vec![0; w * h * 3],
-            depth: vec![f32::INFINITY; w * h],
-            object: vec![NO_OBJECT; w * h],
-            lot: vec![NO_LOT; w * h],
-            class: vec![SKY_CLASS.index(); w * h],
-        }
-    }
-
-    fn finish(self, w: usize, h: usize) -> RenderOutput {
-        let classes = self.class;
-        let labels = LabelMap::from_fn(w, h, |u, v| {
-            AerialClass::from_index(classes[v * w + u]).unwrap_or(SKY_CLASS)
-        });
-        let rgb = RgbImage::from_raw(w as u32, h as u32, self.rgb)
-            .unwrap_or_else(|| RgbImage::new(w as u32, h as u32));
-        RenderOutput {
-            rgb,
-            labels,
-            depth: DepthImage {
-                width: w,
-                height: h,
-                data: self.depth,
-            },
-            object: self.object,
-            lot: self.lot,
-        }
-    }
-}
-
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
     use crate::geometry::Lighting;
+    use doorstep_core::{Intrinsics, Pose};
 
     /// The hit as comparable bits: `(primitive or u32::MAX for ground, t)`.
     fn key(h: Option<Hit>) -> Option<(u32, u32)> {
