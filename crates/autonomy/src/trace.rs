@@ -137,6 +137,40 @@ pub struct Snapshot {
     pub plan: DescentPlan,
 }
 
+impl Snapshot {
+    /// Whether world point `p` lies in this image's descent region or within
+    /// `tolerance_m` of it; false when the image did not see `p`.
+    pub fn region_near(&self, p: Vec3, tolerance_m: f32) -> bool {
+        let mask = &self.plan.region.mask;
+        let k = self
+            .frame
+            .intrinsics
+            .scaled_to(self.labels.width() as u32, self.labels.height() as u32);
+        let p_cam = self.frame.t_world_cam_est().inverse().transform_point(p);
+        let Some((u, v)) = k.project(p_cam) else {
+            return false;
+        };
+        let m_per_px = self.plan.m_per_px.min_element();
+        if !(u.is_finite() && v.is_finite() && m_per_px.is_finite() && m_per_px > 0.0) {
+            return false;
+        }
+        let r = (tolerance_m / m_per_px).ceil() as i64;
+        let (u0, v0) = (u.floor() as i64, v.floor() as i64);
+        let (w, h) = (mask.width() as i64, mask.height() as i64);
+        (-r..=r).any(|dv| {
+            (-r..=r).any(|du| {
+                let (x, y) = (u0 + du, v0 + dv);
+                (du * du + dv * dv) <= r * r
+                    && x >= 0
+                    && y >= 0
+                    && x < w
+                    && y < h
+                    && mask.get(x as usize, y as usize)
+            })
+        })
+    }
+}
+
 /// One front stereo frame of the front-door stage, kept for pictures.
 #[derive(Debug, Clone)]
 pub struct DoorShot {

@@ -201,6 +201,23 @@ fn motion_heads_for_the_region_and_stops_over_it() {
     assert!(p.motion.is_none());
 }
 
+#[test]
+fn a_front_door_delivery_heads_for_its_spot_and_the_paved_area_for_its_centroid() {
+    let s = Scene::new(SceneSpec::default());
+    let door = plan(&s, DeliveryTarget::FrontDoor);
+    let m = door.motion.unwrap();
+    assert_eq!(m.goal, MotionGoal::Spot);
+    let spot = door.safe_spot().unwrap();
+    assert_eq!(m.goal_px, spot.center_px);
+    let toward_spot = (spot.center_px - door.p_drone_px).normalize();
+    assert!(m.direction_px.dot(toward_spot) > 0.999, "{m:?}");
+    // The front paved area, the same region, keeps Eq. 6: its centroid.
+    let paved = plan(&s, DeliveryTarget::FrontPaved);
+    let m = paved.motion.unwrap();
+    assert_eq!(m.goal, MotionGoal::RegionCentroid);
+    assert_eq!(Some(m.goal_px), paved.region.centroid_px);
+}
+
 fn plan_with(s: &Scene, target: DeliveryTarget, config: DescentConfig) -> DescentPlan {
     let view = AerialView {
         labels: &s.labels,

@@ -222,6 +222,13 @@ pub struct TransitConfig {
     /// up by obstacles moves as the view does, and chasing it forever helps
     /// nobody. The safe-spot search looks at the whole region anyway.
     pub transit_patience_s: f64,
+    /// For the front door, the flight to the spot descends to this altitude
+    /// (m) when the drone arrived higher. Every metre of it comes down while
+    /// the drone also flies across (one 0.5 m/s limit on the whole velocity),
+    /// which a level flight and then a vertical descent spend apart. The
+    /// spot is still chosen and confirmed within the 20-30 m the segmenter
+    /// was trained on. The yards and the paved area keep the arrival's height.
+    pub door_cruise_height_m: f32,
 }
 
 /// [`super::safe_spot`]: the search, and a second look at a near miss.
@@ -356,6 +363,7 @@ impl Default for TransitConfig {
             resegment_period_s: 1.0,
             max_transit_s: 120.0,
             transit_patience_s: 30.0,
+            door_cruise_height_m: 20.0,
         }
     }
 }
@@ -494,6 +502,10 @@ impl MissionConfig {
         let metres = [
             ("hover_height_m", self.hover_height_m),
             ("cruise_speed_mps", self.cruise_speed_mps),
+            (
+                "transit.door_cruise_height_m",
+                self.transit.door_cruise_height_m,
+            ),
             ("position_tolerance_m", self.position_tolerance_m),
             ("settle_speed_mps", self.settle_speed_mps),
             ("range_agreement_m", self.range_agreement_m),

@@ -44,6 +44,9 @@ pub struct MissionContext {
     pub perception_failures: u32,
     /// Altitude to hold while flying at cruise height (m, estimated world z).
     pub cruise_z: f32,
+    /// The front door's spot the transit headed for (world, estimated):
+    /// the safe-spot search keeps it while its image still finds it clear.
+    pub transit_spot: Option<Vec3>,
     /// The spot, once the safe-spot search chose one.
     pub spot: Option<Spot>,
     /// Looks from straight above the spot taken so far.
@@ -111,6 +114,7 @@ impl MissionContext {
             last_perception_s: f64::NEG_INFINITY,
             perception_failures: 0,
             cruise_z: 0.0,
+            transit_spot: None,
             spot: None,
             spot_refinements: 0,
             spot_view: None,
@@ -156,8 +160,14 @@ impl MissionContext {
         // The ground under the hover, measured, over the spot's estimate
         // from above: a route flown 0.8 m too high meets a garage's eaves.
         let ground_z = self.hover_ground_z.unwrap_or(spot.ground.z);
-        let mut stage =
-            super::door::DoorStage::new(view, self.low_look.as_ref(), ground_z, &self.config.door)?;
+        let arrival = self.trace.snapshots.iter().find(|s| s.name == "arrival");
+        let mut stage = super::door::DoorStage::new(
+            view,
+            arrival,
+            self.low_look.as_ref(),
+            ground_z,
+            &self.config.door,
+        )?;
         // The door prior from every view so far, not the spot's alone: the
         // median of those the strongest rule found (one misread view cannot
         // place it; a walkway seen meeting the front outweighs a strip seen

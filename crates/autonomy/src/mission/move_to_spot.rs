@@ -137,34 +137,7 @@ fn mark_verified(ctx: &mut MissionContext) {
 /// such an image.
 fn in_spot_view_region(ctx: &MissionContext, p: Vec3) -> Option<bool> {
     let view = ctx.spot_view.as_ref()?;
-    let mask = &view.plan.region.mask;
-    let k = view
-        .frame
-        .intrinsics
-        .scaled_to(view.labels.width() as u32, view.labels.height() as u32);
-    let p_cam = view.frame.t_world_cam_est().inverse().transform_point(p);
-    let Some((u, v)) = k.project(p_cam) else {
-        return Some(false);
-    };
-    let m_per_px = view.plan.m_per_px.min_element();
-    if !(u.is_finite() && v.is_finite() && m_per_px.is_finite() && m_per_px > 0.0) {
-        return Some(false);
-    }
-    let r = (ctx.config.confirm.retarget_region_tolerance_m / m_per_px).ceil() as i64;
-    let (u0, v0) = (u.floor() as i64, v.floor() as i64);
-    let (w, h) = (mask.width() as i64, mask.height() as i64);
-    let near = (-r..=r).any(|dv| {
-        (-r..=r).any(|du| {
-            let (x, y) = (u0 + du, v0 + dv);
-            (du * du + dv * dv) <= r * r
-                && x >= 0
-                && y >= 0
-                && x < w
-                && y < h
-                && mask.get(x as usize, y as usize)
-        })
-    });
-    Some(near)
+    Some(view.region_near(p, ctx.config.confirm.retarget_region_tolerance_m))
 }
 
 #[cfg(test)]

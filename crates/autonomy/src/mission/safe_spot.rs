@@ -36,7 +36,9 @@ impl PhaseBehaviour for SafeSpot {
             Ok(spot) => {
                 ctx.keep_snapshot("safe-spot");
                 ctx.spot_view = ctx.last.clone();
-                ctx.choose_spot(tick.now, spot.ground_world_est, spot.clearance_m);
+                let (ground, clearance) =
+                    held_spot(ctx, &plan).unwrap_or((spot.ground_world_est, spot.clearance_m));
+                ctx.choose_spot(tick.now, ground, clearance);
                 Transition::To(ActivePhase::MoveToSpot(MoveToSpot))
             }
             Err(e) => match near_miss_point(ctx, &plan, tick.p()) {
@@ -53,6 +55,21 @@ impl PhaseBehaviour for SafeSpot {
         };
         Step::then(Command::Hover, next)
     }
+}
+
+/// The spot the transit headed for, with its clearance in `plan`, when this
+/// image (the latest) still finds it in the descent region (within
+/// `ConfirmConfig::retarget_region_tolerance_m`, as a re-target) and the
+/// clearance there: a spot of nearly equal rank elsewhere (the other of two
+/// walkways) is not worth the flight across. A spot chosen far off, that
+/// this nearer view puts outside the region (another lot's paving), is not
+/// kept.
+fn held_spot(ctx: &MissionContext, plan: &DescentPlan) -> Option<(Vec3, f32)> {
+    let held = ctx.transit_spot?;
+    let tolerance_m = ctx.config.confirm.retarget_region_tolerance_m;
+    let in_region = ctx.last.as_ref()?.region_near(held, tolerance_m);
+    let clearance = ctx.clearance_at(plan, held)?;
+    (in_region && clearance >= ctx.config.descent.clearance_m).then_some((held, clearance))
 }
 
 /// Where to search again from after a search found no spot: the best point
@@ -89,6 +106,28 @@ mod tests {
         // Behind the house (y < -5), 2.5 m from the roof and the back fence.
         assert!(spot.y <= -7.4 && spot.y >= -17.6, "{spot:?}");
         assert!(ctx.spot_view.is_some());
+    }
+
+    #[test]
+    fn the_transit_s_spot_is_kept_while_this_image_finds_it_clear() {
+        let choose = |held: Vec3| {
+            let mut ctx = context(DeliveryTarget::FrontDoor);
+            ctx.transit_spot = Some(held);
+            let mut sensors = FakeSensors::at(Vec3::new(3.5, 9.0, 25.0));
+            let step = SafeSpot.on_active(&mut ctx, &mut sensors.tick(0.0));
+            assert_eq!(
+                step.next,
+                Transition::To(ActivePhase::MoveToSpot(MoveToSpot))
+            );
+            ctx.spot.expect("a spot is chosen").ground
+        };
+        // On the driveway 7 m from the roof: clear, kept.
+        let clear = Vec3::new(3.5, 12.0, 0.0);
+        assert_eq!(choose(clear), clear);
+        // 1 m from the roof: not clear, this image's own spot instead.
+        let tight = Vec3::new(3.5, 6.0, 0.0);
+        let own = choose(tight);
+        assert!(own.y >= 7.4, "{own:?}");
     }
 
     #[test]

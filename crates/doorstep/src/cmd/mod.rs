@@ -28,7 +28,7 @@ pub struct DoorArgs {
     /// front pair) or `oracle` (the renderer's true depth, for ablations).
     #[arg(long, value_enum, default_value = "stereo")]
     pub depth: DepthKind,
-    /// Put a tall shrub on the way to the front door once the drone is
+    /// Put a shrub (1.2 m) on the way to the front door once the drone is
     /// down, after the aerial images (something only stereo can see).
     #[arg(long)]
     pub obstacle_after_photo: bool,

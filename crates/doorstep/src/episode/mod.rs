@@ -67,7 +67,7 @@ pub struct EpisodeSpec {
     pub door_detector: Option<DoorDetectorKind>,
     /// The front-door stage's depth.
     pub depth: DepthKind,
-    /// Put a tall shrub on the way to the front door once the drone is down
+    /// Put a shrub (1.2 m) on the way to the front door once the drone is down
     /// at the hover height, after every aerial image: something only the
     /// front stereo camera can see.
     pub obstacle_after_photo: bool,
@@ -199,9 +199,15 @@ pub enum Recorder {
     On,
 }
 
-/// The shrub [`EpisodeSpec::obstacle_after_photo`] puts down: 2.6 m tall,
-/// 0.5 m in radius, so that at the hover height it is 0.42 m wide each side.
-const LATE_SHRUB: (f32, f32) = (0.5, 2.6);
+/// The shrub [`EpisodeSpec::obstacle_after_photo`] puts down (radius,
+/// height, m): 1.2 m tall, above the bottom of the drone's 0.4 m sphere at
+/// the approach's 1.5 m, so the approach must go round it. Taller, it hides
+/// the door from a hover point straight in front of it (the spot nearest
+/// the door prior usually is): 2.6 m tall, every heading of the search saw
+/// under 70 % of the door, and the door was found only at the end of the
+/// route round the house. Over a 1.2 m shrub the door shows 80 % of its
+/// height from 2 m.
+const LATE_SHRUB: (f32, f32) = (0.5, 1.2);
 
 /// [`EpisodeResult::drop_estimate_error_m`]: the stage's fused door
 /// estimate's drop point, `offset_m` out along its normal, moved from the
@@ -223,7 +229,7 @@ fn drop_estimate_error(
     error.is_finite().then_some(error)
 }
 
-/// `scene` with a tall shrub halfway between the drone (true position,
+/// `scene` with a shrub halfway between the drone (true position,
 /// world x, y) and a point 2 m in front of the recipient's front door, where
 /// a straight flight to the door meets it; `None` when the drone is within
 /// 3 m of that point (no room to put it between them).

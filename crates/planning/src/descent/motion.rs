@@ -20,6 +20,10 @@ pub enum MotionGoal {
     /// The region is not in view: the side of the house where it should be
     /// (along `v_front` for the front regions, against it for the back yard).
     ExpectedSide,
+    /// The safe spot this image chose (the front-door target): that spot is
+    /// one point (the one nearest the door prior), not anywhere in the region,
+    /// so heading for the region's centroid and then back to it is a dog-leg.
+    Spot,
 }
 
 /// A direction to fly at constant altitude.

@@ -422,12 +422,21 @@ impl DescentPlanner {
 
         // Eq. 6 and the stop test.
         let over_region = is_over_region(&region.mask, p_drone_px);
-        let motion = match region.centroid_px {
-            Some(c) if !over_region => {
+        // The front door's spot is the one nearest the door (the prior, the
+        // oracle's drop point, or frontier's draw), so the drone heads for it
+        // rather than for the region's centroid. The yards and the front
+        // paved area keep Eq. 6: any spot in their region will do.
+        let spot_goal = match (&safe_spot, target) {
+            (Ok(s), DeliveryTarget::FrontDoor) => Some(s.center_px),
+            _ => None,
+        };
+        let motion = match (spot_goal, region.centroid_px) {
+            _ if over_region => None,
+            (Some(s), _) => motion_toward(p_drone_px, s, MotionGoal::Spot, &intrinsics),
+            (None, Some(c)) => {
                 motion_toward(p_drone_px, c, MotionGoal::RegionCentroid, &intrinsics)
             }
-            Some(_) => None,
-            None => {
+            (None, None) => {
                 // Not in view: head to the side of the house where it should be.
                 let goal = front.roof_centroid_px
                     + front.front_px

@@ -71,6 +71,24 @@ pub const APPROACH_MARGIN_M: f32 = 0.1;
 /// every roof seen from above.
 pub const EAVES_M: f32 = 0.3;
 
+/// [`DoorStage::arrival_footprint`]'s slack over
+/// `DoorCheckConfig::max_distance_m` (m): the arrival image is higher and
+/// sees the roof from its centre, the spot's image from beside it.
+pub const ARRIVAL_ROOF_SLACK_M: f32 = 1.0;
+
+/// The chosen roof's footprint in `view` (ground `ground_z`); `None` when
+/// the view gives none.
+fn roof_footprint(view: &Snapshot, ground_z: f32, config: &DoorConfig) -> Option<RoofFootprint> {
+    let labels = &view.labels;
+    let (w, h) = (labels.width(), labels.height());
+    let intrinsics = view.frame.intrinsics.scaled_to(w as u32, h as u32);
+    let t_world_cam = view.frame.t_world_cam_est();
+    let height_m = t_world_cam.translation.z - ground_z;
+    let aerial =
+        AerialOccupancyGrid::from_labels(labels, &intrinsics, height_m, &t_world_cam).ok()?;
+    footprint_from_roof_mask(&aerial, &view.plan.roof.to_mask(w, h), &config.route).ok()
+}
+
 /// The label map with every roof pixel within [`EAVES_M`] of a non-roof
 /// pixel relabelled `Grass` (free ground at the approach's
 /// height); `fx` and `height_m` give the pixels' size on the ground.
@@ -234,6 +252,13 @@ pub struct DoorStage {
     pub canopy_grid: PlanningGrid,
     /// The chosen roof's outline and its offset.
     pub footprint: RoofFootprint,
+    /// The recipient's roof as the arrival image saw it, straight above the
+    /// GPS point: a door must lie as near it as [`Self::footprint`] allows
+    /// (with [`ARRIVAL_ROOF_SLACK_M`] for the two views' segmentation). A
+    /// roof that a later, lower view merged with a neighbour's (their roofs
+    /// touch in the image) makes the neighbour's door look like one on the
+    /// chosen footprint; the arrival's view is the one taken over the house.
+    pub arrival_footprint: Option<RoofFootprint>,
     /// From the house toward the street (world x, y, unit), when known.
     pub front: Option<Vec2>,
     /// Where the walkway meets the house, seen from above (world x, y;
@@ -268,6 +293,8 @@ impl DoorStage {
     /// The stage's maps from the aerial view the spot was chosen in (its
     /// labels, camera and plan: the chosen roof and the front), the ground
     /// `ground_z` (estimated world z, m) below it.
+    /// `arrival` is the first image's snapshot, over the GPS point
+    /// ([`Self::arrival_footprint`]).
     /// `low_look` (a later down frame, its labels and height above the
     /// ground) adds the obstacles it shows to both planning grids: the
     /// wind pushes the drone about a metre on the way down, which the
@@ -275,6 +302,7 @@ impl DoorStage {
     /// truth by that much and the lower, later view much less.
     pub fn new(
         view: &Snapshot,
+        arrival: Option<&Snapshot>,
         low_look: Option<&(doorstep_core::CameraFrame, LabelMap, f32)>,
         ground_z: f32,
         config: &DoorConfig,
@@ -333,6 +361,7 @@ impl DoorStage {
         };
         let footprint = footprint_from_roof_mask(&aerial, roof, &config.route)
             .map_err(|e| format!("the roof's footprint: {e}"))?;
+        let arrival_footprint = arrival.and_then(|a| roof_footprint(a, ground_z, config));
         // The image's front direction in the world: the camera's axes u, v
         // turned by its estimated pose.
         let front = front_px.and_then(|f| {
@@ -357,6 +386,7 @@ impl DoorStage {
             approach_grid,
             canopy_grid,
             footprint,
+            arrival_footprint,
             front,
             door_prior,
             ground_z,
@@ -377,6 +407,26 @@ impl DoorStage {
             return Vec2::ZERO;
         }
         v.iter().copied().sum::<Vec2>() / v.len() as f32
+    }
+
+    /// Whether a door's point lies as near the arrival image's roof as the
+    /// chosen footprint allows it to lie near that one (see
+    /// [`Self::arrival_footprint`]); the reason when not.
+    fn near_arrival_roof(&self, point: Vec3, config: &DoorConfig) -> Result<(), String> {
+        let Some(arrival) = &self.arrival_footprint else {
+            return Ok(());
+        };
+        let max_m = config.check.max_distance_m + ARRIVAL_ROOF_SLACK_M;
+        let d = arrival.outline.distance(point.truncate());
+        if d <= max_m {
+            return Ok(());
+        }
+        Err(format!(
+            "the door at ({:.1}, {:.1}) lies {d:.1} m from the recipient's roof as the \
+             arrival image saw it over the GPS point (at most {max_m:.1} m): a neighbour's, \
+             on a roof a later view merged with the recipient's; keep searching",
+            point.x, point.y
+        ))
     }
 
     /// The door's outward normal: the roof outline's outward normal at the
@@ -637,6 +687,7 @@ impl DoorStage {
                     &config.check,
                 )
                 .map_err(|e| e.to_string())?;
+                self.near_arrival_roof(point_world, config)?;
                 let normal_world = self.wall_normal(point_world, fitted_normal, config);
                 self.track
                     .observe(DoorObservation {
@@ -683,5 +734,31 @@ impl DoorStage {
             boxes,
             fix,
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission::testing::door_context;
+
+    #[test]
+    fn a_door_far_from_the_roof_the_arrival_saw_is_a_neighbours() {
+        let mut ctx = door_context();
+        ctx.keep_snapshot("arrival");
+        ctx.ensure_door_stage().unwrap();
+        let stage = ctx.door.as_ref().unwrap();
+        assert!(stage.arrival_footprint.is_some());
+        let config = DoorConfig::default();
+        // On the front wall, under the eaves: the recipient's.
+        assert_eq!(
+            stage.near_arrival_roof(Vec3::new(2.0, 4.8, 1.0), &config),
+            Ok(())
+        );
+        // On the neighbour's front wall, 20 m east.
+        let e = stage
+            .near_arrival_roof(Vec3::new(20.0, 4.8, 1.0), &config)
+            .unwrap_err();
+        assert!(e.contains("arrival image"), "{e}");
     }
 }
