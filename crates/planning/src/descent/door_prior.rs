@@ -33,6 +33,11 @@
 //! (not on the back or front tenth of its depth) is the prior: it is the
 //! door's side of the house.
 //!
+//! A car parked on the driveway against the garage door splits the
+//! driveway's contact into pieces a walkway's width on either side of it,
+//! and leaves strips that narrow beside it: every rule reads car pixels
+//! (`cars`) with the paving they stand on.
+//!
 //! With none of these (no walkway seen, or it meets the house under a
 //! tree) there is no prior, and the door stage searches from the usual
 //! spot.
@@ -97,12 +102,14 @@ pub struct DoorPrior {
 }
 
 /// The door prior (see the module docs): `paved` is the front paved
-/// region's mask, `all_paved` every pixel labelled paved, `roof_distance_m`
+/// region's mask, `all_paved` every pixel labelled paved, `cars` every pixel
+/// labelled car, `roof_distance_m`
 /// the distance to the chosen roof, `front` the house's front; `None` when
 /// no walkway meets the roof's front half or ends at its side.
 pub fn door_prior(
     paved: &PixelMask,
     all_paved: &PixelMask,
+    cars: &PixelMask,
     roof_distance_m: &DistanceField,
     front: &FrontEstimate,
     m_per_px: f32,
@@ -111,22 +118,43 @@ pub fn door_prior(
         return None;
     }
     let (w, h) = (paved.width(), paved.height());
+    // A car stands a metre or less short of the garage door, and the
+    // garage's eaves hide most of that gap from above.
+    let cars = &grown(cars, (CAR_REACH_M / m_per_px).ceil() as usize);
     let front_dir = front.front_px.normalize_or_zero();
     let in_front = |p: Vec2| (p - front.roof_centroid_px).dot(front_dir) > 0.0;
+    // A car counts with the paving it stands on (see `narrowest_contact`):
+    // beside one parked on the driveway the paving is a walkway's width.
     let near = PixelMask::from_fn(w, h, |u, v| {
         paved.get(u, v)
-            || (all_paved.get(u, v) && roof_distance_m.get(u, v).is_some_and(|d| d <= SIDE_BAND_M))
+            || ((all_paved.get(u, v) || cars.get(u, v))
+                && roof_distance_m.get(u, v).is_some_and(|d| d <= SIDE_BAND_M))
     });
     // The roof's extent along the front, once: every candidate is placed in it.
     let extent = roof_extent(roof_distance_m, front);
     let share = |p: Vec2| depth_share(p, extent, front);
     let not_back = |p: Vec2| share(p).is_some_and(|t| t >= BACK_SHARE);
     let at_side = |p: Vec2| share(p).is_some_and(|t| (BACK_SHARE..=1.0 - BACK_SHARE).contains(&t));
-    narrowest_contact(paved, roof_distance_m, m_per_px, in_front).or_else(|| {
+    narrowest_contact(paved, cars, roof_distance_m, m_per_px, in_front).or_else(|| {
         let strips = Strips::of(&near, m_per_px);
         walkway_dead_end(&strips, roof_distance_m, m_per_px)
             .filter(|p| not_back(p.contact_px))
             .or_else(|| cut_off_strip(&strips, roof_distance_m, m_per_px, at_side))
+    })
+}
+
+/// How far from a car (m) the paving counts as the car's: where it parks
+/// against the garage, a metre short of the door.
+pub const CAR_REACH_M: f32 = 1.0;
+
+/// `mask` grown by `r` pixels (a square: each axis in turn).
+fn grown(mask: &PixelMask, r: usize) -> PixelMask {
+    let (w, h) = (mask.width(), mask.height());
+    let along_u = PixelMask::from_fn(w, h, |u, v| {
+        (u.saturating_sub(r)..=(u + r).min(w.saturating_sub(1))).any(|x| mask.get(x, v))
+    });
+    PixelMask::from_fn(w, h, |u, v| {
+        (v.saturating_sub(r)..=(v + r).min(h.saturating_sub(1))).any(|y| along_u.get(u, y))
     })
 }
 
@@ -182,26 +210,43 @@ fn cut_off_strip(
 
 /// The narrowest contact of `paved` with the roof whose width is a
 /// walkway's and whose centroid `keep` accepts (the module docs' first rule).
+/// A car parked against the house (`cars`) counts with the paving it
+/// stands on: one in front of the garage door leaves the driveway's contact
+/// cut into pieces a walkway's width on either side of it, and the garage
+/// door is no front door.
 fn narrowest_contact(
     paved: &PixelMask,
+    cars: &PixelMask,
     roof_distance_m: &DistanceField,
     m_per_px: f32,
     keep: impl Fn(Vec2) -> bool,
 ) -> Option<DoorPrior> {
     let (w, h) = (paved.width(), paved.height());
+    let near_roof = |u, v| roof_distance_m.get(u, v).is_some_and(|d| d <= CONTACT_M);
     let contact = PixelMask::from_fn(w, h, |u, v| {
-        paved.get(u, v) && roof_distance_m.get(u, v).is_some_and(|d| d <= CONTACT_M)
+        (paved.get(u, v) || cars.get(u, v)) && near_roof(u, v)
     });
     let min_px = ((MIN_WALKWAY_M * CONTACT_M) / (m_per_px * m_per_px)).ceil() as usize;
     let contacts = connected_components(&contact, Connectivity::Eight, min_px.max(1));
     contacts
         .segments
         .iter()
-        .filter(|s| keep(s.centroid_px))
-        .map(|s| {
+        .filter_map(|s| {
+            // The width over the car too; the place, the paving's.
+            let paving: Vec<Vec2> = s
+                .pixels
+                .iter()
+                .filter(|p| paved.get(p.u as usize, p.v as usize))
+                .map(|p| p.center())
+                .collect();
+            if paving.len() < min_px.max(1) {
+                return None;
+            }
+            let centroid = paving.iter().copied().sum::<Vec2>() / paving.len() as f32;
             let centres: Vec<Vec2> = s.pixels.iter().map(|p| p.center()).collect();
-            (s.centroid_px, major_extent_px(&centres) * m_per_px)
+            Some((centroid, major_extent_px(&centres) * m_per_px))
         })
+        .filter(|&(c, _)| keep(c))
         .filter(|&(_, width)| (MIN_WALKWAY_M..=MAX_WALKWAY_M).contains(&width))
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(contact_px, width_m)| DoorPrior {
@@ -429,6 +474,10 @@ mod tests {
         (roof, distance, front, 0.1)
     }
 
+    fn no_cars() -> PixelMask {
+        PixelMask::from_fn(200, 200, |_, _| false)
+    }
+
     #[test]
     fn the_walkway_not_the_driveway_marks_the_door() {
         let (_, distance, front, m) = house();
@@ -437,8 +486,8 @@ mod tests {
         let paved = PixelMask::from_fn(200, 200, |u, v| {
             v >= 120 && ((55..105).contains(&u) || (124..136).contains(&u))
         });
-        let prior =
-            door_prior(&paved, &paved, &distance, &front, m).expect("a walkway meets the roof");
+        let prior = door_prior(&paved, &paved, &no_cars(), &distance, &front, m)
+            .expect("a walkway meets the roof");
         assert!((prior.contact_px.x - 130.0).abs() < 1.0, "{prior:?}");
         assert!((prior.contact_px.y - 122.5).abs() < 2.0, "{prior:?}");
         assert!((prior.width_m - 1.2).abs() < 0.15, "{prior:?}");
@@ -446,13 +495,47 @@ mod tests {
     }
 
     #[test]
+    fn a_car_at_the_garage_door_does_not_make_the_driveway_a_walkway() {
+        let (_, distance, front, m) = house();
+        // A 5 m driveway at u 55..105 to the garage, a 2 m car parked on it
+        // against the garage door (u 70..90): the paving either side of it
+        // meets the roof 1.5 m wide, a walkway's width.
+        let cars = PixelMask::from_fn(200, 200, |u, v| {
+            (120..160).contains(&v) && (70..90).contains(&u)
+        });
+        let paved = PixelMask::from_fn(200, 200, |u, v| {
+            v >= 120 && (55..105).contains(&u) && !cars.get(u, v)
+        });
+        assert_eq!(
+            door_prior(&paved, &paved, &cars, &distance, &front, m),
+            None
+        );
+        // Read without the car, the strip beside it is taken for a walkway.
+        let fooled = door_prior(&paved, &paved, &no_cars(), &distance, &front, m);
+        assert_eq!(fooled.map(|p| p.rule), Some(PriorRule::FrontWalkway));
+        // A real walkway beside it still marks the door.
+        let with_walk = PixelMask::from_fn(200, 200, |u, v| {
+            paved.get(u, v) || (v >= 120 && (124..136).contains(&u))
+        });
+        let prior = door_prior(&with_walk, &with_walk, &cars, &distance, &front, m)
+            .expect("the walkway meets the roof");
+        assert!((prior.contact_px.x - 130.0).abs() < 1.0, "{prior:?}");
+    }
+
+    #[test]
     fn a_driveway_alone_or_a_walkway_at_the_back_gives_no_prior() {
         let (_, distance, front, m) = house();
         let drive = PixelMask::from_fn(200, 200, |u, v| v >= 120 && (55..105).contains(&u));
-        assert_eq!(door_prior(&drive, &drive, &distance, &front, m), None);
+        assert_eq!(
+            door_prior(&drive, &drive, &no_cars(), &distance, &front, m),
+            None
+        );
         // A walkway to the back door (v < 40): behind the roof's centroid.
         let back = PixelMask::from_fn(200, 200, |u, v| v < 40 && (124..136).contains(&u));
-        assert_eq!(door_prior(&back, &back, &distance, &front, m), None);
+        assert_eq!(
+            door_prior(&back, &back, &no_cars(), &distance, &front, m),
+            None
+        );
     }
 
     #[test]
@@ -474,14 +557,18 @@ mod tests {
         };
         let all = path_to(70);
         let region = PixelMask::from_fn(200, 200, |u, v| v >= 120 && all.get(u, v));
-        let prior = door_prior(&region, &all, &distance, &front, m).expect("the walkway's end");
+        let prior =
+            door_prior(&region, &all, &no_cars(), &distance, &front, m).expect("the walkway's end");
         assert!((prior.contact_px.x - 151.0).abs() < 3.0, "{prior:?}");
         assert!((prior.contact_px.y - 74.0).abs() < 4.0, "{prior:?}");
         assert!((prior.width_m - 1.2).abs() < 0.3, "{prior:?}");
         assert_eq!(prior.rule, PriorRule::WalkwayEnd);
         // The same path on to v 41, the back tenth: a back door's.
         let to_back = path_to(41);
-        assert_eq!(door_prior(&region, &to_back, &distance, &front, m), None);
+        assert_eq!(
+            door_prior(&region, &to_back, &no_cars(), &distance, &front, m),
+            None
+        );
     }
 
     #[test]
@@ -493,7 +580,8 @@ mod tests {
         let all = PixelMask::from_fn(200, 200, |u, v| {
             region.get(u, v) || ((150..170).contains(&u) && (70..82).contains(&v))
         });
-        let prior = door_prior(&region, &all, &distance, &front, m).expect("the side strip");
+        let prior =
+            door_prior(&region, &all, &no_cars(), &distance, &front, m).expect("the side strip");
         assert!((prior.contact_px.x - 152.0).abs() < 3.0, "{prior:?}");
         assert!((prior.contact_px.y - 76.0).abs() < 2.0, "{prior:?}");
         assert_eq!(prior.rule, PriorRule::SideStrip);
@@ -508,7 +596,10 @@ mod tests {
             (v >= 120 && (55..105).contains(&u))
                 || ((120..126).contains(&v) && (105..115).contains(&u))
         });
-        assert_eq!(door_prior(&paved, &paved, &distance, &front, m), None);
+        assert_eq!(
+            door_prior(&paved, &paved, &no_cars(), &distance, &front, m),
+            None
+        );
     }
 
     #[test]
@@ -518,6 +609,9 @@ mod tests {
         let along = PixelMask::from_fn(200, 200, |u, v| {
             (120..124).contains(&v) && (60..120).contains(&u)
         });
-        assert_eq!(door_prior(&along, &along, &distance, &front, m), None);
+        assert_eq!(
+            door_prior(&along, &along, &no_cars(), &distance, &front, m),
+            None
+        );
     }
 }

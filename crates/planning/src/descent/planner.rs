@@ -375,6 +375,7 @@ impl DescentPlanner {
                     door = door_prior(
                         &region.mask,
                         &PixelMask::of_class(labels, AerialClass::Paved),
+                        &PixelMask::of_class(labels, AerialClass::Car),
                         &roof_distance_m,
                         &front,
                         m_per_px_mean,
