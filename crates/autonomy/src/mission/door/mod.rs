@@ -38,16 +38,21 @@ pub(crate) mod depth;
 pub mod explore;
 pub mod follow;
 pub mod garage;
+mod grids;
 pub mod path;
 pub mod search;
 pub mod shape;
 pub mod steer;
+mod wall;
 
 pub use depth::{FrontDepth, StereoDepth};
+pub use grids::{APPROACH_MARGIN_M, EAVES_M};
+use grids::{occupied_points, roof_footprint, under_canopies, without_eaves};
+pub use wall::ARRIVAL_ROOF_SLACK_M;
 
 use super::config::DoorConfig;
 use crate::trace::{DoorShot, Snapshot, TraceEvent};
-use doorstep_core::{DepthImage, LabelMap, Sensors, Transform, Vec2, Vec3};
+use doorstep_core::{DepthImage, LabelMap, Sensors, Vec2, Vec3};
 use doorstep_mapping::{AerialOccupancyGrid, VoxelMap, VoxelMapConfig};
 use doorstep_perception::door::{
     DoorDetector, DoorError, DoorKind, DoorObservation, DoorTrack, estimate_door_pose,
@@ -56,95 +61,6 @@ use doorstep_planning::route::{
     GridConfig, PlanningGrid, Replan, RoofFootprint, check_front_door, footprint_from_roof_mask,
     replan_path,
 };
-
-/// A roof outline's edge this near a door (m) may be the door's wall: the
-/// eaves stand out from the wall by up to about a metre.
-const WALL_SEARCH_M: f32 = 1.5;
-
-/// The approach's grid inflates obstacles by the drone's radius and this
-/// (m), less than the route's margin: it flies slowly, near the house, with
-/// the front camera mapping what is ahead into the voxel map.
-pub const APPROACH_MARGIN_M: f32 = 0.1;
-
-/// A roof's edge overhangs its walls by this much at least (m): pitched
-/// roofs' eaves stand out 0.3-0.7 m, and the approach's grid takes this off
-/// every roof seen from above.
-pub const EAVES_M: f32 = 0.3;
-
-/// [`DoorStage::arrival_footprint`]'s slack over
-/// `DoorCheckConfig::max_distance_m` (m): the arrival image is higher and
-/// sees the roof from its centre, the spot's image from beside it.
-pub const ARRIVAL_ROOF_SLACK_M: f32 = 1.0;
-
-/// The chosen roof's footprint in `view` (ground `ground_z`); `None` when
-/// the view gives none.
-fn roof_footprint(view: &Snapshot, ground_z: f32, config: &DoorConfig) -> Option<RoofFootprint> {
-    let labels = &view.labels;
-    let (w, h) = (labels.width(), labels.height());
-    let intrinsics = view.frame.intrinsics.scaled_to(w as u32, h as u32);
-    let t_world_cam = view.frame.t_world_cam_est();
-    let height_m = t_world_cam.translation.z - ground_z;
-    let aerial =
-        AerialOccupancyGrid::from_labels(labels, &intrinsics, height_m, &t_world_cam).ok()?;
-    footprint_from_roof_mask(&aerial, &view.plan.roof.to_mask(w, h), &config.route).ok()
-}
-
-/// The label map with every roof pixel within [`EAVES_M`] of a non-roof
-/// pixel relabelled `Grass` (free ground at the approach's
-/// height); `fx` and `height_m` give the pixels' size on the ground.
-fn without_eaves(labels: &LabelMap, fx: f32, height_m: f32) -> LabelMap {
-    use doorstep_core::AerialClass;
-    use doorstep_planning::descent::{PixelMask, PixelSpacing, edt::distance_transform};
-    let (w, h) = (labels.width(), labels.height());
-    let not_roof = PixelMask::from_fn(w, h, |u, v| labels.get(u, v) != Some(AerialClass::Roof));
-    let m = f64::from(height_m / fx);
-    let d = distance_transform(
-        &not_roof,
-        PixelSpacing {
-            along_u: m,
-            along_v: m,
-        },
-    );
-    let mut out = labels.clone();
-    for v in 0..h {
-        for u in 0..w {
-            if labels.get(u, v) == Some(AerialClass::Roof)
-                && d.get(u, v).is_some_and(|x| x <= EAVES_M)
-            {
-                out.set(u, v, AerialClass::Grass);
-            }
-        }
-    }
-    out
-}
-
-/// `labels` with every tree relabelled grass: the approach flies at the
-/// final height, under most canopies (their undersides stand 1.8-3.5 m up),
-/// where only the trunk and what hangs low are in the way, and those the
-/// voxel map holds.
-fn under_canopies(labels: &LabelMap) -> LabelMap {
-    use doorstep_core::AerialClass;
-    let mut out = labels.clone();
-    for v in 0..labels.height() {
-        for u in 0..labels.width() {
-            if labels.get(u, v) == Some(AerialClass::Tree) {
-                out.set(u, v, AerialClass::Grass);
-            }
-        }
-    }
-    out
-}
-
-/// The world (x, y) centres of an aerial grid's occupied cells.
-fn occupied_points(aerial: &AerialOccupancyGrid) -> Vec<Vec2> {
-    use doorstep_mapping::aerial_grid::{Cell, Occupancy};
-    let (w, h) = (aerial.width() as u32, aerial.height() as u32);
-    (0..h)
-        .flat_map(|j| (0..w).map(move |i| Cell::new(i, j)))
-        .filter(|&c| aerial.occupancy(c) == Some(Occupancy::Occupied))
-        .map(|c| aerial.cell_to_world(c).truncate())
-        .collect()
-}
 
 /// The median depth inside a box (m), `None` with no depth there.
 fn median_depth(depth: &DepthImage, bbox: &doorstep_perception::door::ImageBox) -> Option<f32> {
@@ -409,93 +325,6 @@ impl DoorStage {
         v.iter().copied().sum::<Vec2>() / v.len() as f32
     }
 
-    /// Whether a door's point lies as near the arrival image's roof as the
-    /// chosen footprint allows it to lie near that one (see
-    /// [`Self::arrival_footprint`]); the reason when not.
-    fn near_arrival_roof(&self, point: Vec3, config: &DoorConfig) -> Result<(), String> {
-        let Some(arrival) = &self.arrival_footprint else {
-            return Ok(());
-        };
-        let max_m = config.check.max_distance_m + ARRIVAL_ROOF_SLACK_M;
-        let d = arrival.outline.distance(point.truncate());
-        if d <= max_m {
-            return Ok(());
-        }
-        Err(format!(
-            "the door at ({:.1}, {:.1}) lies {d:.1} m from the recipient's roof as the \
-             arrival image saw it over the GPS point (at most {max_m:.1} m): a neighbour's, \
-             on a roof a later view merged with the recipient's; keep searching",
-            point.x, point.y
-        ))
-    }
-
-    /// The door's outward normal: the roof outline's outward normal at the
-    /// wall nearest the door when the fitted one is within
-    /// `DoorConfig::wall_snap_deg` of it, the fitted one otherwise. A door
-    /// lies in a wall and the aerial outline's edges run along the walls,
-    /// so the outline knows the wall's direction better than a few hundred
-    /// noisy stereo points on a door 3 m away: a 10 deg error in the normal
-    /// is 0.17 m at the drop point, and the error of one frame's fit is
-    /// often more.
-    fn wall_normal(&self, point: Vec3, fitted: Vec3, config: &DoorConfig) -> Vec3 {
-        let n = fitted.truncate();
-        if n.length() < 1e-3 {
-            return fitted;
-        }
-        match self.outline_wall(point.truncate(), n.normalize()) {
-            Some(wall) if wall.dot(n.normalize()) >= config.wall_snap_deg.to_radians().cos() => {
-                wall.extend(0.0)
-            }
-            _ => fitted,
-        }
-    }
-
-    /// The outward normal of the roof outline's edge near `p` (within
-    /// [`WALL_SEARCH_M`]) that faces most along `toward`: at a corner two
-    /// walls are near, and the nearest need not be the door's.
-    fn outline_wall(&self, p: Vec2, toward: Vec2) -> Option<Vec2> {
-        let v = self.footprint.outline.vertices();
-        (0..v.len())
-            .filter_map(|i| {
-                let (a, b) = (v[i], v[(i + 1) % v.len()]);
-                let ab = b - a;
-                let len = ab.length();
-                if len < 1e-3 {
-                    return None;
-                }
-                let t = ((p - a).dot(ab) / (len * len)).clamp(0.0, 1.0);
-                let d = (a + ab * t - p).length();
-                // Counter-clockwise: the inside is on the left of a -> b.
-                let outward = -(ab / len).perp();
-                (d <= WALL_SEARCH_M).then_some(outward)
-            })
-            .max_by(|x, y| x.dot(toward).total_cmp(&y.dot(toward)))
-    }
-
-    /// The door's point and normal when no plane fits its depth: the box
-    /// centre's ray at the box's median depth, and the outward normal of the
-    /// roof outline's nearest wall (facing the camera); `None` without depth
-    /// or an outline.
-    fn on_outline_wall(
-        &self,
-        bbox: &doorstep_perception::door::ImageBox,
-        depth: &DepthImage,
-        k: &doorstep_core::Intrinsics,
-        t_world_cam: &Transform,
-    ) -> Option<(Vec3, Vec3)> {
-        let z = median_depth(depth, bbox)?;
-        let c = bbox.center();
-        let point = t_world_cam.transform_point(k.back_project(c.x, c.y, z));
-        if !point.is_finite() {
-            return None;
-        }
-        let to_camera = (t_world_cam.translation - point)
-            .truncate()
-            .normalize_or_zero();
-        let wall = self.outline_wall(point.truncate(), to_camera)?;
-        (wall.dot(to_camera) > 0.0).then(|| (point, wall.extend(0.0)))
-    }
-
     /// The rest of a path (flown from `here`) checked on the voxel map,
     /// detours planned on `grid` (the route's or the approach's); with a
     /// detour round what the map shows, `path` becomes the detoured path
@@ -734,31 +563,5 @@ impl DoorStage {
             boxes,
             fix,
         });
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::mission::testing::door_context;
-
-    #[test]
-    fn a_door_far_from_the_roof_the_arrival_saw_is_a_neighbours() {
-        let mut ctx = door_context();
-        ctx.keep_snapshot("arrival");
-        ctx.ensure_door_stage().unwrap();
-        let stage = ctx.door.as_ref().unwrap();
-        assert!(stage.arrival_footprint.is_some());
-        let config = DoorConfig::default();
-        // On the front wall, under the eaves: the recipient's.
-        assert_eq!(
-            stage.near_arrival_roof(Vec3::new(2.0, 4.8, 1.0), &config),
-            Ok(())
-        );
-        // On the neighbour's front wall, 20 m east.
-        let e = stage
-            .near_arrival_roof(Vec3::new(20.0, 4.8, 1.0), &config)
-            .unwrap_err();
-        assert!(e.contains("arrival image"), "{e}");
     }
 }
