@@ -43,7 +43,7 @@
 //! assert!(!map.segment_collides(Vec3::new(0.0, 0.0, 1.0), Vec3::new(3.0, 0.0, 1.0), 0.3));
 //! ```
 
-use glam::{DVec3, IVec3, Vec3};
+use glam::{DVec3, IVec3, Vec2, Vec3};
 use rustc_hash::FxHashMap;
 
 /// OctoMap's default probability that a voxel holding an end point is occupied.
@@ -516,6 +516,41 @@ impl VoxelMap {
                 step_along!(2, kz, ez, sz, tz, dz, lz)
             }
         }
+    }
+
+    /// Whether an occupied voxel whose centre lies between heights `z_lo`
+    /// and `z_hi` (m) comes within `radius_m` of the vertical axis through
+    /// `axis` (its square, seen from above): a vertical cylinder's check,
+    /// for the way down to a landing, whose bottom the caller puts above the
+    /// ground's noise. Unknown voxels do not collide.
+    pub fn column_collides(&self, axis: Vec2, z_lo: f32, z_hi: f32, radius_m: f32) -> bool {
+        if !(axis.is_finite() && z_lo.is_finite() && z_hi.is_finite() && radius_m.is_finite()) {
+            return false;
+        }
+        let r = self.config.resolution_m;
+        let half = 0.5 * r;
+        let radius = radius_m.max(0.0);
+        let lo = self.key((axis - Vec2::splat(radius)).extend(z_lo));
+        let hi = self.key((axis + Vec2::splat(radius)).extend(z_hi));
+        for z in lo.z..=hi.z {
+            for y in lo.y..=hi.y {
+                for x in lo.x..=hi.x {
+                    let key = IVec3::new(x, y, z);
+                    let c = self.voxel_center(key);
+                    if c.z < z_lo || c.z > z_hi {
+                        continue;
+                    }
+                    // The nearest point of the voxel's square to the axis.
+                    let d = (axis - c.truncate()).abs() - Vec2::splat(half);
+                    if d.max(Vec2::ZERO).length() <= radius
+                        && self.state_at(key) == VoxelState::Occupied
+                    {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
     }
 
     /// Whether a sphere of `radius_m` swept from `a` to `b` touches an

@@ -390,3 +390,30 @@ fn a_long_segment_visits_only_existing_blocks() {
     assert!(!m.segment_collides(far, -far, 0.5));
     assert!(!m.segment_collides(Vec3::new(f32::NAN, 0.0, 0.0), Vec3::ONE, 1.0));
 }
+
+#[test]
+fn a_column_collides_with_what_stands_beside_its_foot_and_not_with_the_ground() {
+    let mut m = map();
+    let eye = Vec3::new(-3.0, 0.0, 1.5);
+    // A bush's near face, 0.35-0.55 m up, 0.38 m from the axis through
+    // the origin; the ground 0.05 m down, under the axis itself.
+    let bush: Vec<Vec3> = (0..3)
+        .map(|k| Vec3::new(0.38 + 0.05, 0.05, 0.35 + 0.1 * k as f32))
+        .collect();
+    let ground: Vec<Vec3> = (-3..3)
+        .map(|k| Vec3::new(0.1 * k as f32 + 0.05, 0.05, -0.05))
+        .collect();
+    m.insert_point_cloud(eye, &bush, 10.0);
+    m.insert_point_cloud(eye, &ground, 10.0);
+    // Down to 0.3 m over the ground the column of 0.4 m meets the bush...
+    assert!(m.column_collides(Vec2::ZERO, 0.3, 1.5, 0.4));
+    // ... a narrower one, or one above the bush, does not.
+    assert!(!m.column_collides(Vec2::ZERO, 0.3, 1.5, 0.3));
+    assert!(!m.column_collides(Vec2::ZERO, 0.7, 1.5, 0.4));
+    // The sphere swept until its underside is 0.3 m up passes the bush's
+    // top: the rim of the way down it leaves out is what the column adds.
+    assert!(!m.segment_collides(Vec3::new(0.0, 0.0, 1.5), Vec3::new(0.0, 0.0, 0.7), 0.4));
+    // The ground under the axis is below the column's foot.
+    assert!(!m.column_collides(Vec2::new(0.0, 0.0), 0.3, 1.5, 0.2));
+    assert!(!m.column_collides(Vec2::new(f32::NAN, 0.0), 0.3, 1.5, 0.4));
+}

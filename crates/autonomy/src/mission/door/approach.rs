@@ -60,12 +60,16 @@ const COLUMN_FLOOR_M: f32 = 0.3;
 
 /// Whether the voxel map leaves the hover point `p` and the way down from
 /// it to the ground at `ground_z` free: the drone's sphere swept down until
-/// its underside is [`COLUMN_FLOOR_M`] over the ground.
+/// its underside is [`COLUMN_FLOOR_M`] over the ground, and the column of
+/// the drone's radius below that sphere down to the same height. The
+/// sphere alone misses the rim of the way down: a bush 0.55 m tall whose
+/// near side stood 0.38 m from the axis passed it and was touched on the
+/// last half metre of the landing (house 8383).
 fn way_down_is_clear(voxels: &doorstep_mapping::VoxelMap, p: Vec3, ground_z: f32) -> bool {
-    let low = p
-        .truncate()
-        .extend((ground_z + COLUMN_FLOOR_M + DRONE_RADIUS_M).min(p.z));
+    let floor = ground_z + COLUMN_FLOOR_M;
+    let low = p.truncate().extend((floor + DRONE_RADIUS_M).min(p.z));
     !voxels.segment_collides(p, low, DRONE_RADIUS_M)
+        && !voxels.column_collides(p.truncate(), floor, low.z, DRONE_RADIUS_M)
 }
 
 /// Headings tried on each ring.
