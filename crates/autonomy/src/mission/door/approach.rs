@@ -354,11 +354,25 @@ impl PhaseBehaviour for DoorApproach {
         };
         if self.path.on_last_leg() && tick.arrived(ctx, goal) {
             self.path.finish();
-            if self.goal_free {
+            // The hover point was free when it was chosen; the map has
+            // grown on the way (a low bush beside it, seen only as the
+            // drone came near), so the way down is checked again before
+            // the landing, and a point taken since is chosen anew.
+            let clear_now = ctx
+                .door
+                .as_ref()
+                .is_some_and(|s| way_down_is_clear(&s.voxels, goal, g.drop.z));
+            if self.goal_free && clear_now {
                 return Step::then(
                     Command::Position { p_world: goal, yaw },
                     Transition::To(ActivePhase::Land(Land)),
                 );
+            }
+            if self.goal_free {
+                self.goal_free = false;
+                if let Err(reason) = self.plan(ctx, tick.now, here, g, z) {
+                    return Step::then(Command::Hover, Transition::Fail(reason));
+                }
             }
         }
         // Facing the way it flies while the next point is far (what it may
