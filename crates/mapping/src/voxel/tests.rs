@@ -395,9 +395,10 @@ fn a_long_segment_visits_only_existing_blocks() {
 fn a_column_collides_with_what_stands_beside_its_foot_and_not_with_the_ground() {
     let mut m = map();
     let eye = Vec3::new(-3.0, 0.0, 1.5);
-    // A bush's near face, 0.35-0.55 m up, 0.38 m from the axis through
-    // the origin; the ground 0.05 m down, under the axis itself.
-    let bush: Vec<Vec3> = (0..3)
+    // A bush's near face, 0.3-0.5 m up in the voxels from x = 0.4 on,
+    // 0.38 m from the axis through (0.02, 0); the ground 0.05 m down,
+    // under the axis itself.
+    let bush: Vec<Vec3> = (0..2)
         .map(|k| Vec3::new(0.38 + 0.05, 0.05, 0.35 + 0.1 * k as f32))
         .collect();
     let ground: Vec<Vec3> = (-3..3)
@@ -406,13 +407,14 @@ fn a_column_collides_with_what_stands_beside_its_foot_and_not_with_the_ground() 
     m.insert_point_cloud(eye, &bush, 10.0);
     m.insert_point_cloud(eye, &ground, 10.0);
     // Down to 0.3 m over the ground the column of 0.4 m meets the bush...
-    assert!(m.column_collides(Vec2::ZERO, 0.3, 1.5, 0.4));
+    let axis = Vec2::new(0.02, 0.0);
+    assert!(m.column_collides(axis, 0.3, 1.5, 0.4));
     // ... a narrower one, or one above the bush, does not.
-    assert!(!m.column_collides(Vec2::ZERO, 0.3, 1.5, 0.3));
-    assert!(!m.column_collides(Vec2::ZERO, 0.7, 1.5, 0.4));
+    assert!(!m.column_collides(axis, 0.3, 1.5, 0.3));
+    assert!(!m.column_collides(axis, 0.6, 1.5, 0.4));
     // The sphere swept until its underside is 0.3 m up passes the bush's
     // top: the rim of the way down it leaves out is what the column adds.
-    assert!(!m.segment_collides(Vec3::new(0.0, 0.0, 1.5), Vec3::new(0.0, 0.0, 0.7), 0.4));
+    assert!(!m.segment_collides(axis.extend(1.5), axis.extend(0.7), 0.4));
     // The ground under the axis is below the column's foot.
     assert!(!m.column_collides(Vec2::new(0.0, 0.0), 0.3, 1.5, 0.2));
     assert!(!m.column_collides(Vec2::new(f32::NAN, 0.0), 0.3, 1.5, 0.4));

@@ -446,6 +446,30 @@ mod tests {
     }
 
     #[test]
+    fn a_low_bush_beside_the_way_down_closes_it() {
+        let mut map = VoxelMap::new(VoxelMapConfig::default()).unwrap_or_else(|e| panic!("{e}"));
+        // A bush's near face 0.3-0.5 m up in the voxels from x = 2.4 on,
+        // seen twice from 1.5 m up at the origin: 0.38 m from the axis
+        // through (2.02, 0), as house 8383's was from its hover point.
+        let face: Vec<Vec3> = (0..6)
+            .flat_map(|j| {
+                (0..2).map(move |k| Vec3::new(2.43, -0.25 + 0.1 * j as f32, 0.35 + 0.1 * k as f32))
+            })
+            .collect();
+        for _ in 0..2 {
+            map.insert_point_cloud(Vec3::new(0.0, 0.0, 1.5), &face, 0.0);
+        }
+        // The sphere swept until its underside is 0.3 m up passes it; the
+        // drone landing there would not.
+        let beside = Vec3::new(2.02, 0.0, 1.5);
+        let low = Vec3::new(2.02, 0.0, COLUMN_FLOOR_M + DRONE_RADIUS_M);
+        assert!(!map.segment_collides(beside, low, DRONE_RADIUS_M));
+        assert!(!way_down_is_clear(&map, beside, 0.0));
+        // 0.3 m farther off, the way down is clear.
+        assert!(way_down_is_clear(&map, Vec3::new(1.7, 0.0, 1.5), 0.0));
+    }
+
+    #[test]
     fn a_blocked_path_is_flown_to_short_of_the_first_blocked_point() {
         let map = wall_at_x3();
         let path = [
