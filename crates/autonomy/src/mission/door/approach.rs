@@ -60,12 +60,16 @@ const COLUMN_FLOOR_M: f32 = 0.3;
 
 /// Whether the voxel map leaves the hover point `p` and the way down from
 /// it to the ground at `ground_z` free: the drone's sphere swept down until
-/// its underside is [`COLUMN_FLOOR_M`] over the ground.
+/// its underside is [`COLUMN_FLOOR_M`] over the ground, and the column of
+/// the drone's radius below that sphere down to the same height. The
+/// sphere alone misses the rim of the way down: a bush 0.55 m tall whose
+/// near side stood 0.38 m from the axis passed it and was touched on the
+/// last half metre of the landing (house 8383).
 fn way_down_is_clear(voxels: &doorstep_mapping::VoxelMap, p: Vec3, ground_z: f32) -> bool {
-    let low = p
-        .truncate()
-        .extend((ground_z + COLUMN_FLOOR_M + DRONE_RADIUS_M).min(p.z));
+    let floor = ground_z + COLUMN_FLOOR_M;
+    let low = p.truncate().extend((floor + DRONE_RADIUS_M).min(p.z));
     !voxels.segment_collides(p, low, DRONE_RADIUS_M)
+        && !voxels.column_collides(p.truncate(), floor, low.z, DRONE_RADIUS_M)
 }
 
 /// Headings tried on each ring.
@@ -350,11 +354,25 @@ impl PhaseBehaviour for DoorApproach {
         };
         if self.path.on_last_leg() && tick.arrived(ctx, goal) {
             self.path.finish();
-            if self.goal_free {
+            // The hover point was free when it was chosen; the map has
+            // grown on the way (a low bush beside it, seen only as the
+            // drone came near), so the way down is checked again before
+            // the landing, and a point taken since is chosen anew.
+            let clear_now = ctx
+                .door
+                .as_ref()
+                .is_some_and(|s| way_down_is_clear(&s.voxels, goal, g.drop.z));
+            if self.goal_free && clear_now {
                 return Step::then(
                     Command::Position { p_world: goal, yaw },
                     Transition::To(ActivePhase::Land(Land)),
                 );
+            }
+            if self.goal_free {
+                self.goal_free = false;
+                if let Err(reason) = self.plan(ctx, tick.now, here, g, z) {
+                    return Step::then(Command::Hover, Transition::Fail(reason));
+                }
             }
         }
         // Facing the way it flies while the next point is far (what it may
@@ -425,6 +443,30 @@ mod tests {
         assert!(!way_down_is_clear(&map, over_bush, 0.0));
         // Over bare ground 1.5 m from the bush: clear to the floor.
         assert!(way_down_is_clear(&map, Vec3::new(2.0, 1.5, 1.5), 0.0));
+    }
+
+    #[test]
+    fn a_low_bush_beside_the_way_down_closes_it() {
+        let mut map = VoxelMap::new(VoxelMapConfig::default()).unwrap_or_else(|e| panic!("{e}"));
+        // A bush's near face 0.3-0.5 m up in the voxels from x = 2.4 on,
+        // seen twice from 1.5 m up at the origin: 0.38 m from the axis
+        // through (2.02, 0), as house 8383's was from its hover point.
+        let face: Vec<Vec3> = (0..6)
+            .flat_map(|j| {
+                (0..2).map(move |k| Vec3::new(2.43, -0.25 + 0.1 * j as f32, 0.35 + 0.1 * k as f32))
+            })
+            .collect();
+        for _ in 0..2 {
+            map.insert_point_cloud(Vec3::new(0.0, 0.0, 1.5), &face, 0.0);
+        }
+        // The sphere swept until its underside is 0.3 m up passes it; the
+        // drone landing there would not.
+        let beside = Vec3::new(2.02, 0.0, 1.5);
+        let low = Vec3::new(2.02, 0.0, COLUMN_FLOOR_M + DRONE_RADIUS_M);
+        assert!(!map.segment_collides(beside, low, DRONE_RADIUS_M));
+        assert!(!way_down_is_clear(&map, beside, 0.0));
+        // 0.3 m farther off, the way down is clear.
+        assert!(way_down_is_clear(&map, Vec3::new(1.7, 0.0, 1.5), 0.0));
     }
 
     #[test]
