@@ -30,8 +30,9 @@ const GROUP_GAP_PX: u32 = 12;
 const AXES_PX: u32 = 120;
 /// Share of a house's (or target's) slot its bars fill together.
 const GROUP_FILL: f64 = 0.8;
-/// The time axis' top (s): the cap and some room above it for its label.
-const TIME_AXIS_TOP_S: f64 = 200.0;
+/// The time axis' top (s): the cap, and room above it for the legend,
+/// which at 200 s hid the crosses of the first houses' failures.
+const TIME_AXIS_TOP_S: f64 = 250.0;
 /// Room a house's name takes under the axis (px), to thin them out when the
 /// houses are many.
 const LABEL_PX: u32 = 34;
