@@ -80,7 +80,10 @@ pub struct RouteConfig {
     /// Largest gap between route waypoints (m); corners are always kept.
     pub waypoint_spacing_m: f32,
     /// How far past the door prior the first leg goes (m) before it turns
-    /// back, so that a door a few metres off the prior is still passed.
+    /// back, so that a door a few metres off the prior is still passed. 6 m:
+    /// a side door behind the garage lies a garage's depth past a prior at
+    /// the garage's corner, and 3 m turned back short of it
+    /// (EVALUATION.md, door-8421: 43 -> 44 of 60).
     pub door_overshoot_m: f32,
     /// A waypoint (or a start or goal) inside an inflated obstacle moves to
     /// the nearest free cell within this distance (m); farther, it is skipped
@@ -95,7 +98,7 @@ impl Default for RouteConfig {
             raster_resolution_m: 0.1,
             simplify_tolerance_m: 0.25,
             waypoint_spacing_m: 1.0,
-            door_overshoot_m: 3.0,
+            door_overshoot_m: 6.0,
             snap_radius_m: 1.0,
         }
     }
