@@ -358,17 +358,17 @@ impl PhaseBehaviour for DoorApproach {
             // grown on the way (a low bush beside it, seen only as the
             // drone came near), so the way down is checked again before
             // the landing, and a point taken since is chosen anew.
-            let clear_now = ctx
-                .door
-                .as_ref()
-                .is_some_and(|s| way_down_is_clear(&s.voxels, goal, g.drop.z));
-            if self.goal_free && clear_now {
-                return Step::then(
-                    Command::Position { p_world: goal, yaw },
-                    Transition::To(ActivePhase::Land(Land)),
-                );
-            }
             if self.goal_free {
+                let clear_now = ctx
+                    .door
+                    .as_ref()
+                    .is_some_and(|s| way_down_is_clear(&s.voxels, goal, g.drop.z));
+                if clear_now {
+                    return Step::then(
+                        Command::Position { p_world: goal, yaw },
+                        Transition::To(ActivePhase::Land(Land)),
+                    );
+                }
                 self.goal_free = false;
                 if let Err(reason) = self.plan(ctx, tick.now, here, g, z) {
                     return Step::then(Command::Hover, Transition::Fail(reason));
@@ -398,24 +398,28 @@ mod tests {
     use super::*;
     use doorstep_mapping::{VoxelMap, VoxelMapConfig};
 
+    /// A map of `cloud` seen twice from 1.5 m up at the origin: a voxel is
+    /// occupied from two hits on.
+    fn seen_twice(cloud: &[Vec3]) -> VoxelMap {
+        let mut map = VoxelMap::new(VoxelMapConfig::default()).unwrap_or_else(|e| panic!("{e}"));
+        for _ in 0..2 {
+            map.insert_point_cloud(Vec3::new(0.0, 0.0, 1.5), cloud, 0.0);
+        }
+        map
+    }
+
     /// A map with a wall of occupied voxels across x = 3 m at 1-2 m up.
     fn wall_at_x3() -> VoxelMap {
-        let mut map = VoxelMap::new(VoxelMapConfig::default()).unwrap_or_else(|e| panic!("{e}"));
         let cloud: Vec<Vec3> = (0..40)
             .flat_map(|j| {
                 (0..10).map(move |k| Vec3::new(3.0, -2.0 + 0.1 * j as f32, 1.0 + 0.1 * k as f32))
             })
             .collect();
-        // Two clouds: a voxel is occupied from two hits on.
-        for _ in 0..2 {
-            map.insert_point_cloud(Vec3::new(0.0, 0.0, 1.5), &cloud, 0.0);
-        }
-        map
+        seen_twice(&cloud)
     }
 
     #[test]
     fn a_bush_under_the_hover_point_closes_its_way_down_and_the_ground_does_not() {
-        let mut map = VoxelMap::new(VoxelMapConfig::default()).unwrap_or_else(|e| panic!("{e}"));
         // A bush 0.7 m tall round (2, 0), and the ground round it, seen
         // twice from 1.5 m up.
         let bush = (0..8).flat_map(|i| {
@@ -433,9 +437,7 @@ mod tests {
             (0..40).map(move |j| Vec3::new(0.1 * i as f32, -2.0 + 0.1 * j as f32, 0.0))
         });
         let cloud: Vec<Vec3> = bush.chain(ground).collect();
-        for _ in 0..2 {
-            map.insert_point_cloud(Vec3::new(0.0, 0.0, 1.5), &cloud, 0.0);
-        }
+        let map = seen_twice(&cloud);
         // 1.5 m over the bush: the hover point itself is clear, the way
         // down is not.
         let over_bush = Vec3::new(2.0, 0.0, 1.5);
@@ -447,7 +449,6 @@ mod tests {
 
     #[test]
     fn a_low_bush_beside_the_way_down_closes_it() {
-        let mut map = VoxelMap::new(VoxelMapConfig::default()).unwrap_or_else(|e| panic!("{e}"));
         // A bush's near face 0.3-0.5 m up in the voxels from x = 2.4 on,
         // seen twice from 1.5 m up at the origin: 0.38 m from the axis
         // through (2.02, 0), as house 8383's was from its hover point.
@@ -456,9 +457,7 @@ mod tests {
                 (0..2).map(move |k| Vec3::new(2.43, -0.25 + 0.1 * j as f32, 0.35 + 0.1 * k as f32))
             })
             .collect();
-        for _ in 0..2 {
-            map.insert_point_cloud(Vec3::new(0.0, 0.0, 1.5), &face, 0.0);
-        }
+        let map = seen_twice(&face);
         // The sphere swept until its underside is 0.3 m up passes it; the
         // drone landing there would not.
         let beside = Vec3::new(2.02, 0.0, 1.5);
