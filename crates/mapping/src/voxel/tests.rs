@@ -1,5 +1,6 @@
 use super::distance::point_box_distance;
 use super::*;
+use glam::Vec2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::{HashMap, HashSet};
