@@ -379,10 +379,6 @@ fn a_front_door_delivery_falls_back_to_the_front_yard_when_the_paths_are_lined()
         Err(DescentError::NoSafeSpot(_))
     ));
     let door = plan(&s, DeliveryTarget::FrontDoor);
-    assert_eq!(
-        door.region.kind,
-        doorstep_planning::descent::RegionKind::FrontYard
-    );
     let spot = door.safe_spot().unwrap();
     let h = s.to_house(spot.center_px);
     assert!(
@@ -390,6 +386,7 @@ fn a_front_door_delivery_falls_back_to_the_front_yard_when_the_paths_are_lined()
         "{h}"
     );
     assert!(brute_force_clearance_m(&s, spot.center_px) >= 2.5);
+
     // Without the fallback the door delivery reports the paved area's NoSafeSpot.
     let cfg = DescentConfig {
         front_door_yard_fallback: false,
@@ -406,6 +403,40 @@ fn a_front_door_delivery_falls_back_to_the_front_yard_when_the_paths_are_lined()
         .plan(&view, DeliveryTarget::FrontDoor, &mut RoofTracker::new())
         .unwrap();
     assert!(strict.safe_spot().is_err());
+}
+
+#[test]
+fn a_front_door_spot_crowded_on_the_walkway_is_taken_on_the_lawn_beside_it() {
+    let s = Scene::new(SceneSpec {
+        bush_by_walkway: true,
+        ..Default::default()
+    });
+    // The walkway meets the house at x = -1.5: the door prior.
+    let contact = Vec2::new(-1.5, HOUSE_HALF.y);
+    let door = plan(&s, DeliveryTarget::FrontDoor);
+    assert!(door.door_prior.is_some());
+    let spot = door.safe_spot().unwrap();
+    let h = s.to_house(spot.center_px);
+    assert!(brute_force_clearance_m(&s, spot.center_px) >= 2.5);
+    // The bush keeps the walkway's end by the door from being 2.5 m clear,
+    // so the paved area's nearest spot is the driveway's edge, 3 m east of
+    // the walkway; the lawn between them is clear 2.5 m out from the roof,
+    // nearer the door.
+    let paved_only = plan_with(
+        &s,
+        DeliveryTarget::FrontDoor,
+        DescentConfig {
+            front_door_yard_fallback: false,
+            ..DescentConfig::default()
+        },
+    );
+    let p = s.to_house(paved_only.safe_spot().unwrap().center_px);
+    assert!(
+        h.distance(contact) + 0.5 < p.distance(contact),
+        "lawn {h} against paved {p}"
+    );
+    let (u, v) = (spot.center_px.x as usize, spot.center_px.y as usize);
+    assert_eq!(s.labels.get(u, v), Some(AerialClass::Grass), "{h}");
 }
 
 #[test]

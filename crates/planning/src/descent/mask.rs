@@ -185,6 +185,23 @@ impl PixelMask {
         }
     }
 
+    /// Pixel-wise OR with a mask of the same size (other sizes give `self`).
+    pub fn or(&self, other: &PixelMask) -> PixelMask {
+        if self.width != other.width || self.height != other.height {
+            return self.clone();
+        }
+        PixelMask {
+            width: self.width,
+            height: self.height,
+            data: self
+                .data
+                .iter()
+                .zip(&other.data)
+                .map(|(a, b)| *a || *b)
+                .collect(),
+        }
+    }
+
     /// Pixel-wise AND with a mask of the same size (other sizes give an empty mask).
     pub fn and(&self, other: &PixelMask) -> PixelMask {
         if self.width != other.width || self.height != other.height {

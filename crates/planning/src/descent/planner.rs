@@ -381,6 +381,22 @@ impl DescentPlanner {
                         m_per_px_mean,
                     );
                 }
+                // Nearest the door prior, the drone hovers as well over the
+                // lawn beside the walkway as over the walkway: with a prior,
+                // the paved region takes in the front yard, so that a paved
+                // spot crowded by a car or a tree does not send it 10-18 m
+                // off along the driveway while clear lawn lies beside the
+                // door.
+                if kind == RegionKind::FrontPaved
+                    && door.is_some()
+                    && self.door_spot == DoorSpot::NearDoorPrior
+                    && cfg.front_door_yard_fallback
+                {
+                    let yard = descent_region(RegionKind::FrontYard, &house, cfg);
+                    region.mask = region.mask.or(&yard.mask);
+                    region.centroid_px = region.mask.centroid();
+                    region.area_px = region.mask.count();
+                }
                 region.spot_rule = match self.door_spot {
                     DoorSpot::NearDoorPrior if kind == RegionKind::FrontPaved => {
                         door.map_or(SpotRule::NearRoof, |d| SpotRule::Toward(d.contact_px))

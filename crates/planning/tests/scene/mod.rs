@@ -41,6 +41,10 @@ pub struct SceneSpec {
     pub planted_front: bool,
     /// Leave the neighbours' houses out (their lots stay lawn).
     pub no_neighbours: bool,
+    /// A bush on the lawn at the walkway's west edge, 2.5 m out from the
+    /// house: it crowds the walkway's end by the door, not the lawn east of
+    /// it.
+    pub bush_by_walkway: bool,
     /// Bushes every 2 m inside the back fence only: no room in the back
     /// yard, open lawn beyond its fence.
     pub packed_back_yard: bool,
@@ -58,6 +62,7 @@ impl Default for SceneSpec {
             lined_paths: false,
             planted_front: false,
             no_neighbours: false,
+            bush_by_walkway: false,
             packed_back_yard: false,
         }
     }
@@ -78,6 +83,9 @@ pub fn class_at(spec: &SceneSpec, p: Vec2) -> AerialClass {
     }
     if spec.car_on_driveway && (p.x - 3.5).abs() <= 1.0 && (5.5..=10.0).contains(&p.y) {
         return Car;
+    }
+    if spec.bush_by_walkway && (p - Vec2::new(-2.6, HOUSE_HALF.y + 2.5)).length() <= 0.5 {
+        return Vegetation;
     }
     if spec.lined_paths && (HOUSE_HALF.y..SIDEWALK.0).contains(&p.y) && p.y.rem_euclid(2.0) < 0.5 {
         let edges = [3.5 - 1.75, 3.5 + 1.75, -1.5 - 0.6, -1.5 + 0.6];
