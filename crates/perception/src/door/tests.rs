@@ -353,6 +353,37 @@ fn a_track_seeded_wrong_by_its_first_frames_starts_again_from_the_nearer_ones() 
     ));
 }
 
+#[test]
+fn a_cleared_track_forgets_its_door_and_takes_the_next_one_from_nothing() {
+    let (wrong, normal) = (Vec3::new(3.0, -1.0, 1.4), Vec3::Y);
+    let point = Vec3::new(-4.0, 2.0, 1.0);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut track = DoorTrack::new(DoorTrackConfig::default()).unwrap();
+    for _ in 0..4 {
+        track
+            .observe(observation(&mut rng, wrong, normal, 0.02))
+            .unwrap();
+    }
+    assert!(matches!(
+        track
+            .observe(observation(&mut rng, point, normal, 0.02))
+            .unwrap(),
+        TrackDecision::RejectedPoint { .. }
+    ));
+    track.clear();
+    assert!(track.is_empty() && track.estimate().is_none());
+    // The next door is not gated against the forgotten one.
+    assert_eq!(
+        track
+            .observe(observation(&mut rng, point, normal, 0.02))
+            .unwrap(),
+        TrackDecision::Accepted
+    );
+    let e = track.estimate().unwrap();
+    assert!(e.point_world.distance(point) < 0.05, "{}", e.point_world);
+    assert_eq!((e.kept, e.rejected), (1, 0));
+}
+
 fn bad_obs() -> DoorObservation {
     DoorObservation {
         stamp_s: 0.0,

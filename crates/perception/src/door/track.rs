@@ -181,6 +181,14 @@ impl DoorTrack {
         self.observations.is_empty()
     }
 
+    /// Forgets every observation (kept and rejected): the door the track
+    /// held was shown to be something else, and the next one starts anew.
+    pub fn clear(&mut self) {
+        self.observations.clear();
+        self.outvoted.clear();
+        self.rejected = 0;
+    }
+
     /// The robust centre, the gate (m) and the median normal of what is kept.
     fn robust(&self) -> Option<(Vec3, f32, Vec3)> {
         if self.observations.is_empty() {

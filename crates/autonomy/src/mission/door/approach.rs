@@ -304,6 +304,14 @@ impl PhaseBehaviour for DoorApproach {
             ctx.door_look(tick.now, tick.sensors);
         }
         let Some(g) = goals(ctx) else {
+            // A track emptied by the look (its fix lay on a garage door)
+            // sends the drone back to the route; any other loss is a bug.
+            if ctx.door.as_ref().is_some_and(|s| s.track.is_empty()) {
+                return Step::then(
+                    Command::Hover,
+                    Transition::To(ActivePhase::DoorFollow(super::follow::DoorFollow::default())),
+                );
+            }
             let reason =
                 "door lost: the track holds no estimate of the door (internal)".to_string();
             return Step::then(Command::Hover, Transition::Fail(reason));

@@ -190,10 +190,10 @@ pub struct DoorStage {
     /// median depth (estimated world frame). [`closer::DoorCloser`] flies
     /// nearer to look again.
     pub far_sightings: Vec<Vec3>,
-    /// Garage door boxes seen within [`garage::GARAGE_RANGE_M`]: the box
-    /// centre at its median depth (estimated world frame). A door prior
-    /// among them was the garage door's ([`garage`]).
-    pub garage_sightings: Vec<Vec3>,
+    /// Garage door boxes seen within [`garage::GARAGE_RANGE_M`], placed. A
+    /// door prior among them was the garage door's, and a door on one is
+    /// part of it ([`garage`]).
+    pub garage_sightings: Vec<garage::GarageSighting>,
     /// Where the drone has already flown nearer to a far sighting (world
     /// x, y): a lead is followed once.
     pub closer_visits: Vec<Vec2>,
@@ -460,6 +460,20 @@ impl DoorStage {
             Ok(d) => d,
             Err(e) => return note(format!("door detector: {e}")),
         };
+        // The garage doors first, so that one seen in this frame vetoes a
+        // door on it in the same frame.
+        let mut garages = 0;
+        for det in detections.iter().filter(|d| d.kind == DoorKind::GarageDoor) {
+            garages += 1;
+            if let Some(z) = median_depth(&depth, &det.bbox) {
+                let c = det.bbox.center();
+                self.note_garage_sighting(garage::GarageSighting {
+                    point: t_world_left.transform_point(k.back_project(c.x, c.y, z)),
+                    depth_m: z,
+                    half_width_m: 0.5 * (det.bbox.u_max - det.bbox.u_min).max(0.0) * z / k.fx,
+                });
+            }
+        }
         let mut seen = Vec::new();
         let mut boxes = Vec::new();
         let mut fix = None;
@@ -517,6 +531,13 @@ impl DoorStage {
                 )
                 .map_err(|e| e.to_string())?;
                 self.near_arrival_roof(point_world, config)?;
+                if let Some(g) = self.on_garage_door(point_world) {
+                    return Err(format!(
+                        "the door at ({:.1}, {:.1}) lies on the garage door seen at ({:.1}, {:.1}): \
+                         part of it; keep searching",
+                        point_world.x, point_world.y, g.x, g.y
+                    ));
+                }
                 let normal_world = self.wall_normal(point_world, fitted_normal, config);
                 self.track
                     .observe(DoorObservation {
@@ -536,16 +557,17 @@ impl DoorStage {
                 Err(e) => e,
             });
         }
-        let mut garages = 0;
-        for det in detections.iter().filter(|d| d.kind == DoorKind::GarageDoor) {
-            garages += 1;
-            if let Some(z) = median_depth(&depth, &det.bbox) {
-                let c = det.bbox.center();
-                self.note_garage_sighting(
-                    t_world_left.transform_point(k.back_project(c.x, c.y, z)),
-                    z,
-                );
-            }
+        // A fix that the garage door's sightings since put on it was part
+        // of the garage door: the track starts again.
+        if let Some(est) = self.track.estimate()
+            && let Some(g) = self.on_garage_door(est.point_world)
+        {
+            seen.push(format!(
+                "the fix at ({:.1}, {:.1}) lies on the garage door seen at ({:.1}, {:.1}): dropped",
+                est.point_world.x, est.point_world.y, g.x, g.y
+            ));
+            fix = None;
+            self.track.clear();
         }
         trace.events.push(TraceEvent::DoorLook {
             time_s: now,
