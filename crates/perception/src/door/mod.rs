@@ -29,7 +29,7 @@
 //! assert!((pose.normal_world - Vec3::new(-1.0, 0.0, 0.0)).length() < 1e-3); // facing the camera
 //!
 //! let mut track = DoorTrack::new(DoorTrackConfig::default()).unwrap();
-//! track.observe(DoorObservation { stamp_s: 0.0, point_world: pose.point_world, normal_world: pose.normal_world }).unwrap();
+//! track.observe(DoorObservation { stamp_s: 0.0, point_world: pose.point_world, normal_world: pose.normal_world, range_m: pose.range_m }).unwrap();
 //! let drop = track.estimate().unwrap().drop_point(1.0, 0.0).unwrap();
 //! assert!((drop.x - (pose.point_world.x - 1.0)).abs() < 1e-3 && drop.z == 0.0);
 //! ```
@@ -49,7 +49,8 @@ pub use pose::{
     DisparityDepth, DoorPose, DoorPoseConfig, PixelDepth, door_region_points, estimate_door_pose,
 };
 pub use track::{
-    DROP_OFFSET_M, DoorEstimate, DoorObservation, DoorTrack, DoorTrackConfig, TrackDecision,
+    DROP_OFFSET_M, DoorEstimate, DoorObservation, DoorTrack, DoorTrackConfig, NEAR_RANGE_M,
+    TrackDecision,
 };
 
 use crate::PerceptionError;

@@ -226,6 +226,7 @@ fn observation(rng: &mut ChaCha8Rng, point: Vec3, normal: Vec3, spread_m: f32) -
         stamp_s: 0.0,
         point_world: p,
         normal_world: turn * normal,
+        range_m: NEAR_RANGE_M,
     }
 }
 
@@ -236,6 +237,7 @@ fn one_bad_frame_does_not_move_the_fused_door() {
         stamp_s: 0.0,
         point_world: point + Vec3::new(0.9, -0.6, 0.4),
         normal_world: normal,
+        range_m: NEAR_RANGE_M,
     };
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let mut track = DoorTrack::new(DoorTrackConfig::default()).unwrap();
@@ -289,6 +291,7 @@ fn a_bad_first_frame_is_outvoted() {
             stamp_s: 0.0,
             point_world: point + Vec3::new(1.5, 0.7, 0.0),
             normal_world: normal,
+            range_m: NEAR_RANGE_M,
         })
         .unwrap();
     for _ in 0..6 {
@@ -384,10 +387,62 @@ fn a_cleared_track_forgets_its_door_and_takes_the_next_one_from_nothing() {
     assert_eq!((e.kept, e.rejected), (1, 0));
 }
 
+#[test]
+fn nearer_frames_outweigh_more_frames_from_farther() {
+    // Four frames from 6.5-8 m agree on a patch of siding; three from
+    // 4.6-7 m see the door 3.7 m away (door-8441's house 8454).
+    let (door, normal) = (
+        Vec3::new(12.7, -15.7, 1.0),
+        Vec3::new(-0.7, 0.7, 0.0).normalize(),
+    );
+    let patch = door + Vec3::new(-3.5, 1.3, -0.3);
+    let mut rng = ChaCha8Rng::seed_from_u64(8454);
+    let mut track = DoorTrack::new(DoorTrackConfig::default()).unwrap();
+    let at = |o: DoorObservation, range_m: f32| DoorObservation { range_m, ..o };
+    for range in [8.0, 7.9, 7.4, 6.5] {
+        let o = observation(&mut rng, patch, normal, 0.05);
+        track.observe(at(o, range)).unwrap();
+    }
+    let mut decisions = Vec::new();
+    for range in [7.0, 4.6, 5.0] {
+        let o = observation(&mut rng, door, normal, 0.05);
+        decisions.push(track.observe(at(o, range)).unwrap());
+    }
+    assert!(
+        matches!(decisions[0], TrackDecision::RejectedPoint { .. }),
+        "the gate holds at first: {decisions:?}"
+    );
+    let e = track.estimate().unwrap();
+    assert!(e.point_world.distance(door) < 0.1, "{}", e.point_world);
+    // By count alone (every frame from near) the four would hold.
+    let mut by_count = DoorTrack::new(DoorTrackConfig::default()).unwrap();
+    for _ in 0..4 {
+        let o = observation(&mut rng, patch, normal, 0.05);
+        by_count.observe(at(o, 2.0)).unwrap();
+    }
+    for _ in 0..3 {
+        let o = observation(&mut rng, door, normal, 0.05);
+        by_count.observe(at(o, 2.0)).unwrap();
+    }
+    let e = by_count.estimate().unwrap();
+    assert!(e.point_world.distance(patch) < 0.1, "{}", e.point_world);
+    assert!(
+        (DoorObservation {
+            range_m: 6.0,
+            ..bad_obs()
+        }
+        .weight()
+            - 0.25)
+            .abs()
+            < 1e-6
+    );
+}
+
 fn bad_obs() -> DoorObservation {
     DoorObservation {
         stamp_s: 0.0,
         point_world: Vec3::ZERO,
         normal_world: Vec3::X,
+        range_m: NEAR_RANGE_M,
     }
 }

@@ -12,9 +12,13 @@
 //! median normal, is rejected and counted. The fused estimate is the mean of
 //! the kept observations inside that gate (the median alone would waste the
 //! averaging of independent frames); with fewer than the gating minimum it is
-//! their plain median. Rejected observations are kept aside; when more of
-//! them agree with one another than the track holds, the first few frames
-//! were wrong together and the track starts again from the ones that agree.
+//! their plain median. Rejected observations are kept aside; when those
+//! that agree with one another outweigh what the track holds, the first few
+//! frames were wrong together and the track starts again from the ones that
+//! agree. Each observation weighs by how well stereo places it:
+//! `(NEAR_RANGE_M / range)^2`, 1 within [`NEAR_RANGE_M`], since the depth
+//! error grows with the square of the range (`sigma_z = z^2 sigma_d / (f
+//! B)`); three frames from 5 m outweigh four from 8 m.
 //!
 //! The drop point is the fused point moved [`DROP_OFFSET_M`] along the
 //! normal's horizontal direction, on the ground (paper Sec. V: "offset by a
@@ -27,6 +31,10 @@ use std::collections::VecDeque;
 
 /// The paper's offset of the drop point from the door (m).
 pub const DROP_OFFSET_M: f32 = 1.0;
+/// An observation from this near or nearer weighs 1 when the rejected ones
+/// are weighed against the track (m); one from farther `(NEAR_RANGE_M /
+/// range)^2`.
+pub const NEAR_RANGE_M: f32 = 3.0;
 /// MAD to standard deviation for Gaussian noise.
 const MAD_TO_SIGMA: f32 = 1.4826;
 
@@ -39,6 +47,24 @@ pub struct DoorObservation {
     pub point_world: Vec3,
     /// Its outward unit normal, world.
     pub normal_world: Vec3,
+    /// How far the camera was from the point (m): what the observation
+    /// weighs when the track is outvoted (see the module docs). Anything up
+    /// to [`NEAR_RANGE_M`] weighs 1.
+    #[serde(default)]
+    pub range_m: f32,
+}
+
+impl DoorObservation {
+    /// What the observation weighs against others: `(NEAR_RANGE_M /
+    /// range)^2`, at most 1.
+    pub fn weight(&self) -> f32 {
+        let r = self.range_m.max(NEAR_RANGE_M);
+        if r.is_finite() {
+            (NEAR_RANGE_M / r).powi(2)
+        } else {
+            0.0
+        }
+    }
 }
 
 /// The gate of a [`DoorTrack`].
@@ -214,6 +240,11 @@ impl DoorTrack {
         }
         let observation = DoorObservation {
             normal_world: n,
+            range_m: if observation.range_m.is_finite() {
+                observation.range_m.max(0.0)
+            } else {
+                0.0
+            },
             ..observation
         };
         if self.observations.len() >= self.config.min_for_gating
@@ -248,12 +279,14 @@ impl DoorTrack {
         Ok(TrackDecision::Accepted)
     }
 
-    /// Starts the track again from the rejected observations when more of
-    /// them lie within twice the narrowest gate of one of them than the
-    /// track holds: the first few frames (from farthest away) agreed on a
-    /// wrong place, and every nearer frame since has said otherwise.
+    /// Starts the track again from the rejected observations when those
+    /// within twice the narrowest gate of one of them outweigh what the
+    /// track holds ([`DoorObservation::weight`]): the first few frames
+    /// (from farthest away) agreed on a wrong place, and the nearer frames
+    /// since have said otherwise.
     fn reseed_if_outvoted(&mut self) {
         let radius = 2.0 * self.config.min_gate_m;
+        let weight = |os: &[DoorObservation]| os.iter().map(DoorObservation::weight).sum::<f32>();
         let agreeing = |o: &DoorObservation| -> Vec<DoorObservation> {
             self.outvoted
                 .iter()
@@ -265,9 +298,10 @@ impl DoorTrack {
             .outvoted
             .iter()
             .map(agreeing)
-            .max_by_key(|c| c.len())
+            .max_by(|a, b| weight(a).total_cmp(&weight(b)))
             .unwrap_or_default();
-        if best.len() > self.observations.len() {
+        let held: Vec<DoorObservation> = self.observations.iter().copied().collect();
+        if weight(&best) > weight(&held) {
             self.observations = best.into_iter().collect();
             self.outvoted.clear();
         }

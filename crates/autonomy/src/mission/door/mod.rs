@@ -436,6 +436,7 @@ impl DoorStage {
                         stamp_s: now,
                         point_world,
                         normal_world,
+                        range_m: point_world.distance(origin),
                     });
                     match observed {
                         Ok(_) => vec![format!(
@@ -544,6 +545,7 @@ impl DoorStage {
                         stamp_s: now,
                         point_world,
                         normal_world,
+                        range_m: point_world.distance(origin),
                     })
                     .map_err(|e| e.to_string())?;
                 Ok((point_world, normal_world))
