@@ -389,22 +389,22 @@ fn a_cleared_track_forgets_its_door_and_takes_the_next_one_from_nothing() {
 
 #[test]
 fn nearer_frames_outweigh_more_frames_from_farther() {
-    // Four frames from 6.5-8 m agree on a patch of siding; three from
-    // 4.6-7 m see the door 3.7 m away (door-8441's house 8454).
+    // Four frames from 6.3-8.8 m agree on a patch of siding; two from
+    // 5.0 and 5.8 m see the door 3.7 m away (door-8441's house 8454).
     let (door, normal) = (
-        Vec3::new(12.7, -15.7, 1.0),
+        Vec3::new(13.9, -17.1, 1.0),
         Vec3::new(-0.7, 0.7, 0.0).normalize(),
     );
-    let patch = door + Vec3::new(-3.5, 1.3, -0.3);
+    let patch = Vec3::new(10.0, -15.4, 0.8);
     let mut rng = ChaCha8Rng::seed_from_u64(8454);
     let mut track = DoorTrack::new(DoorTrackConfig::default()).unwrap();
     let at = |o: DoorObservation, range_m: f32| DoorObservation { range_m, ..o };
-    for range in [8.0, 7.9, 7.4, 6.5] {
+    for range in [7.9, 8.8, 6.8, 6.3] {
         let o = observation(&mut rng, patch, normal, 0.05);
         track.observe(at(o, range)).unwrap();
     }
     let mut decisions = Vec::new();
-    for range in [7.0, 4.6, 5.0] {
+    for range in [5.0, 5.8] {
         let o = observation(&mut rng, door, normal, 0.05);
         decisions.push(track.observe(at(o, range)).unwrap());
     }
@@ -414,28 +414,23 @@ fn nearer_frames_outweigh_more_frames_from_farther() {
     );
     let e = track.estimate().unwrap();
     assert!(e.point_world.distance(door) < 0.1, "{}", e.point_world);
-    // By count alone (every frame from near) the four would hold.
+    // By count alone (every frame from near) the four hold.
     let mut by_count = DoorTrack::new(DoorTrackConfig::default()).unwrap();
     for _ in 0..4 {
         let o = observation(&mut rng, patch, normal, 0.05);
         by_count.observe(at(o, 2.0)).unwrap();
     }
-    for _ in 0..3 {
+    for _ in 0..2 {
         let o = observation(&mut rng, door, normal, 0.05);
         by_count.observe(at(o, 2.0)).unwrap();
     }
     let e = by_count.estimate().unwrap();
     assert!(e.point_world.distance(patch) < 0.1, "{}", e.point_world);
-    assert!(
-        (DoorObservation {
-            range_m: 6.0,
-            ..bad_obs()
-        }
-        .weight()
-            - 0.25)
-            .abs()
-            < 1e-6
-    );
+    let six_m = DoorObservation {
+        range_m: 6.0,
+        ..bad_obs()
+    };
+    assert!((six_m.weight() - 0.0625).abs() < 1e-6);
 }
 
 fn bad_obs() -> DoorObservation {

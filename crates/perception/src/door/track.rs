@@ -15,10 +15,11 @@
 //! their plain median. Rejected observations are kept aside; when those
 //! that agree with one another outweigh what the track holds, the first few
 //! frames were wrong together and the track starts again from the ones that
-//! agree. Each observation weighs by how well stereo places it:
-//! `(NEAR_RANGE_M / range)^2`, 1 within [`NEAR_RANGE_M`], since the depth
-//! error grows with the square of the range (`sigma_z = z^2 sigma_d / (f
-//! B)`); three frames from 5 m outweigh four from 8 m.
+//! agree. Each observation weighs the inverse of stereo's depth variance
+//! there: the depth error grows with the square of the range (`sigma_z =
+//! z^2 sigma_d / (f B)`), so the weight is `(NEAR_RANGE_M / range)^4`, 1
+//! within [`NEAR_RANGE_M`]; two frames from 5-6 m outweigh four from
+//! 6.3-8.8 m.
 //!
 //! The drop point is the fused point moved [`DROP_OFFSET_M`] along the
 //! normal's horizontal direction, on the ground (paper Sec. V: "offset by a
@@ -33,7 +34,7 @@ use std::collections::VecDeque;
 pub const DROP_OFFSET_M: f32 = 1.0;
 /// An observation from this near or nearer weighs 1 when the rejected ones
 /// are weighed against the track (m); one from farther `(NEAR_RANGE_M /
-/// range)^2`.
+/// range)^4`.
 pub const NEAR_RANGE_M: f32 = 3.0;
 /// MAD to standard deviation for Gaussian noise.
 const MAD_TO_SIGMA: f32 = 1.4826;
@@ -56,11 +57,12 @@ pub struct DoorObservation {
 
 impl DoorObservation {
     /// What the observation weighs against others: `(NEAR_RANGE_M /
-    /// range)^2`, at most 1.
+    /// range)^4`, at most 1 (the inverse of stereo's depth variance, in
+    /// units of its variance at [`NEAR_RANGE_M`]).
     pub fn weight(&self) -> f32 {
         let r = self.range_m.max(NEAR_RANGE_M);
         if r.is_finite() {
-            (NEAR_RANGE_M / r).powi(2)
+            (NEAR_RANGE_M / r).powi(4)
         } else {
             0.0
         }
