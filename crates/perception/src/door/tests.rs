@@ -227,6 +227,7 @@ fn observation(rng: &mut ChaCha8Rng, point: Vec3, normal: Vec3, spread_m: f32) -
         point_world: p,
         normal_world: turn * normal,
         range_m: NEAR_RANGE_M,
+        viewpoint_world: Vec3::ZERO,
     }
 }
 
@@ -238,6 +239,7 @@ fn one_bad_frame_does_not_move_the_fused_door() {
         point_world: point + Vec3::new(0.9, -0.6, 0.4),
         normal_world: normal,
         range_m: NEAR_RANGE_M,
+        viewpoint_world: Vec3::ZERO,
     };
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let mut track = DoorTrack::new(DoorTrackConfig::default()).unwrap();
@@ -292,6 +294,7 @@ fn a_bad_first_frame_is_outvoted() {
             point_world: point + Vec3::new(1.5, 0.7, 0.0),
             normal_world: normal,
             range_m: NEAR_RANGE_M,
+            viewpoint_world: Vec3::ZERO,
         })
         .unwrap();
     for _ in 0..6 {
@@ -433,11 +436,46 @@ fn nearer_frames_outweigh_more_frames_from_farther() {
     assert!((six_m.weight() - 0.0625).abs() < 1e-6);
 }
 
+#[test]
+fn the_estimate_says_how_far_apart_its_viewpoints_were() {
+    let (point, normal) = (Vec3::new(4.0, 1.0, 1.0), -Vec3::X);
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let mut track = DoorTrack::new(DoorTrackConfig::default()).unwrap();
+    let from = |o: DoorObservation, x: f32, y: f32| DoorObservation {
+        viewpoint_world: Vec3::new(x, y, 1.5),
+        ..o
+    };
+    // Three frames from one place (0.1 m of drift between them).
+    for dx in [0.0, 0.05, 0.1] {
+        let o = observation(&mut rng, point, normal, 0.02);
+        track.observe(from(o, dx, 0.0)).unwrap();
+    }
+    let e = track.estimate().unwrap();
+    assert!(
+        (e.viewpoint_spread_m - 0.1).abs() < 1e-5,
+        "{}",
+        e.viewpoint_spread_m
+    );
+    // One more from 0.8 m to the side.
+    let o = observation(&mut rng, point, normal, 0.02);
+    track.observe(from(o, 0.0, 0.8)).unwrap();
+    let e = track.estimate().unwrap();
+    assert!((e.viewpoint_spread_m - 0.1f32.hypot(0.8)).abs() < 1e-4);
+    // A rejected frame's place does not count.
+    let far = observation(&mut rng, point + Vec3::new(0.0, 3.0, 0.0), normal, 0.02);
+    track.observe(from(far, 0.0, -5.0)).unwrap();
+    assert!((track.estimate().unwrap().viewpoint_spread_m - 0.1f32.hypot(0.8)).abs() < 1e-4);
+    // A viewpoint that is not finite is refused.
+    let o = observation(&mut rng, point, normal, 0.02);
+    assert!(track.observe(from(o, f32::NAN, 0.0)).is_err());
+}
+
 fn bad_obs() -> DoorObservation {
     DoorObservation {
         stamp_s: 0.0,
         point_world: Vec3::ZERO,
         normal_world: Vec3::X,
         range_m: NEAR_RANGE_M,
+        viewpoint_world: Vec3::ZERO,
     }
 }

@@ -53,6 +53,10 @@ pub struct DoorObservation {
     /// to [`NEAR_RANGE_M`] weighs 1.
     #[serde(default)]
     pub range_m: f32,
+    /// Where the camera was (m, world): observations from places some way
+    /// apart are independent of one another, two from one place are not.
+    #[serde(default)]
+    pub viewpoint_world: Vec3,
 }
 
 impl DoorObservation {
@@ -130,6 +134,9 @@ pub struct DoorEstimate {
     pub kept: usize,
     /// Observations rejected by the gate so far.
     pub rejected: usize,
+    /// The farthest apart (m, x-y) two of the agreeing observations' camera
+    /// positions are: 0 when every one was taken from one place.
+    pub viewpoint_spread_m: f32,
 }
 
 impl DoorEstimate {
@@ -173,6 +180,18 @@ fn median_vec(vs: impl Iterator<Item = Vec3> + Clone) -> Vec3 {
         median(vs.clone().map(|v| v.y).collect()),
         median(vs.map(|v| v.z).collect()),
     )
+}
+
+/// The largest x-y distance between two observations' camera positions (m).
+fn viewpoint_spread<'a>(observations: impl Iterator<Item = &'a DoorObservation> + Clone) -> f32 {
+    let points: Vec<glam::Vec2> = observations.map(|o| o.viewpoint_world.truncate()).collect();
+    let mut spread = 0.0f32;
+    for (i, a) in points.iter().enumerate() {
+        for b in &points[i + 1..] {
+            spread = spread.max(a.distance(*b));
+        }
+    }
+    spread
 }
 
 impl DoorTrack {
@@ -235,6 +254,7 @@ impl DoorTrack {
     pub fn observe(&mut self, observation: DoorObservation) -> Result<TrackDecision, DoorError> {
         let n = observation.normal_world.normalize_or_zero();
         if !(observation.point_world.is_finite()
+            && observation.viewpoint_world.is_finite()
             && n != Vec3::ZERO
             && observation.stamp_s.is_finite())
         {
@@ -319,6 +339,7 @@ impl DoorTrack {
             agreeing: kept,
             kept,
             rejected: self.rejected,
+            viewpoint_spread_m: viewpoint_spread(self.observations.iter()),
         };
         if kept < self.config.min_for_gating {
             return Some(base);
@@ -345,6 +366,7 @@ impl DoorTrack {
             point_world: point,
             normal_world: if n == Vec3::ZERO { normal } else { n },
             agreeing: agree.len(),
+            viewpoint_spread_m: viewpoint_spread(agree.iter().copied()),
             ..base
         })
     }

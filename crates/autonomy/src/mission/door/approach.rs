@@ -10,7 +10,8 @@ use super::super::context::MissionContext;
 use super::super::land::Land;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::path::FlightPath;
-use super::{no_stage, trace_path};
+use super::{DoorStage, no_stage, trace_path};
+use crate::trace::TraceEvent;
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{DRONE_RADIUS_M, PlanningGrid, Replan, find_path, replan_path};
 
@@ -94,7 +95,14 @@ pub struct DoorApproach {
     last_look_s: Option<f64>,
     /// Whether the planned hover point was free in the voxel map.
     goal_free: bool,
+    /// Looks taken at the hover point with the door not yet seen from a
+    /// second place ([`DoorStage::door_confirmed`]).
+    unconfirmed_looks: usize,
 }
+
+/// Looks at the hover point (at 2 Hz) that may confirm the door from there
+/// before its fix is dropped and the route taken up again.
+const CONFIRM_LOOKS: usize = 4;
 
 /// Where the approach goes, from the door track.
 #[derive(Debug, Clone, Copy)]
@@ -288,6 +296,47 @@ impl DoorApproach {
     }
 }
 
+impl DoorApproach {
+    /// Lands at `p_world` (facing `yaw`) when the door has been seen from
+    /// two places ([`DoorStage::door_confirmed`]). Else hovers there and
+    /// looks again; after [`CONFIRM_LOOKS`] looks (`looked`: this tick took
+    /// one) with no second sighting, the fix was a box on something seen
+    /// from one place only: it is dropped and the route taken up again.
+    fn land_if_confirmed(
+        &mut self,
+        ctx: &mut MissionContext,
+        now: f64,
+        looked: bool,
+        p_world: Vec3,
+        yaw: f32,
+    ) -> Step {
+        let hold = Command::Position { p_world, yaw };
+        if ctx.door.as_ref().is_some_and(DoorStage::door_confirmed) {
+            return Step::then(hold, Transition::To(ActivePhase::Land(Land)));
+        }
+        if looked {
+            self.unconfirmed_looks += 1;
+        }
+        if self.unconfirmed_looks < CONFIRM_LOOKS {
+            return Step::stay(hold);
+        }
+        if let Some(stage) = ctx.door.as_mut() {
+            stage.track.clear();
+        }
+        ctx.trace.events.push(TraceEvent::PerceptionFailed {
+            time_s: now,
+            reason: format!(
+                "the door was seen from one place only and not again in {CONFIRM_LOOKS} looks \
+                 from in front of it: the fix is dropped and the route taken up again"
+            ),
+        });
+        Step::then(
+            Command::Hover,
+            Transition::To(ActivePhase::DoorFollow(super::follow::DoorFollow::default())),
+        )
+    }
+}
+
 impl PhaseBehaviour for DoorApproach {
     fn on_active(&mut self, ctx: &mut MissionContext, tick: &mut Tick<'_>) -> Step {
         let cfg = ctx.config.door.clone();
@@ -355,10 +404,7 @@ impl PhaseBehaviour for DoorApproach {
             }
         }
         let Some(goal) = self.path.next_point() else {
-            return Step::then(
-                Command::Position { p_world: here, yaw },
-                Transition::To(ActivePhase::Land(Land)),
-            );
+            return self.land_if_confirmed(ctx, tick.now, looking, here, yaw);
         };
         if self.path.on_last_leg() && tick.arrived(ctx, goal) {
             self.path.finish();
@@ -372,10 +418,7 @@ impl PhaseBehaviour for DoorApproach {
                     .as_ref()
                     .is_some_and(|s| way_down_is_clear(&s.voxels, goal, g.drop.z));
                 if clear_now {
-                    return Step::then(
-                        Command::Position { p_world: goal, yaw },
-                        Transition::To(ActivePhase::Land(Land)),
-                    );
+                    return self.land_if_confirmed(ctx, tick.now, looking, goal, yaw);
                 }
                 self.goal_free = false;
                 if let Err(reason) = self.plan(ctx, tick.now, here, g, z) {

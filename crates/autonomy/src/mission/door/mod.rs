@@ -62,6 +62,13 @@ use doorstep_planning::route::{
     replan_path,
 };
 
+/// How far apart (m, x-y) two of the camera's places must be among a
+/// door's agreeing observations before the drone lands at it
+/// ([`DoorStage::door_confirmed`]): a second look from half a metre aside
+/// sees the wall from another angle, where a box on a shadow or a patch of
+/// siding seldom comes back.
+pub const MIN_VIEWPOINT_SPREAD_M: f32 = 0.5;
+
 /// The median depth inside a box (m), `None` with no depth there.
 fn median_depth(depth: &DepthImage, bbox: &doorstep_perception::door::ImageBox) -> Option<f32> {
     let (u0, v0) = (bbox.u_min.max(0.0) as usize, bbox.v_min.max(0.0) as usize);
@@ -199,6 +206,9 @@ pub struct DoorStage {
     pub closer_visits: Vec<Vec2>,
     /// The recipient's front door's observations.
     pub track: DoorTrack,
+    /// Whether the door is known from outside (the oracle method's
+    /// [`KnownDoor`]): exact, so it needs no second viewpoint.
+    pub door_known: bool,
     /// Frames looked at.
     pub frames: usize,
     /// The stereo matcher, when the senses bring no depth of their own.
@@ -311,6 +321,7 @@ impl DoorStage {
             garage_sightings: Vec::new(),
             closer_visits: Vec::new(),
             track,
+            door_known: false,
             frames: 0,
             stereo: StereoDepth::new(&config.stereo)?,
         })
@@ -391,6 +402,19 @@ impl DoorStage {
             .is_some_and(|e| e.agreeing >= config.min_observations)
     }
 
+    /// Whether the fused door may be landed at: seen from places at least
+    /// [`MIN_VIEWPOINT_SPREAD_M`] apart (or known from outside). The learned
+    /// detector boxes a patch of wall now and then in several frames from
+    /// one place, and those frames are not independent; a door seen again
+    /// from elsewhere is.
+    pub fn door_confirmed(&self) -> bool {
+        self.door_known
+            || self
+                .track
+                .estimate()
+                .is_some_and(|e| e.viewpoint_spread_m >= MIN_VIEWPOINT_SPREAD_M)
+    }
+
     /// One stereo frame: mapped into the voxel map, searched for doors, and
     /// every door that is the recipient's front door added to the track. A
     /// sensor or matcher failure is recorded and skipped: the next frame
@@ -432,11 +456,13 @@ impl DoorStage {
         if let Some(known) = senses.known_door.as_mut() {
             let seen = match known.door(&frame.pose_est) {
                 Some((point_world, normal_world)) => {
+                    self.door_known = true;
                     let observed = self.track.observe(DoorObservation {
                         stamp_s: now,
                         point_world,
                         normal_world,
                         range_m: point_world.distance(origin),
+                        viewpoint_world: origin,
                     });
                     match observed {
                         Ok(_) => vec![format!(
@@ -546,6 +572,7 @@ impl DoorStage {
                         point_world,
                         normal_world,
                         range_m: point_world.distance(origin),
+                        viewpoint_world: origin,
                     })
                     .map_err(|e| e.to_string())?;
                 Ok((point_world, normal_world))
