@@ -190,16 +190,7 @@ impl PixelMask {
         if self.width != other.width || self.height != other.height {
             return self.clone();
         }
-        PixelMask {
-            width: self.width,
-            height: self.height,
-            data: self
-                .data
-                .iter()
-                .zip(&other.data)
-                .map(|(a, b)| *a || *b)
-                .collect(),
-        }
+        self.zip_with(other, |a, b| a || b)
     }
 
     /// Pixel-wise AND with a mask of the same size (other sizes give an empty mask).
@@ -207,6 +198,11 @@ impl PixelMask {
         if self.width != other.width || self.height != other.height {
             return PixelMask::new(self.width, self.height);
         }
+        self.zip_with(other, |a, b| a && b)
+    }
+
+    /// `op` of each pixel pair of two masks of the same size.
+    fn zip_with(&self, other: &PixelMask, op: impl Fn(bool, bool) -> bool) -> PixelMask {
         PixelMask {
             width: self.width,
             height: self.height,
@@ -214,7 +210,7 @@ impl PixelMask {
                 .data
                 .iter()
                 .zip(&other.data)
-                .map(|(a, b)| *a && *b)
+                .map(|(a, b)| op(*a, *b))
                 .collect(),
         }
     }
