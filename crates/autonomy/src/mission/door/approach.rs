@@ -459,6 +459,64 @@ mod tests {
         map
     }
 
+    /// The hand-made house's door stage with a door at (2, 5.2) seen from
+    /// each of `viewpoints` (1.5 m up).
+    fn door_seen_from(viewpoints: &[Vec2]) -> MissionContext {
+        let mut ctx = crate::mission::testing::door_context();
+        ctx.ensure_door_stage().unwrap_or_else(|e| panic!("{e}"));
+        let stage = ctx.door.as_mut().unwrap_or_else(|| panic!("no stage"));
+        for (k, v) in viewpoints.iter().enumerate() {
+            let observation = doorstep_perception::door::DoorObservation {
+                stamp_s: k as f64 * 0.5,
+                point_world: Vec3::new(2.0, 5.2, 1.0),
+                normal_world: Vec3::Y,
+                range_m: 3.0,
+                viewpoint_world: v.extend(1.5),
+            };
+            stage
+                .track
+                .observe(observation)
+                .unwrap_or_else(|e| panic!("{e}"));
+        }
+        ctx
+    }
+
+    #[test]
+    fn a_door_seen_from_one_place_is_looked_at_again_then_dropped() {
+        let hover = Vec3::new(2.0, 6.2, 1.5);
+        let yaw = -std::f32::consts::FRAC_PI_2;
+        // Three frames 0.1 m apart: one place.
+        let mut ctx = door_seen_from(&[
+            Vec2::new(2.0, 8.0),
+            Vec2::new(2.05, 8.0),
+            Vec2::new(2.1, 8.0),
+        ]);
+        let mut approach = DoorApproach::default();
+        for k in 0..CONFIRM_LOOKS - 1 {
+            let step = approach.land_if_confirmed(&mut ctx, 10.0 + k as f64, true, hover, yaw);
+            assert_eq!(step.next, Transition::Stay, "look {k}");
+        }
+        let step = approach.land_if_confirmed(&mut ctx, 12.0, true, hover, yaw);
+        assert!(
+            matches!(step.next, Transition::To(ActivePhase::DoorFollow(_))),
+            "{:?}",
+            step.next
+        );
+        assert!(ctx.door.as_ref().is_some_and(|s| s.track.is_empty()));
+        assert!(ctx.trace.events.iter().any(|e| matches!(
+            e,
+            TraceEvent::PerceptionFailed { reason, .. } if reason.contains("one place")
+        )));
+        // Seen again from 0.8 m aside: it lands at once.
+        let mut ctx = door_seen_from(&[Vec2::new(2.0, 8.0), Vec2::new(2.8, 8.0)]);
+        let step = DoorApproach::default().land_if_confirmed(&mut ctx, 10.0, false, hover, yaw);
+        assert!(
+            matches!(step.next, Transition::To(ActivePhase::Land(_))),
+            "{:?}",
+            step.next
+        );
+    }
+
     /// A map with a wall of occupied voxels across x = 3 m at 1-2 m up.
     fn wall_at_x3() -> VoxelMap {
         let cloud: Vec<Vec3> = (0..40)
