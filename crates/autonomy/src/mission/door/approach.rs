@@ -294,9 +294,7 @@ impl DoorApproach {
         trace_path(&mut ctx.trace, now, purpose, self.path.points());
         Ok(())
     }
-}
 
-impl DoorApproach {
     /// Lands at `p_world` (facing `yaw`) when the door has been seen from
     /// two places ([`DoorStage::door_confirmed`]). Else hovers there and
     /// looks again; after [`CONFIRM_LOOKS`] looks (`looked`: this tick took
