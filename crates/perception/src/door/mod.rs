@@ -29,7 +29,7 @@
 //! assert!((pose.normal_world - Vec3::new(-1.0, 0.0, 0.0)).length() < 1e-3); // facing the camera
 //!
 //! let mut track = DoorTrack::new(DoorTrackConfig::default()).unwrap();
-//! track.observe(DoorObservation { stamp_s: 0.0, point_world: pose.point_world, normal_world: pose.normal_world, range_m: pose.range_m, viewpoint_world: t_world_cam.translation }).unwrap();
+//! track.observe(DoorObservation { stamp_s: 0.0, point_world: pose.point_world, normal_world: pose.normal_world, viewpoint_world: t_world_cam.translation }).unwrap();
 //! let drop = track.estimate().unwrap().drop_point(1.0, 0.0).unwrap();
 //! assert!((drop.x - (pose.point_world.x - 1.0)).abs() < 1e-3 && drop.z == 0.0);
 //! ```

@@ -226,8 +226,8 @@ fn observation(rng: &mut ChaCha8Rng, point: Vec3, normal: Vec3, spread_m: f32) -
         stamp_s: 0.0,
         point_world: p,
         normal_world: turn * normal,
-        range_m: NEAR_RANGE_M,
-        viewpoint_world: Vec3::ZERO,
+        // The camera 3 m out in front of the door: every frame weighs 1.
+        viewpoint_world: point + normal * NEAR_RANGE_M,
     }
 }
 
@@ -238,7 +238,6 @@ fn one_bad_frame_does_not_move_the_fused_door() {
         stamp_s: 0.0,
         point_world: point + Vec3::new(0.9, -0.6, 0.4),
         normal_world: normal,
-        range_m: NEAR_RANGE_M,
         viewpoint_world: Vec3::ZERO,
     };
     let mut rng = ChaCha8Rng::seed_from_u64(11);
@@ -293,7 +292,6 @@ fn a_bad_first_frame_is_outvoted() {
             stamp_s: 0.0,
             point_world: point + Vec3::new(1.5, 0.7, 0.0),
             normal_world: normal,
-            range_m: NEAR_RANGE_M,
             viewpoint_world: Vec3::ZERO,
         })
         .unwrap();
@@ -401,7 +399,10 @@ fn nearer_frames_outweigh_more_frames_from_farther() {
     let patch = Vec3::new(10.0, -15.4, 0.8);
     let mut rng = ChaCha8Rng::seed_from_u64(8454);
     let mut track = DoorTrack::new(DoorTrackConfig::default()).unwrap();
-    let at = |o: DoorObservation, range_m: f32| DoorObservation { range_m, ..o };
+    let at = |o: DoorObservation, range_m: f32| DoorObservation {
+        viewpoint_world: o.point_world + normal * range_m,
+        ..o
+    };
     for range in [7.9, 8.8, 6.8, 6.3] {
         let o = observation(&mut rng, patch, normal, 0.05);
         track.observe(at(o, range)).unwrap();
@@ -430,7 +431,7 @@ fn nearer_frames_outweigh_more_frames_from_farther() {
     let e = by_count.estimate().unwrap();
     assert!(e.point_world.distance(patch) < 0.1, "{}", e.point_world);
     let six_m = DoorObservation {
-        range_m: 6.0,
+        viewpoint_world: Vec3::new(6.0, 0.0, 0.0),
         ..bad_obs()
     };
     assert!((six_m.weight() - 0.0625).abs() < 1e-6);
@@ -475,7 +476,6 @@ fn bad_obs() -> DoorObservation {
         stamp_s: 0.0,
         point_world: Vec3::ZERO,
         normal_world: Vec3::X,
-        range_m: NEAR_RANGE_M,
         viewpoint_world: Vec3::ZERO,
     }
 }

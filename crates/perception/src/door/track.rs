@@ -48,13 +48,10 @@ pub struct DoorObservation {
     pub point_world: Vec3,
     /// Its outward unit normal, world.
     pub normal_world: Vec3,
-    /// How far the camera was from the point (m): what the observation
-    /// weighs when the track is outvoted (see the module docs). Anything up
-    /// to [`NEAR_RANGE_M`] weighs 1.
-    #[serde(default)]
-    pub range_m: f32,
     /// Where the camera was (m, world): observations from places some way
-    /// apart are independent of one another, two from one place are not.
+    /// apart are independent of one another, two from one place are not;
+    /// and its distance from the point is what the observation weighs when
+    /// the track is outvoted (see the module docs).
     #[serde(default)]
     pub viewpoint_world: Vec3,
 }
@@ -64,7 +61,10 @@ impl DoorObservation {
     /// range)^4`, at most 1 (the inverse of stereo's depth variance, in
     /// units of its variance at [`NEAR_RANGE_M`]).
     pub fn weight(&self) -> f32 {
-        let r = self.range_m.max(NEAR_RANGE_M);
+        let r = self
+            .point_world
+            .distance(self.viewpoint_world)
+            .max(NEAR_RANGE_M);
         if r.is_finite() {
             (NEAR_RANGE_M / r).powi(4)
         } else {
@@ -184,14 +184,17 @@ fn median_vec(vs: impl Iterator<Item = Vec3> + Clone) -> Vec3 {
 
 /// The largest x-y distance between two observations' camera positions (m).
 fn viewpoint_spread<'a>(observations: impl Iterator<Item = &'a DoorObservation> + Clone) -> f32 {
-    let points: Vec<glam::Vec2> = observations.map(|o| o.viewpoint_world.truncate()).collect();
-    let mut spread = 0.0f32;
-    for (i, a) in points.iter().enumerate() {
-        for b in &points[i + 1..] {
-            spread = spread.max(a.distance(*b));
-        }
-    }
-    spread
+    let place = |o: &DoorObservation| o.viewpoint_world.truncate();
+    observations
+        .clone()
+        .enumerate()
+        .flat_map(|(i, a)| {
+            observations
+                .clone()
+                .skip(i + 1)
+                .map(move |b| place(a).distance(place(b)))
+        })
+        .fold(0.0, f32::max)
 }
 
 impl DoorTrack {
@@ -262,11 +265,6 @@ impl DoorTrack {
         }
         let observation = DoorObservation {
             normal_world: n,
-            range_m: if observation.range_m.is_finite() {
-                observation.range_m.max(0.0)
-            } else {
-                0.0
-            },
             ..observation
         };
         if self.observations.len() >= self.config.min_for_gating
@@ -309,6 +307,7 @@ impl DoorTrack {
     fn reseed_if_outvoted(&mut self) {
         let radius = 2.0 * self.config.min_gate_m;
         let weight = |os: &[DoorObservation]| os.iter().map(DoorObservation::weight).sum::<f32>();
+        let held: f32 = self.observations.iter().map(DoorObservation::weight).sum();
         let agreeing = |o: &DoorObservation| -> Vec<DoorObservation> {
             self.outvoted
                 .iter()
@@ -322,8 +321,7 @@ impl DoorTrack {
             .map(agreeing)
             .max_by(|a, b| weight(a).total_cmp(&weight(b)))
             .unwrap_or_default();
-        let held: Vec<DoorObservation> = self.observations.iter().copied().collect();
-        if weight(&best) > weight(&held) {
+        if weight(&best) > held {
             self.observations = best.into_iter().collect();
             self.outvoted.clear();
         }

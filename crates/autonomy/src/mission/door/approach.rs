@@ -10,7 +10,7 @@ use super::super::context::MissionContext;
 use super::super::land::Land;
 use super::super::{ActivePhase, PhaseBehaviour, Step, Tick, Transition};
 use super::path::FlightPath;
-use super::{DoorStage, no_stage, trace_path};
+use super::{DoorStage, back_to_route, no_stage, trace_path};
 use crate::trace::TraceEvent;
 use doorstep_core::{Command, Vec2, Vec3};
 use doorstep_planning::route::{DRONE_RADIUS_M, PlanningGrid, Replan, find_path, replan_path};
@@ -328,10 +328,7 @@ impl DoorApproach {
                  from in front of it: the fix is dropped and the route taken up again"
             ),
         });
-        Step::then(
-            Command::Hover,
-            Transition::To(ActivePhase::DoorFollow(super::follow::DoorFollow::default())),
-        )
+        back_to_route()
     }
 }
 
@@ -354,10 +351,7 @@ impl PhaseBehaviour for DoorApproach {
             // A track emptied by the look (its fix lay on a garage door)
             // sends the drone back to the route; any other loss is a bug.
             if ctx.door.as_ref().is_some_and(|s| s.track.is_empty()) {
-                return Step::then(
-                    Command::Hover,
-                    Transition::To(ActivePhase::DoorFollow(super::follow::DoorFollow::default())),
-                );
+                return back_to_route();
             }
             let reason =
                 "door lost: the track holds no estimate of the door (internal)".to_string();
@@ -468,7 +462,6 @@ mod tests {
                 stamp_s: k as f64 * 0.5,
                 point_world: Vec3::new(2.0, 5.2, 1.0),
                 normal_world: Vec3::Y,
-                range_m: 3.0,
                 viewpoint_world: v.extend(1.5),
             };
             stage

@@ -109,6 +109,16 @@ pub(crate) fn to_approach() -> super::Step {
     )
 }
 
+/// Hover, then take up the route round the house anew: what the approach
+/// does once the fix it flew to is dropped (on a garage door, or never seen
+/// from a second place).
+pub(crate) fn back_to_route() -> super::Step {
+    super::Step::then(
+        doorstep_core::Command::Hover,
+        super::Transition::To(super::ActivePhase::DoorFollow(follow::DoorFollow::default())),
+    )
+}
+
 /// Writes a path the stage flies to the trace (`TraceEvent::DoorPath`).
 pub(crate) fn trace_path(
     trace: &mut crate::trace::MissionTrace,
@@ -461,7 +471,6 @@ impl DoorStage {
                         stamp_s: now,
                         point_world,
                         normal_world,
-                        range_m: point_world.distance(origin),
                         viewpoint_world: origin,
                     });
                     match observed {
@@ -497,7 +506,7 @@ impl DoorStage {
                 self.note_garage_sighting(garage::GarageSighting {
                     point: t_world_left.transform_point(k.back_project(c.x, c.y, z)),
                     depth_m: z,
-                    half_width_m: 0.5 * (det.bbox.u_max - det.bbox.u_min).max(0.0) * z / k.fx,
+                    half_width_m: 0.5 * det.bbox.width().max(0.0) * z / k.fx,
                 });
             }
         }
@@ -571,7 +580,6 @@ impl DoorStage {
                         stamp_s: now,
                         point_world,
                         normal_world,
-                        range_m: point_world.distance(origin),
                         viewpoint_world: origin,
                     })
                     .map_err(|e| e.to_string())?;
